@@ -1,0 +1,26 @@
+# Doorway's primary config. Stage groups (inpainter, depth, renderer, ...) are filled by the
+# plugins' ConfigStore entries; each flow preset in flow/ selects the plugins it needs.
+defaults:
+  - flow: transition
+  - executor: local
+  - _self_
+
+seed: 0
+# cache: "on" (read and write), "refresh" (recompute and overwrite), "off" (in memory only)
+cache: "on"
+cache_dir: ${oc.env:DOORWAY_CACHE,${oc.env:HOME}/.cache/doorway}
+record:
+  enabled: true
+  images: true      # false: keep poses, metrics and decisions but no pixels
+  downscale: 1      # integer factor applied to recorded images and depth
+  cached: true      # also record steps whose results come from the cache
+quiet: false
+
+hydra:
+  run:
+    dir: outputs/${flow.name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: multirun/${flow.name}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

@@ -1,0 +1,3 @@
+# In-process thread pool: no server, the default.
+name: local
+workers: 2

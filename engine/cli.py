@@ -1,0 +1,307 @@
+"""The `doorway` command.
+
+    doorway run [KEY=VALUE ...] [-m]     run a flow (Hydra overrides; -m sweeps)
+    doorway plugins [show NAME]          list plugins per stage, or one plugin's settings
+    doorway inspect RUN.mcap             topics, counts, time span and metrics of a recorded run
+    doorway bench NAME                   benchmark flows (engine, render, ...)
+
+Errors a user can fix print one line (`error: ...`) and exit 2; `--debug` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import sys
+
+from engine.errors import ConfigError, DoorwayError, UnknownPluginError, did_you_mean
+
+CONFIG_MODULE = "conf"
+CONFIG_NAME = "config"
+# Extra top-level commands live in their own modules and register here by name.
+COMMANDS = {
+    "bench": "flows.bench:main",
+    "report": "flows.report:main",
+    "scenes": "flows.scenes:main",
+    "train": "flows.train:main",
+    "view": "flows.view:main",
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
+    try:
+        return _dispatch(argv)
+    except DoorwayError as err:
+        if debug:
+            raise
+        print(f"error: {err}", file=sys.stderr)
+        return err.exit_code
+    except KeyboardInterrupt:
+        print("interrupted; finished steps stay cached, re-run to resume", file=sys.stderr)
+        return 130
+
+
+def _dispatch(argv: list[str]) -> int:
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(__doc__.strip())
+        extra = ", ".join(sorted(c for c in COMMANDS if _command_available(c)))
+        print(f"\nmore commands: {extra}" if extra else "")
+        return 0
+    command, rest = argv[0], argv[1:]
+    if command == "run":
+        return cmd_run(rest)
+    if command == "plugins":
+        return cmd_plugins(rest)
+    if command == "inspect":
+        return cmd_inspect(rest)
+    if command in COMMANDS and _command_available(command):
+        module, _, attr = COMMANDS[command].partition(":")
+        return int(getattr(importlib.import_module(module), attr)(rest) or 0)
+    known = ["run", "plugins", "inspect"] + [c for c in COMMANDS if _command_available(c)]
+    raise ConfigError(f"unknown command '{command}'{did_you_mean(command, known)}; "
+                      f"commands: {', '.join(known)}")
+
+
+def _command_available(command: str) -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec(COMMANDS[command].partition(":")[0]) is not None
+
+
+# -- run -----------------------------------------------------------------------------------------
+
+
+def cmd_run(args: list[str]) -> int:
+    quiet = "--quiet" in args or os.environ.get("CI") == "true"
+    args = [a for a in args if a != "--quiet"]
+    if quiet and not any(a.startswith("quiet=") for a in args):
+        args.append("quiet=true")
+    if any(a in ("-h", "--help") for a in args):
+        print("usage: doorway run [flow=NAME] [STAGE=PLUGIN] [STAGE.FIELD=VALUE ...] [-m]\n"
+              "  e.g. doorway run inpainter=opencv anchoring.gate.reprojection_px=0.8\n"
+              "       doorway run -m anchoring.blending=true,false\n"
+              "  `doorway plugins` lists the plugins; `doorway run --cfg job` prints the config.")
+        return 0
+    from engine.registry import registry
+
+    registry().register_configs()
+    overrides = [a for a in args if not a.startswith("-") and "=" in a]
+    validate_overrides(overrides, multirun=any(a in ("-m", "--multirun") for a in args))
+    return _hydra_run(args)
+
+
+FAILURES: list[str] = []
+
+
+def _task(cfg) -> float | None:
+    """The Hydra task function: one job of a run or a sweep."""
+    from hydra.core.hydra_config import HydraConfig
+
+    from engine.runner import run_flow
+
+    out_dir = HydraConfig.get().runtime.output_dir
+    try:
+        result = run_flow(cfg, out_dir)
+    except DoorwayError as err:
+        FAILURES.append(str(err))
+        if os.environ.get("DOORWAY_DEBUG"):
+            raise
+        print(f"error: {err} (run dir: {out_dir})", file=sys.stderr)
+        return None
+    if not cfg.quiet:
+        _print_metrics(result, out_dir)
+    objective = cfg.get("objective")
+    return result["metrics"].get(objective) if objective else None
+
+
+def _hydra_run(args: list[str]) -> int:
+    import hydra
+
+    FAILURES.clear()
+    saved = sys.argv
+    sys.argv = ["doorway run"] + args
+    try:
+        hydra.main(version_base="1.3", config_path=f"pkg://{CONFIG_MODULE}",
+                   config_name=CONFIG_NAME)(_task)()
+    except SystemExit as exit_:
+        if exit_.code not in (0, None):
+            return int(exit_.code) if isinstance(exit_.code, int) else 1
+    finally:
+        sys.argv = saved
+    return 1 if FAILURES else 0
+
+
+def validate_overrides(overrides: list[str], multirun: bool = False) -> None:
+    """Compose the config once (first value of each sweep) so a typo fails in one clear line."""
+    from hydra import compose, initialize_config_module
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from engine.registry import registry
+
+    parser = OverridesParser.create()
+    try:
+        parsed = parser.parse_overrides(overrides)
+    except HydraException as err:
+        raise ConfigError(f"cannot parse overrides: {_first_line(err)}") from None
+    single = []
+    for ov in parsed:
+        if ov.is_sweep_override():
+            if not multirun:
+                raise ConfigError(f"'{ov.input_line}' is a sweep; add -m to run it as a multirun")
+            values = list(ov.sweep_string_iterator())
+            if not values:
+                continue
+            value = values[0]
+        else:
+            value = ov.get_value_element_as_str() if not ov.is_delete() else None
+        key = ov.get_key_element()
+        group = key.split("@")[0].lstrip("~+")
+        if group in registry().specs and value is not None and "." not in ov.key_or_group:
+            registry().get(group, value)  # raises UnknownPluginError with a did-you-mean
+        single.append(ov.input_line if not ov.is_sweep_override() else f"{key}={value}")
+    try:
+        with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
+            cfg = compose(config_name=CONFIG_NAME, overrides=single)
+    except (HydraException, OmegaConfBaseException) as err:
+        raise ConfigError(_explain_compose_error(err)) from None
+    from engine.runner import build_flow
+
+    build_flow(cfg)  # DAG edges checked before anything runs
+
+
+def _explain_compose_error(err: Exception) -> str:
+    text = _first_line(err)
+    if "Could not override" in str(err) or "not in struct" in str(err):
+        key = str(err).split("'")[1] if "'" in str(err) else "?"
+        return (f"unknown config key '{key}' ({text}); `doorway run --cfg job` shows the keys, "
+                "`doorway plugins show NAME` a plugin's settings")
+    if "Could not find" in str(err):
+        return f"{text} (`doorway plugins` lists what is installed)"
+    return text
+
+
+def _first_line(err: Exception) -> str:
+    lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+    return " ".join(lines[:3]) if lines else type(err).__name__
+
+
+def _print_metrics(result: dict, out_dir: str) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{result['flow']}: {out_dir}", show_header=True)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, value in sorted(result["metrics"].items()):
+        table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
+    for key, reason in sorted(result["unavailable"].items()):
+        table.add_row(key, f"unavailable: {reason}")
+    Console(stderr=True).print(table)
+
+
+# -- plugins -------------------------------------------------------------------------------------
+
+
+def cmd_plugins(args: list[str]) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from engine.registry import field_docs, registry
+
+    reg = registry()
+    console = Console()
+    if args and args[0] == "show":
+        if len(args) < 2:
+            raise ConfigError("usage: doorway plugins show NAME (or STAGE/NAME)")
+        specs = reg.find(args[1])
+        if not specs:
+            names = [s.name for s in reg.all()]
+            raise UnknownPluginError(f"no plugin named '{args[1]}'{did_you_mean(args[1], names)}; "
+                                     "`doorway plugins` lists them")
+        for spec in specs:
+            console.print(f"[bold]{spec.stage}/{spec.name}[/]  ({spec.package})  {spec.description}")
+            console.print(f"target: {spec.target_path}")
+            doc = (spec.config.__doc__ or "").strip()
+            if doc and not doc.startswith(spec.config.__name__ + "("):
+                console.print(doc)
+            table = Table(show_header=True)
+            for col in ("field", "type", "default", "description"):
+                table.add_column(col)
+            for fd in field_docs(spec.config):
+                table.add_row(fd.name, fd.type, fd.default, fd.doc)
+            console.print(table)
+            console.print(f"select it with: doorway run {spec.stage}={spec.name} "
+                          f"{spec.stage}.FIELD=VALUE")
+        return 0
+    if args and args[0] not in ("list",):
+        raise ConfigError(f"unknown plugins command '{args[0]}'; use `doorway plugins` or "
+                          "`doorway plugins show NAME`")
+    table = Table(show_header=True, title="doorway plugins")
+    for col in ("stage", "name", "package", "description"):
+        table.add_column(col)
+    for stage, specs in sorted(reg.specs.items()):
+        for name, spec in sorted(specs.items()):
+            table.add_row(stage, name, spec.package, spec.description)
+    console.print(table)
+    for failure in reg.failures:
+        console.print(f"[red]failed to load[/] {failure.entry_point} from package "
+                      f"'{failure.package}': {failure.reason}")
+    return 0
+
+
+# -- inspect -------------------------------------------------------------------------------------
+
+
+def cmd_inspect(args: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="doorway inspect")
+    parser.add_argument("path", help="a run.mcap file or a run directory")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    opts = parser.parse_args(args)
+    path = opts.path
+    if os.path.isdir(path):
+        path = os.path.join(path, "run.mcap")
+    if not os.path.exists(path):
+        raise DoorwayError(f"{path}: no such file; give a run.mcap or a run directory")
+    from engine.record import summarize
+
+    try:
+        summary = summarize(path)
+    except Exception as err:  # noqa: BLE001 - not an MCAP file at all
+        raise DoorwayError(f"{path}: not a readable MCAP file ({type(err).__name__}: {err})") from None
+    if opts.json:
+        print(json.dumps(summary, indent=2, default=str))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    span = ((summary["end_ns"] - summary["start_ns"]) / 1e9) if summary["start_ns"] else 0.0
+    console.print(f"[bold]{path}[/]  {sum(t['count'] for t in summary['topics'].values())} messages"
+                  f" on {len(summary['topics'])} topics over {span:.2f} s"
+                  + ("" if summary["complete"] else f"  [yellow]{summary['note']}[/]"))
+    run = summary["metadata"].get("run", {})
+    if run:
+        console.print(f"flow {run.get('flow')}  commit {run.get('git_commit')}")
+    table = Table(show_header=True)
+    for col in ("topic", "schema", "messages"):
+        table.add_column(col)
+    for topic, info in sorted(summary["topics"].items()):
+        table.add_row(topic, info["schema"], str(info["count"]))
+    console.print(table)
+    for topic, value in sorted(summary["metrics"].items()):
+        values = value.get("values", value)
+        text = ", ".join(f"{k}={v:.4g}" if isinstance(v, (int, float)) else f"{k}={v}"
+                         for k, v in sorted(values.items()))
+        console.print(f"{topic}: {text}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,322 @@
+"""Running a flow: planning against the cache, running steps, and the in-process executor.
+
+Planning walks back from the flow's outputs: a step whose key is cached is loaded (only if someone
+needs its value), anything else runs and needs its inputs. So a re-run after an interruption
+resumes where it stopped, and a sweep over a downstream parameter recomputes only what is below it.
+The same `RunState` serves the local executor here and the Prefect backend (engine.prefect_backend).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import functools
+import inspect
+import os
+import threading
+import time
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+from engine.artifacts import Blob, Metrics
+from engine.cache import Cache, digest
+from engine.dag import Flow, Step, StepContext, compute_keys, element_key
+from engine.errors import DoorwayError, StepError
+from engine.progress import Progress
+from engine.registry import instantiate
+
+
+@dataclass
+class StepReport:
+    status: str = "pending"  # pending | ran | cached | failed | skipped
+    seconds: float = 0.0
+    elements: int = 0
+    cached_elements: int = 0
+    error: str = ""
+
+
+class RunState:
+    """Everything one flow run shares between its steps (thread-safe)."""
+
+    def __init__(self, flow: Flow, cache: Cache, recorder=None, out_dir: str = ".", seed: int = 0,
+                 progress: Progress | None = None, record_cached: bool = True):
+        compute_keys(flow)
+        self.flow = flow
+        self.cache = cache
+        self.recorder = recorder
+        self.out_dir = out_dir
+        self.seed = seed
+        self.progress = progress or Progress(enabled=False)
+        self.record_cached = record_cached
+        self.values: dict[str, Any] = {}
+        self.element_keys: dict[str, list[str]] = {}
+        self.reports: dict[str, StepReport] = {s: StepReport() for s in flow.steps}
+        self._plugins: dict[str, Any] = {}
+        self._lock = threading.RLock()
+        self._step_locks = {s: threading.Lock() for s in flow.steps}
+
+    # planning ------------------------------------------------------------------------------
+    def plan(self, targets: list[str] | None = None) -> list[Step]:
+        """The steps that must run, in order; cached steps are marked and loaded lazily."""
+        flow = self.flow
+        wanted = set(targets or [])
+        if not targets:
+            wanted = {s.name for s in flow.order() if not flow.downstream(s.name) or s.metrics}
+            if self.recorder is not None and self.record_cached:
+                wanted |= {s.name for s in flow.order() if s.record is not None}
+        to_run: set[str] = set()
+
+        def need(name: str) -> None:
+            step = flow.steps[name]
+            if name in to_run or self.reports[name].status == "cached":
+                return
+            if step.cache and self.cache.has(step.key):
+                self.reports[name].status = "cached"
+                return
+            to_run.add(name)
+            for up in step.upstream:
+                need(up)
+
+        for name in wanted:
+            need(name)
+        for name, report in self.reports.items():
+            if report.status == "pending" and name not in to_run:
+                report.status = "unused"  # cached upstream of a cached step: never loaded
+        return [s for s in flow.order() if s.name in to_run]
+
+    # values --------------------------------------------------------------------------------
+    def value(self, name: str) -> Any:
+        with self._step_locks[name]:
+            if name not in self.values:
+                step = self.flow.steps[name]
+                if self.reports[name].status != "cached":
+                    raise DoorwayError(f"internal: value of '{name}' requested before it ran")
+                t0 = time.perf_counter()
+                stored = self.cache.get(step.key)
+                if step.is_map:
+                    keys = stored.data["elements"]
+                    self.element_keys[name] = keys
+                    stored = [self.cache.get(k) for k in keys]
+                self.values[name] = stored
+                self.reports[name].seconds = time.perf_counter() - t0
+                self._record(step, stored)
+        return self.values[name]
+
+    def item_keys(self, name: str) -> list[str]:
+        """Keys of the elements of a list-valued step (its own element keys for a map)."""
+        if name not in self.element_keys:
+            n = len(self.value(name))
+            self.element_keys[name] = [digest(self.flow.steps[name].key, i) for i in range(n)]
+        return self.element_keys[name]
+
+    def plugin(self, slot: str) -> Any:
+        with self._lock:
+            if slot not in self._plugins:
+                from omegaconf import OmegaConf
+
+                self._plugins[slot] = instantiate(OmegaConf.select(self.flow.cfg, slot), slot=slot)
+            return self._plugins[slot]
+
+    # running -------------------------------------------------------------------------------
+    def _call(self, step: Step, extra: dict[str, Any], index: int | None) -> Any:
+        kwargs = {p: self.value(s) for p, s in step.inputs.items()}
+        kwargs.update(extra)
+        kwargs.update({p: self.plugin(slot) for p, slot in step.plugins.items()})
+        params = _parameters(step.fn)
+        if "params" in params:
+            kwargs["params"] = _params(step.params)
+        if "ctx" in params:
+            kwargs["ctx"] = StepContext(step.name, self.seed, self.recorder,
+                                        os.path.join(self.out_dir, step.name), index)
+        out = step.fn(**kwargs)
+        _check_output(step, out)
+        return out
+
+    def run_step(self, step: Step) -> None:
+        """Run a plain step (not a map) and store its output."""
+        report = self.reports[step.name]
+        t0 = time.perf_counter()
+        self.progress.start(step.name)
+        try:
+            out = self._call(step, {}, None)
+            if step.cache:
+                self.cache.put(step.key, out, {"step": step.name})
+        except BaseException as err:
+            self._fail(step, err, t0)
+            raise
+        with self._lock:
+            self.values[step.name] = out
+        report.status, report.seconds = "ran", time.perf_counter() - t0
+        self._record(step, out)
+        self.progress.done(step.name, report.seconds)
+
+    def map_items(self, step: Step) -> list[tuple[int, Any, str]]:
+        over = self.value(step.over)
+        keys = self.item_keys(step.over)
+        self.reports[step.name].elements = len(over)
+        self.progress.start(step.name, total=len(over))
+        return [(i, x, element_key(step.key, i, keys[i])) for i, x in enumerate(over)]
+
+    def run_element(self, step: Step, index: int, item: Any, key: str) -> Any:
+        t0 = time.perf_counter()
+        try:
+            if step.cache and self.cache.has(key):
+                out = self.cache.get(key)
+                self.reports[step.name].cached_elements += 1
+            else:
+                out = self._call(step, {step.item: item}, index)
+                if step.cache:
+                    self.cache.put(key, out, {"step": step.name, "index": index})
+        except BaseException as err:
+            self._fail(step, err, t0, index)
+            raise
+        self.progress.advance(step.name)
+        return out
+
+    def finish_map(self, step: Step, keys: list[str], outputs: list[Any], seconds: float) -> None:
+        if step.cache:
+            self.cache.put(step.key, Blob(data={"elements": keys}), {"step": step.name, "map": True})
+        with self._lock:
+            self.values[step.name] = outputs
+            self.element_keys[step.name] = keys
+        report = self.reports[step.name]
+        report.status, report.seconds = "ran", seconds
+        self._record(step, outputs)
+        self.progress.done(step.name, seconds)
+
+    def _fail(self, step: Step, err: BaseException, t0: float, index: int | None = None) -> None:
+        report = self.reports[step.name]
+        report.status, report.seconds = "failed", time.perf_counter() - t0
+        where = step.name if index is None else f"{step.name}[{index}]"
+        report.error = str(StepError(where, err))
+        self.progress.fail(step.name)
+        if self.recorder is not None:
+            self.recorder.log_json(f"/{step.name}/error", {"step": where, "error": report.error})
+
+    def _record(self, step: Step, out: Any) -> None:
+        if self.recorder is None:
+            return
+        try:
+            if step.record is not None:
+                step.record(self.recorder, f"/{step.name}", out)
+            elif isinstance(out, Metrics):
+                self.recorder.log_metrics(f"/{step.name}/metrics", out)
+            self.recorder.flush()
+        except Exception as err:  # noqa: BLE001 - recording never costs a result
+            self.recorder.log_json("/recorder/error", {"step": step.name, "error": repr(err)})
+
+    # results -------------------------------------------------------------------------------
+    def metrics(self) -> Metrics:
+        out = Metrics()
+        for step in self.flow.order():
+            if step.metrics and self.reports[step.name].status in ("ran", "cached"):
+                value = self.value(step.name)
+                values = value if isinstance(value, list) else [value]
+                for v in values:
+                    if isinstance(v, Metrics):
+                        out = out.merged(v)
+        return out
+
+    def first_error(self) -> StepError | None:
+        for name, rep in self.reports.items():
+            if rep.status == "failed":
+                return StepError(name, DoorwayError(rep.error.split(": ", 1)[-1]))
+        return None
+
+
+@functools.cache
+def _parameters(fn) -> frozenset[str]:
+    return frozenset(inspect.signature(fn).parameters)
+
+
+def _params(params: Any) -> Any:
+    try:
+        from omegaconf import DictConfig, ListConfig, OmegaConf
+
+        if isinstance(params, (DictConfig, ListConfig)):
+            return OmegaConf.to_object(params)
+    except ImportError:  # pragma: no cover
+        pass
+    return params
+
+
+def _check_output(step: Step, out: Any) -> None:
+    expected = step.output_type
+    if step.is_map:
+        expected = typing.get_args(expected)[0] if typing.get_args(expected) else Any
+    origin = typing.get_origin(expected) or expected
+    if isinstance(origin, type) and origin is not typing.Any and not isinstance(out, origin):
+        raise DoorwayError(f"{step.fn.__name__}() returned {type(out).__name__}, "
+                           f"its annotation says {getattr(origin, '__name__', origin)}")
+
+
+class Executor:
+    """Runs a plan; subclasses decide where steps execute."""
+
+    name = "base"
+
+    def run(self, state: RunState, targets: list[str] | None = None) -> None:
+        raise NotImplementedError
+
+
+@dataclass
+class LocalExecutor(Executor):
+    """In-process thread pool, no server: independent steps and map elements run concurrently."""
+
+    workers: int = field(default_factory=lambda: os.cpu_count() or 2)
+    name = "local"
+
+    def run(self, state: RunState, targets: list[str] | None = None) -> None:
+        plan = state.plan(targets)
+        deps = {s.name: {u for u in s.upstream if u in {p.name for p in plan}} for s in plan}
+        done: set[str] = set()
+        failed: set[str] = set()
+        futures: dict[cf.Future, tuple[Step, int | None]] = {}
+        map_parts: dict[str, dict] = {}
+        pending = list(plan)
+        with cf.ThreadPoolExecutor(max_workers=max(1, self.workers)) as pool:
+            while pending or futures:
+                for step in list(pending):
+                    if deps[step.name] & failed:
+                        pending.remove(step)
+                        state.reports[step.name].status = "skipped"
+                        failed.add(step.name)
+                    elif deps[step.name] <= done:
+                        pending.remove(step)
+                        if not step.is_map:
+                            futures[pool.submit(state.run_step, step)] = (step, None)
+                            continue
+                        try:
+                            items = state.map_items(step)
+                        except BaseException as err:  # noqa: BLE001 - e.g. a corrupt cache entry
+                            state._fail(step, err, time.perf_counter())
+                            failed.add(step.name)
+                            continue
+                        map_parts[step.name] = {"t0": time.perf_counter(), "keys": [k for *_, k in items],
+                                                "out": [None] * len(items), "left": len(items)}
+                        if not items:
+                            state.finish_map(step, [], [], 0.0)
+                            done.add(step.name)
+                        for i, item, key in items:
+                            futures[pool.submit(state.run_element, step, i, item, key)] = (step, i)
+                if not futures:
+                    continue
+                finished, _ = cf.wait(list(futures), return_when=cf.FIRST_COMPLETED)
+                for fut in finished:
+                    step, index = futures.pop(fut)
+                    err = fut.exception()
+                    if err is not None:
+                        failed.add(step.name)
+                        continue
+                    if index is None:
+                        done.add(step.name)
+                        continue
+                    part = map_parts[step.name]
+                    part["out"][index] = fut.result()
+                    part["left"] -= 1
+                    if part["left"] == 0 and step.name not in failed:
+                        state.finish_map(step, part["keys"], part["out"], time.perf_counter() - part["t0"])
+                        done.add(step.name)
+        error = state.first_error()
+        if error is not None:
+            raise error

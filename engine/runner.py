@@ -1,0 +1,143 @@
+"""One flow run from a composed config: build the DAG, execute it, write the run directory.
+
+A run directory holds `config.yaml` (resolved), `metrics.json` (flow metrics, per-step status and
+timings, error if any), `run.mcap` and whatever the flow's export steps write. This function is
+what `doorway run` calls per Hydra job, and what tests and notebooks can call directly.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from typing import Any
+
+from engine.cache import Cache
+from engine.dag import Flow
+from engine.errors import ConfigError, DoorwayError
+from engine.execute import Executor, LocalExecutor, RunState
+from engine.progress import Progress
+
+PACKAGES = ("doorway", "numpy", "open3d-cpu", "open3d", "opencv-python-headless", "pycolmap",
+            "hydra-core", "omegaconf", "prefect", "foxglove-sdk", "torch")
+
+
+def build_flow(cfg) -> Flow:
+    path = cfg.flow.get("build") if "flow" in cfg else None
+    if not path:
+        raise ConfigError("the config has no flow.build; select a flow with flow=NAME")
+    module, _, attr = path.rpartition(".")
+    try:
+        build = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as err:
+        raise ConfigError(f"flow.build '{path}' cannot be imported: {err}") from err
+    flow = build(cfg)
+    if not isinstance(flow, Flow):
+        raise ConfigError(f"flow.build '{path}' returned {type(flow).__name__}, not a Flow")
+    return flow
+
+
+def make_executor(cfg) -> Executor:
+    name = cfg.executor.name
+    if name == "local":
+        return LocalExecutor(workers=int(cfg.executor.get("workers", 2)))
+    if name == "prefect":
+        from engine.prefect_backend import PrefectExecutor
+
+        ex = cfg.executor
+        return PrefectExecutor(task_runner=ex.get("task_runner", "thread"),
+                               workers=int(ex.get("workers", 4)), retries=int(ex.get("retries", 0)),
+                               retry_delay_s=float(ex.get("retry_delay_s", 0)),
+                               dask_address=ex.get("dask_address"))
+    raise ConfigError(f"executor.name={name!r} is not an executor; use local or prefect")
+
+
+def run_flow(cfg, out_dir: str) -> dict[str, Any]:
+    """Run the configured flow into `out_dir`; returns the metrics.json content. Raises
+    DoorwayError after writing metrics.json (status failed) when a step fails."""
+    from omegaconf import OmegaConf
+
+    os.makedirs(out_dir, exist_ok=True)
+    with open(os.path.join(out_dir, "config.yaml"), "w") as f:
+        f.write(OmegaConf.to_yaml(cfg, resolve=True))
+    t0 = time.perf_counter()
+    flow = build_flow(cfg)
+    recorder = None
+    if cfg.record.enabled:
+        from engine.record import Recorder
+
+        recorder = Recorder(os.path.join(out_dir, "run.mcap"), images=bool(cfg.record.images),
+                            downscale=int(cfg.record.downscale))
+        recorder.metadata("run", run_metadata(cfg))
+        recorder.metadata("config", {"yaml": OmegaConf.to_yaml(cfg, resolve=True)})
+    result: dict[str, Any] = {"flow": flow.name, "status": "ok"}
+    cache = Cache(cfg.cache_dir, _cache_mode(cfg.cache))
+    state = RunState(flow, cache, recorder, out_dir, seed=int(cfg.seed),
+                     progress=Progress(enabled=not cfg.quiet),
+                     record_cached=bool(cfg.record.get("cached", True)))
+    try:
+        with state.progress:
+            make_executor(cfg).run(state)
+    except DoorwayError as err:
+        result.update(status="failed", error=str(err))
+        raise
+    finally:
+        try:
+            metrics = state.metrics()
+        except DoorwayError as err:  # a broken metrics step must not hide the first error
+            from engine.artifacts import Metrics
+
+            metrics = Metrics()
+            result.setdefault("error", str(err))
+        result["metrics"] = metrics.values
+        result["unavailable"] = metrics.unavailable
+        result["steps"] = {n: {"status": r.status, "seconds": round(r.seconds, 4),
+                               **({"elements": r.elements, "cached_elements": r.cached_elements}
+                                  if r.elements else {}), **({"error": r.error} if r.error else {})}
+                           for n, r in state.reports.items()}
+        result["wall_s"] = round(time.perf_counter() - t0, 3)
+        with open(os.path.join(out_dir, "metrics.json"), "w") as f:
+            json.dump(result, f, indent=2, default=float)
+        if recorder is not None:
+            recorder.log_json("/run/summary", result)
+            recorder.close()
+    return result
+
+
+def _cache_mode(value) -> str:
+    if value is True:
+        return "on"
+    if value is False:
+        return "off"
+    return str(value)
+
+
+def run_metadata(cfg) -> dict[str, str]:
+    versions = {}
+    for pkg in PACKAGES:
+        try:
+            versions[pkg] = importlib.metadata.version(pkg)
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    return {"flow": str(cfg.flow.name), "python": sys.version.split()[0],
+            "platform": platform.platform(), "git_commit": git_commit(),
+            "versions": json.dumps(versions), "argv": json.dumps(sys.argv)}
+
+
+def git_commit() -> str:
+    here = os.path.dirname(os.path.abspath(__file__))
+    try:
+        out = subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True,
+                             text=True, timeout=5)
+        if out.returncode == 0:
+            dirty = subprocess.run(["git", "-C", here, "status", "--porcelain", "-uno"],
+                                   capture_output=True, text=True, timeout=5).stdout.strip()
+            return out.stdout.strip() + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return "unknown"

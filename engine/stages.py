@@ -1,0 +1,219 @@
+"""Stage contracts: one abstract base class per stage role.
+
+A plugin subclasses the contract of its stage and declares `Config`, a dataclass whose fields are
+its settings (a docstring under each field becomes help text). Contracts are ABCs rather than
+Protocols because (1) a plugin that forgets a method fails at instantiation with Python naming the
+method, (2) the contract suite and the DAG's build-time checks can ask `issubclass(plugin, Stage)`
+without instantiating anything, and (3) the base class carries shared behaviour (config handling,
+seeding). See docs/architecture.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+from typing import ClassVar
+
+import numpy as np
+
+from engine.artifacts import (
+    CameraPath,
+    DensityMap,
+    FileSet,
+    Floorplan,
+    Frame,
+    FrameSequence,
+    GraphNode,
+    InpaintRequest,
+    Localization,
+    Metrics,
+    NavGraph,
+    Opening,
+    Panorama,
+    PinholeCamera,
+    PoseTrack,
+    Scene,
+    SceneData,
+    VideoRequest,
+)
+
+
+@dataclasses.dataclass
+class NoConfig:
+    """This plugin has no settings."""
+
+
+class Plugin(ABC):
+    """Base of every plugin. Built from its config: `Plugin(config)` or `Plugin(**fields)` (which
+    is what `hydra.utils.instantiate` calls)."""
+
+    stage: ClassVar[str] = ""
+    Config: ClassVar[type] = NoConfig
+
+    def __init__(self, config=None, **fields):
+        if config is None:
+            config = self.Config(**fields)
+        elif fields:
+            config = dataclasses.replace(config, **fields)
+        self.config = config
+
+    def rng(self, seed: int | None = None) -> np.random.Generator:
+        base = getattr(self.config, "seed", 0) if seed is None else seed
+        return np.random.default_rng(base)
+
+
+class SceneSource(Plugin):
+    """Loads or generates a scene with whatever captures come with it."""
+
+    stage = "scene_source"
+
+    @abstractmethod
+    def load(self) -> SceneData: ...
+
+
+class Renderer(Plugin):
+    """Renders a scene (mesh or TSDF). Pinhole depth is z-depth; panorama depth is range."""
+
+    stage = "renderer"
+
+    @abstractmethod
+    def render(self, scene: Scene, camera: PinholeCamera, pose: np.ndarray) -> Frame: ...
+
+    @abstractmethod
+    def render_panorama(self, scene: Scene, width: int, pose: np.ndarray) -> Panorama: ...
+
+
+class Inpainter(Plugin):
+    """Fills the masked region of a view; returns `request.candidates` candidates (seeded)."""
+
+    stage = "inpainter"
+
+    @abstractmethod
+    def inpaint(self, request: InpaintRequest) -> list[Frame]: ...
+
+
+class DepthEstimator(Plugin):
+    """Monocular metric depth for a pinhole frame (z-depth, metres, HxW float32)."""
+
+    stage = "depth"
+
+    @abstractmethod
+    def estimate(self, frame: Frame) -> np.ndarray: ...
+
+
+class PanoramaDepthEstimator(Plugin):
+    """Monocular metric range for an equirectangular panorama (metres, HxW float32)."""
+
+    stage = "pano_depth"
+
+    @abstractmethod
+    def estimate(self, panorama: Panorama) -> np.ndarray: ...
+
+
+class VideoGenerator(Plugin):
+    """Generates the frames between two keyframes (both ends included)."""
+
+    stage = "video"
+
+    @abstractmethod
+    def generate(self, request: VideoRequest) -> FrameSequence: ...
+
+
+class FrameLocalizer(Plugin):
+    """Estimates the pose of `query` (image only) against `anchor` (image, depth, pose, labels)."""
+
+    stage = "localizer"
+
+    @abstractmethod
+    def localize(self, query: Frame, anchor: Frame) -> Localization: ...
+
+
+class SequencePoseEstimator(Plugin):
+    """Estimates poses for a whole sequence whose first and last frames are known keyframes."""
+
+    stage = "pose_estimator"
+
+    @abstractmethod
+    def estimate(self, sequence: FrameSequence, start: Frame, end: Frame) -> PoseTrack: ...
+
+
+class Reconstructor(Plugin):
+    """Fuses posed RGB-D frames into a renderable scene."""
+
+    stage = "reconstructor"
+
+    @abstractmethod
+    def reconstruct(self, frames: list[Frame], base: Scene | None = None) -> Scene: ...
+
+
+class DensityDenoiser(Plugin):
+    stage = "denoiser"
+
+    @abstractmethod
+    def denoise(self, density: DensityMap) -> DensityMap: ...
+
+
+class FloorplanSegmenter(Plugin):
+    """Rooms (polygons) and openings (two-point segments typed door/window), in metres."""
+
+    stage = "segmenter"
+
+    @abstractmethod
+    def segment(self, density: DensityMap) -> Floorplan: ...
+
+
+class PathPlanner(Plugin):
+    """Camera path from one capture node through a door to another."""
+
+    stage = "path_planner"
+
+    @abstractmethod
+    def plan(
+        self, source: GraphNode, target: GraphNode, door: Opening, floorplan: Floorplan,
+        context: dict[str, np.ndarray],
+    ) -> CameraPath: ...
+
+
+class ViewSynthesizer(Plugin):
+    """Synthesises a panorama at `pose` from a source panorama with range depth; `mask` of the
+    result is True at disoccluded (never written) pixels."""
+
+    stage = "view_synth"
+
+    @abstractmethod
+    def synthesize(self, source: Panorama, pose: np.ndarray) -> Panorama: ...
+
+
+class Upsampler(Plugin):
+    stage = "upsampler"
+
+    @abstractmethod
+    def upsample(self, image: np.ndarray, factor: int) -> np.ndarray: ...
+
+
+class Exporter(Plugin):
+    """Writes a navigation graph with its media into a folder; returns the files written."""
+
+    stage = "exporter"
+
+    @abstractmethod
+    def export(self, graph: NavGraph, media: dict[str, str], out_dir: str) -> FileSet: ...
+
+
+class Metric(Plugin):
+    """Compares a prediction with a reference; unavailable metrics say why instead of a number."""
+
+    stage = "metric"
+
+    @abstractmethod
+    def compute(self, prediction, reference, mask: np.ndarray | None = None) -> Metrics: ...
+
+
+STAGES: dict[str, type[Plugin]] = {
+    cls.stage: cls
+    for cls in (
+        SceneSource, Renderer, Inpainter, DepthEstimator, PanoramaDepthEstimator, VideoGenerator,
+        FrameLocalizer, SequencePoseEstimator, Reconstructor, DensityDenoiser, FloorplanSegmenter,
+        PathPlanner, ViewSynthesizer, Upsampler, Exporter, Metric,
+    )
+}

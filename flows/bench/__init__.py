@@ -1,0 +1,103 @@
+"""`doorway bench NAME`: benchmark flows that print figures and record them in docs/benchmarks.md.
+
+Each benchmark is a module `flows.bench.<name>` with `run(args) -> BenchResult`. Figures are medians
+over repeats measured side by side in one process; `--no-write` prints without touching docs/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import importlib
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from engine.errors import ConfigError, did_you_mean
+
+BENCHMARKS = ("engine", "render", "transition", "panofloor")
+DOCS = os.path.join(os.path.dirname(__file__), "..", "..", "docs", "benchmarks.md")
+
+
+@dataclass
+class Row:
+    what: str
+    value: float
+    unit: str
+    target: str = ""  # e.g. "<= 1 ms"; empty when there is none
+    met: bool | None = None
+    note: str = ""
+
+
+@dataclass
+class BenchResult:
+    name: str
+    rows: list[Row] = field(default_factory=list)
+
+    def add(self, what: str, value: float, unit: str, target: str = "", met: bool | None = None,
+            note: str = "") -> None:
+        self.rows.append(Row(what, value, unit, target, met, note))
+
+    def markdown(self, command: str) -> str:
+        lines = [f"Command: `{command}` — {datetime.date.today().isoformat()}, "
+                 f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}",
+                 "", "| measurement | median | unit | target | met | note |",
+                 "|---|---:|---|---|---|---|"]
+        for r in self.rows:
+            met = "" if r.met is None else ("yes" if r.met else "**no**")
+            lines.append(f"| {r.what} | {r.value:.4g} | {r.unit} | {r.target} | {met} | {r.note} |")
+        return "\n".join(lines)
+
+
+def median_time(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> float:
+    """Median wall time of `fn()` in seconds."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def write_section(name: str, text: str, path: str = DOCS) -> None:
+    """Replace the block between `<!-- bench:NAME -->` markers (appending it if absent)."""
+    begin, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
+    path = os.path.abspath(path)
+    doc = open(path).read() if os.path.exists(path) else "# Benchmarks\n\nRegenerate each section with the command it names.\n"
+    block = f"{begin}\n## {name}\n\n{text}\n{end}"
+    if begin in doc and end in doc:
+        head, rest = doc.split(begin, 1)
+        doc = head + block + rest.split(end, 1)[1]
+    else:
+        doc = doc.rstrip() + "\n\n" + block + "\n"
+    with open(path + ".tmp", "w") as f:
+        f.write(doc)
+    os.replace(path + ".tmp", path)
+
+
+def main(args: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="doorway bench", description=__doc__)
+    parser.add_argument("name", help=f"one of {', '.join(BENCHMARKS)}")
+    parser.add_argument("--no-write", action="store_true", help="print only; leave docs/ alone")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats (for smoke tests)")
+    opts, rest = parser.parse_known_args(args)
+    if opts.name not in BENCHMARKS:
+        raise ConfigError(f"unknown benchmark '{opts.name}'{did_you_mean(opts.name, BENCHMARKS)}; "
+                          f"benchmarks: {', '.join(BENCHMARKS)}")
+    try:
+        module = importlib.import_module(f"flows.bench.{opts.name}")
+    except ModuleNotFoundError as err:
+        raise ConfigError(f"benchmark '{opts.name}' is not available in this install: {err}") from err
+    result: BenchResult = module.run(rest, quick=opts.quick)
+    command = "doorway bench " + " ".join([opts.name] + rest)
+    text = result.markdown(command)
+    print(text)
+    if not opts.no_write:
+        write_section(opts.name, text)
+        print(f"\nwritten to {os.path.relpath(os.path.abspath(DOCS))}")
+    return 0

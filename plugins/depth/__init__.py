@@ -1,0 +1,3 @@
+"""depth plugins: specs here (light imports only), implementations in submodules."""
+
+SPECS: list = []

@@ -1,0 +1,3 @@
+"""metrics plugins: specs here (light imports only), implementations in submodules."""
+
+SPECS: list = []

@@ -1,0 +1,3 @@
+"""render plugins: specs here (light imports only), implementations in submodules."""
+
+SPECS: list = []
