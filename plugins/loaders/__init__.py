@@ -1,0 +1,3 @@
+"""Scene sources that read datasets researchers have on disk."""
+
+SPECS: list = []
