@@ -155,7 +155,13 @@ class Registry:
 
         cs = ConfigStore.instance()
         for spec in self.all():
-            cs.store(group=spec.stage, name=spec.name, node=config_node(spec))
+            try:
+                cs.store(group=spec.stage, name=spec.name, node=config_node(spec))
+            except Exception as err:  # noqa: BLE001 - e.g. a config field OmegaConf cannot type
+                self.specs[spec.stage].pop(spec.name, None)
+                self.failures.append(LoadFailure(f"{spec.stage}/{spec.name}", spec.package,
+                                                 f"config is not a valid structured config: "
+                                                 f"{str(err).splitlines()[0]}"))
 
 
 def config_node(spec: PluginSpec) -> type:

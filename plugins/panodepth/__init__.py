@@ -1,0 +1,3 @@
+"""Panoramic (equirectangular) depth estimators."""
+
+SPECS: list = []
