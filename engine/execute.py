@@ -33,6 +33,7 @@ class StepReport:
     elements: int = 0
     cached_elements: int = 0
     error: str = ""
+    exception: StepError | None = None
 
 
 class RunState:
@@ -188,7 +189,8 @@ class RunState:
         report = self.reports[step.name]
         report.status, report.seconds = "failed", time.perf_counter() - t0
         where = step.name if index is None else f"{step.name}[{index}]"
-        report.error = str(StepError(where, err))
+        report.exception = StepError(where, err)
+        report.error = str(report.exception)
         self.progress.fail(step.name)
         if self.recorder is not None:
             self.recorder.log_json(f"/{step.name}/error", {"step": where, "error": report.error})
@@ -218,9 +220,9 @@ class RunState:
         return out
 
     def first_error(self) -> StepError | None:
-        for name, rep in self.reports.items():
-            if rep.status == "failed":
-                return StepError(name, DoorwayError(rep.error.split(": ", 1)[-1]))
+        for rep in self.reports.values():
+            if rep.exception is not None:
+                return rep.exception
         return None
 
 

@@ -44,6 +44,9 @@ class PluginSpec:
     loader) and returns config overrides pointing at it; used by the contract suite."""
     package: str = field(default="", compare=False)  # distribution, filled in by discovery
 
+    def __str__(self) -> str:
+        return f"{self.stage}/{self.name}"
+
     @property
     def target_path(self) -> str:
         return self.target.replace(":", ".")

@@ -208,6 +208,10 @@ class Metric(Plugin):
     @abstractmethod
     def compute(self, prediction, reference, mask: np.ndarray | None = None) -> Metrics: ...
 
+    def example_inputs(self) -> tuple:
+        """(prediction, reference, mask) that `compute` accepts: the contract suite feeds them."""
+        raise NotImplementedError(f"{type(self).__name__} must define example_inputs()")
+
 
 STAGES: dict[str, type[Plugin]] = {
     cls.stage: cls

@@ -1,0 +1,77 @@
+"""What one home carries through the panofloor flow, step by step.
+
+Each per-home step returns its own small artifact (never the upstream arrays again, so the cache
+stays lean) with an `error` field: a home whose input is bad records one line there and the other
+homes of the batch go on; the evaluation lists it as unavailable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import field
+from typing import Any
+
+import numpy as np
+
+from engine.artifacts import DensityMap, Floorplan, artifact
+
+
+@artifact
+class HomeSpec:
+    """One home of a batch: config overrides for the scene source (e.g. {"seed": 3})."""
+
+    name: str
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+
+@artifact
+class HomeDepth:
+    """Predicted range per panorama (metres, 0 invalid) with the poses, the ground truth range
+    where the source has it, and the ground-truth floorplan (for evaluation)."""
+
+    name: str
+    ranges: list[np.ndarray] = field(default_factory=list)
+    poses: list[np.ndarray] = field(default_factory=list)
+    panoramas: list[str] = field(default_factory=list)
+    gt_ranges: list[np.ndarray] = field(default_factory=list)
+    gt_floorplan: Floorplan | None = None
+    error: str = ""
+
+
+@artifact
+class HomeDensity:
+    """The full density map and the below-horizon (clutter) map, both on the same pixel grid."""
+
+    name: str
+    density: DensityMap | None = None
+    below: DensityMap | None = None
+    cameras_px: np.ndarray | None = None  # Nx2 (col, row) of the panorama centres
+    error: str = ""
+
+
+@artifact
+class HomeMap:
+    """One density map of a home (e.g. the denoised one)."""
+
+    name: str
+    density: DensityMap | None = None
+    error: str = ""
+
+
+@artifact
+class HomeClutter:
+    """Clutter pixels (bool HxW on the density grid) and their outlines in metres."""
+
+    name: str
+    mask: np.ndarray | None = None
+    polygons: list[np.ndarray] = field(default_factory=list)
+    error: str = ""
+
+
+@artifact
+class HomeFloorplan:
+    """The world-scaled floorplan (metres) with the grid it was segmented on."""
+
+    name: str
+    floorplan: Floorplan | None = None
+    density: DensityMap | None = None
+    error: str = ""

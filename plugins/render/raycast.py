@@ -1,0 +1,148 @@
+"""CPU renderer on open3d's RaycastingScene (Embree): pinhole and equirectangular cameras.
+
+Rays come from engine.geometry (pinhole rays have unit camera z, so the hit distance *is* the
+z-depth; panorama rays are unit vectors, so it is the range). Shading is vectorised numpy:
+albedo (baked procedural texture, interpolated vertex colour, or grey) x (ambient + Lambert
+directional + point lights with 1/(1 + (d/r)^2) falloff); emissive materials (windows) skip
+lighting. The Embree scene, face label tables and texture atlas of a Scene are built once and
+cached (keyed by the Scene object).
+"""
+
+from __future__ import annotations
+
+import collections
+import threading
+import weakref
+
+import numpy as np
+
+from engine.artifacts import Frame, Panorama, PinholeCamera, Scene
+from engine.errors import InputError
+from engine.geometry import check_equirect_shape, equirect_rays, pixel_grid, pixels_to_rays
+from engine.stages import Renderer
+from plugins.render.prepared import PreparedScene, prepare
+
+
+class RaycastRenderer(Renderer):
+    """See plugins.render.RaycastConfig for the settings."""
+
+    def __init__(self, config=None, **fields):
+        super().__init__(config, **fields)
+        self._scenes: collections.OrderedDict[int, tuple[weakref.ref, object, PreparedScene]] = \
+            collections.OrderedDict()
+        self._rays: dict[tuple, np.ndarray] = {}
+        self._lock = threading.Lock()
+
+    # -- public API ---------------------------------------------------------------------------
+
+    def render(self, scene: Scene, camera: PinholeCamera, pose: np.ndarray) -> Frame:
+        pose = _check_pose(pose)
+        prep = self.prepared(scene)
+        rays_cam = self._pinhole_rays(camera)
+        out = self._trace(prep, scene, rays_cam, pose)
+        h, w = camera.height, camera.width
+        return Frame(
+            image=out["image"].reshape(h, w, 3), camera=camera, pose=pose.copy(),
+            depth=out["t"].reshape(h, w), normals=out["normals"].reshape(h, w, 3),
+            semantic=out["semantic"].reshape(h, w), space=out["space"].reshape(h, w),
+            mask=~out["hit"].reshape(h, w), name=scene.name,
+        )
+
+    def render_panorama(self, scene: Scene, width: int, pose: np.ndarray) -> Panorama:
+        width = int(width)
+        if width < 2 or width % 2:
+            raise InputError(f"render_panorama: width must be an even number >= 2, got {width}")
+        height = width // 2
+        check_equirect_shape(height, width)
+        pose = _check_pose(pose)
+        prep = self.prepared(scene)
+        key = ("equirect", width)
+        if key not in self._rays:
+            self._rays[key] = equirect_rays(width, height).reshape(-1, 3).astype(np.float32)
+        out = self._trace(prep, scene, self._rays[key], pose)
+        return Panorama(
+            image=out["image"].reshape(height, width, 3), pose=pose.copy(),
+            depth=out["t"].reshape(height, width), semantic=out["semantic"].reshape(height, width),
+            space=out["space"].reshape(height, width), mask=~out["hit"].reshape(height, width),
+            name=scene.name,
+        )
+
+    def prepared(self, scene: Scene) -> PreparedScene:
+        """The cached ray-casting structures of `scene` (built on first use)."""
+        if scene.mesh is None and scene.tsdf is None:
+            raise InputError(f"scene '{scene.name}' has neither a mesh nor a TSDF to render")
+        key = id(scene)
+        geometry = scene.mesh if scene.mesh is not None else scene.tsdf
+        with self._lock:
+            hit = self._scenes.get(key)
+            if hit is not None and hit[0]() is scene and hit[1] is geometry:
+                self._scenes.move_to_end(key)
+                return hit[2]
+        prep = prepare(scene, max_texels=self.config.max_texels)
+        with self._lock:
+            self._scenes[key] = (weakref.ref(scene), geometry, prep)
+            while len(self._scenes) > max(1, self.config.cache_size):
+                self._scenes.popitem(last=False)
+        return prep
+
+    # -- internals ----------------------------------------------------------------------------
+
+    def _pinhole_rays(self, camera: PinholeCamera) -> np.ndarray:
+        K = np.asarray(camera.K, np.float64)
+        key = ("pinhole", camera.width, camera.height, K.tobytes())
+        rays = self._rays.get(key)
+        if rays is None:
+            u, v = pixel_grid(camera.width, camera.height)
+            rays = pixels_to_rays(K, np.stack([u, v], axis=-1)).reshape(-1, 3).astype(np.float32)
+            if len(self._rays) > 16:
+                self._rays.clear()
+            self._rays[key] = rays
+        return rays
+
+    def _trace(self, prep: PreparedScene, scene: Scene, rays_cam: np.ndarray, pose: np.ndarray):
+        import open3d as o3d
+
+        R = pose[:3, :3].astype(np.float32)
+        origin = pose[:3, 3].astype(np.float32)
+        n = len(rays_cam)
+        rays = np.empty((n, 6), np.float32)
+        rays[:, :3] = origin
+        np.matmul(rays_cam, R.T, out=rays[:, 3:])
+        result = prep.raycaster.cast_rays(o3d.core.Tensor.from_numpy(rays),
+                                          nthreads=self.config.threads)
+        t = result["t_hit"].numpy()
+        hit = np.isfinite(t)
+        prim = result["primitive_ids"].numpy()
+        out = {"hit": hit}
+        t_valid = np.where(hit, t, 0.0).astype(np.float32)
+        out["t"] = t_valid
+        idx = np.flatnonzero(hit)
+        face = prim[idx].astype(np.int64)
+        dirs = rays[idx, 3:]
+        normals = result["primitive_normals"].numpy()[idx]
+        # face the viewer: two-sided shading, and the texture chart of a wall seen from its room
+        flip = np.einsum("ij,ij->i", normals, dirs) > 0
+        normals[flip] *= -1.0
+        points = origin + dirs * t_valid[idx, None]
+        uvs = result["primitive_uvs"].numpy()[idx] if prep.vertex_colors is not None else None
+        colors = prep.shade(scene.lighting, points, normals, face, uvs, self.config, rays_origin=origin)
+        image = np.empty((n, 3), np.float32)
+        image[:] = np.asarray(self.config.background, np.float32)
+        image[idx] = colors
+        out["image"] = image
+        full_normals = np.zeros((n, 3), np.float32)
+        full_normals[idx] = normals
+        out["normals"] = full_normals
+        semantic = np.zeros(n, np.uint8)
+        semantic[idx] = prep.face_semantic[face]
+        space = np.zeros(n, np.uint8)
+        space[idx] = prep.face_space[face]
+        out["semantic"], out["space"] = semantic, space
+        return out
+
+
+def _check_pose(pose) -> np.ndarray:
+    pose = np.asarray(pose, np.float64)
+    if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+        raise InputError(f"pose must be a finite 4x4 T_world_cam matrix, got shape {pose.shape}")
+    return pose
