@@ -92,7 +92,8 @@ def cmd_run(args: list[str]) -> int:
     registry().register_configs()
     overrides = [a for a in args if not a.startswith("-") and "=" in a]
     validate_overrides(overrides, multirun=any(a in ("-m", "--multirun") for a in args))
-    return _hydra_run(args)
+    # Hydra's parser wants its flags before the overrides.
+    return _hydra_run([a for a in args if a not in overrides] + overrides)
 
 
 FAILURES: list[str] = []

@@ -244,40 +244,41 @@ def _jsonable(value: Any):
 
 def summarize(path: str) -> dict[str, Any]:
     """Topics with counts and schemas, time span, metadata and the last metrics of a run file.
-    Reads files whose writer was killed too (their summary section is missing)."""
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
-    from mcap.records import Metadata
+    Reads the records in file order, so a file whose writer was killed (no summary section, no
+    footer) still gives everything up to its last flushed chunk."""
+    from mcap.records import Channel, Footer, Message, Metadata, Schema
+    from mcap.stream_reader import StreamReader
 
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, str]] = {}
     topics: dict[str, dict[str, Any]] = {}
     metadata: dict[str, dict[str, str]] = {}
     metrics: dict[str, Any] = {}
     start = end = None
-    complete = True
+    complete, reason = False, ""
     with open(path, "rb") as f:
-        reader = make_reader(f)
         try:
-            for schema, channel, message in reader.iter_messages(log_time_order=False):
-                entry = topics.setdefault(channel.topic, {"count": 0, "schema": schema.name if schema else ""})
-                entry["count"] += 1
-                start = message.log_time if start is None else min(start, message.log_time)
-                end = message.log_time if end is None else max(end, message.log_time)
-                if channel.topic.endswith("/metrics"):
-                    metrics[channel.topic] = json.loads(message.data)
-        except (McapError, EOFError, ValueError, Exception) as err:  # noqa: BLE001
-            complete = False
-            truncated_reason = f"{type(err).__name__}: {err}"
-        try:
-            f.seek(0)
-            from mcap.stream_reader import StreamReader
-
-            for record in StreamReader(f, skip_magic=False).records:
-                if isinstance(record, Metadata):
+            for record in StreamReader(f).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel):
+                    channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
+                elif isinstance(record, Message):
+                    topic, schema = channels.get(record.channel_id, (f"#{record.channel_id}", ""))
+                    entry = topics.setdefault(topic, {"count": 0, "schema": schema})
+                    entry["count"] += 1
+                    start = record.log_time if start is None else min(start, record.log_time)
+                    end = record.log_time if end is None else max(end, record.log_time)
+                    if topic.endswith("/metrics"):
+                        metrics[topic] = json.loads(record.data)
+                elif isinstance(record, Metadata):
                     metadata[record.name] = dict(record.metadata)
-        except Exception:  # noqa: BLE001 - truncated tail: what was read is kept
-            pass
+                elif isinstance(record, Footer):
+                    complete = True
+        except Exception as err:  # noqa: BLE001 - a truncated tail: keep what was read
+            reason = f"{type(err).__name__}: {err}".rstrip(": ")
     out = {"path": path, "topics": topics, "metadata": metadata, "metrics": metrics,
            "start_ns": start, "end_ns": end, "complete": complete}
     if not complete:
-        out["note"] = f"file ends early (the run was interrupted?): {truncated_reason}"
+        out["note"] = f"file ends early (the run was interrupted?) {reason}".strip()
     return out

@@ -37,9 +37,11 @@ def record_views(recorder, topic: str, frames: list[Frame]) -> None:
 
 def build(cfg) -> Flow:
     flow = Flow("toy", cfg)
-    views = flow.step("views", make_views, params=cfg.toy, record=record_views)
+    views = flow.step("views", make_views, record=record_views,
+                      params={k: cfg.toy[k] for k in ("views", "width", "height")})
     filled = flow.map("inpaint", inpaint_view, over=views, item="view",
-                      plugins={"inpainter": "inpainter"}, params=cfg.toy, record=record_views)
+                      plugins={"inpainter": "inpainter"}, params={"fail_on": cfg.toy.fail_on},
+                      record=record_views)  # only what it uses: a gain sweep must not re-run it
     flow.step("score", score, inputs={"views": views, "filled": filled},
               params={"gain": cfg.toy.gain}, metrics=True)
     return flow

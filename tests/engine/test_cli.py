@@ -1,0 +1,137 @@
+"""`doorway` as a user types it (in-process, with the toy flow and test plugins)."""
+
+import json
+import os
+
+import pytest
+
+import toyplugins
+from engine.cli import main
+
+TOY_CONF = os.path.join(os.path.dirname(__file__), "toy", "toyconf")
+
+
+@pytest.fixture(autouse=True)
+def _plugins():
+    toyplugins.register()
+
+
+def run(tmp_path, *overrides, multirun=False):
+    args = ["run", f"hydra.searchpath=[file://{TOY_CONF}]", "flow=toy", "inpainter=mean_fill_test",
+            "--quiet", *overrides]
+    if multirun:
+        args += ["-m", f"hydra.sweep.dir={tmp_path}/multi"]
+    else:
+        args += [f"hydra.run.dir={tmp_path}/run"]
+    return main(args)
+
+
+def test_run_writes_the_run_directory(tmp_path):
+    assert run(tmp_path) == 0
+    out = tmp_path / "run"
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "ok" and metrics["metrics"]["views"] == 3.0
+    assert set(metrics["steps"]) == {"views", "inpaint", "score"}
+    assert all(s["status"] == "ran" for s in metrics["steps"].values())
+    assert "inpainter:" in (out / "config.yaml").read_text()
+    from engine.record import summarize
+
+    s = summarize(str(out / "run.mcap"))
+    assert s["complete"] and s["topics"]["/inpaint/0/image"]["schema"] == "foxglove.CompressedImage"
+    assert "config" in s["metadata"] and s["metadata"]["run"]["flow"] == "toy"
+
+
+def test_second_run_is_served_from_the_cache(tmp_path):
+    assert run(tmp_path) == 0
+    calls = toyplugins.CALLS["inpaint"]
+    assert run(tmp_path / "again") == 0
+    assert toyplugins.CALLS["inpaint"] == calls
+    steps = json.loads((tmp_path / "again" / "run" / "metrics.json").read_text())["steps"]
+    assert steps["score"]["status"] == "cached"
+
+
+def test_plugin_typo_gets_did_you_mean(tmp_path, capsys):
+    assert main(["run", f"hydra.searchpath=[file://{TOY_CONF}]", "flow=toy", "inpainter=mean_fil_test"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "no inpainter plugin named 'mean_fil_test'; did you mean 'mean_fill_test'?" in err[0]
+    assert "available:" in err[0]
+
+
+def test_unknown_key_and_wrong_type_are_one_line(tmp_path, capsys):
+    assert run(tmp_path, "inpainter.levle=0.2") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown config key 'inpainter.levle'" in err[0]
+    assert run(tmp_path, "inpainter.level=bright") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "inpainter.level" in err[0] and "bright" in err[0]
+
+
+def test_a_sweep_without_m_is_refused(tmp_path, capsys):
+    assert run(tmp_path, "toy.gain=1,2") == 2
+    assert "add -m" in capsys.readouterr().err
+
+
+def test_a_failing_step_reports_one_line_and_keeps_results(tmp_path, capsys):
+    assert run(tmp_path, "toy.fail_on=1") == 1
+    err = capsys.readouterr().err
+    assert "step 'inpaint[1]' failed: view 1 is configured to fail" in err
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["status"] == "failed" and metrics["steps"]["views"]["status"] == "ran"
+
+
+def test_bad_input_in_a_step(tmp_path, capsys):
+    assert run(tmp_path, "toy.views=0") == 1
+    assert "toy.views must be >= 1" in capsys.readouterr().err
+
+
+def test_multirun_basic_launcher_reuses_upstream(tmp_path):
+    assert run(tmp_path, "toy.gain=1.0,2.0", multirun=True) == 0
+    jobs = sorted((tmp_path / "multi").glob("[0-9]*/metrics.json"))
+    results = [json.loads(p.read_text()) for p in jobs]
+    assert len(results) == 2
+    assert results[1]["metrics"]["mask_mae"] == pytest.approx(2 * results[0]["metrics"]["mask_mae"])
+    assert results[1]["steps"]["inpaint"]["status"] in ("cached", "unused")
+
+
+def test_plugins_list_and_show(capsys):
+    assert main(["plugins"]) == 0
+    out = capsys.readouterr().out
+    assert "mean_fill_test" in out and "inpainter" in out
+    assert main(["plugins", "show", "mean_fill_test"]) == 0
+    out = capsys.readouterr().out
+    assert "level" in out and "0.5" in out and "Grey level written into the mask" in out
+    assert main(["plugins", "show", "mean_fil_test"]) == 2
+    assert "did you mean 'mean_fill_test'" in capsys.readouterr().err
+
+
+def test_inspect(tmp_path, capsys):
+    assert run(tmp_path) == 0
+    capsys.readouterr()
+    assert main(["inspect", str(tmp_path / "run")]) == 0
+    out = capsys.readouterr().out
+    assert "/inpaint/0/image" in out and "mask_mae" in out
+    assert main(["inspect", str(tmp_path / "missing.mcap")]) == 2
+    (tmp_path / "junk.mcap").write_bytes(b"not an mcap file")
+    assert main(["inspect", str(tmp_path / "junk.mcap")]) in (0, 2)
+
+
+def test_help_and_unknown_command(capsys):
+    assert main(["--help"]) == 0
+    assert "doorway run" in capsys.readouterr().out
+    assert main(["rnu"]) == 2
+    assert "did you mean 'run'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
+def test_multirun_with_parallel_launchers(tmp_path, monkeypatch, launcher):
+    pytest.importorskip("hydra_plugins.hydra_joblib_launcher" if launcher == "joblib"
+                        else "hydra_plugins.hydra_submitit_launcher")
+    toy = os.path.dirname(TOY_CONF)  # workers are new processes: they import the toy flow by path
+    monkeypatch.setenv("PYTHONPATH", toy + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    extra = ["hydra.launcher.n_jobs=2"] if launcher == "joblib" else ["hydra.launcher.timeout_min=5"]
+    assert run(tmp_path, f"hydra/launcher={launcher}", *extra, "toy.gain=1.0,3.0", multirun=True) == 0
+    results = [json.loads(p.read_text()) for p in sorted((tmp_path / "multi").glob("[0-9]*/metrics.json"))]
+    assert len(results) == 2 and all(r["status"] == "ok" for r in results)
+    assert results[1]["metrics"]["mask_mae"] == pytest.approx(3 * results[0]["metrics"]["mask_mae"])
