@@ -144,8 +144,6 @@ def validate_overrides(overrides: list[str], multirun: bool = False) -> None:
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    from engine.registry import registry
-
     parser = OverridesParser.create()
     try:
         parsed = parser.parse_overrides(overrides)
@@ -163,9 +161,6 @@ def validate_overrides(overrides: list[str], multirun: bool = False) -> None:
         else:
             value = ov.get_value_element_as_str() if not ov.is_delete() else None
         key = ov.get_key_element()
-        group = key.split("@")[0].lstrip("~+")
-        if group in registry().specs and value is not None and "." not in ov.key_or_group:
-            registry().get(group, value)  # raises UnknownPluginError with a did-you-mean
         single.append(ov.input_line if not ov.is_sweep_override() else f"{key}={value}")
     try:
         with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
@@ -178,14 +173,28 @@ def validate_overrides(overrides: list[str], multirun: bool = False) -> None:
 
 
 def _explain_compose_error(err: Exception) -> str:
+    """One line for Hydra's composition errors, with a did-you-mean for unknown plugins."""
+    import re
+
     text = _first_line(err)
+    missing = re.search(r"Could not find '([^']+)/([^']+)'", str(err))
+    if missing:
+        group, name = missing.group(1).split("@")[0], missing.group(2)
+        options = re.findall(r"^\t(\S+)$", str(err), flags=re.M)
+        kind = "plugin or preset" if group in _stages() else "option"
+        return (f"no {group} {kind} named '{name}'{did_you_mean(name, options)}; "
+                f"available: {', '.join(options) or 'none'} (`doorway plugins` lists the plugins)")
     if "Could not override" in str(err) or "not in struct" in str(err):
         key = str(err).split("'")[1] if "'" in str(err) else "?"
         return (f"unknown config key '{key}' ({text}); `doorway run --cfg job` shows the keys, "
                 "`doorway plugins show NAME` a plugin's settings")
-    if "Could not find" in str(err):
-        return f"{text} (`doorway plugins` lists what is installed)"
     return text
+
+
+def _stages():
+    from engine.stages import STAGES
+
+    return STAGES
 
 
 def _first_line(err: Exception) -> str:

@@ -54,7 +54,7 @@ def test_plugin_typo_gets_did_you_mean(tmp_path, capsys):
     assert main(["run", f"hydra.searchpath=[file://{TOY_CONF}]", "flow=toy", "inpainter=mean_fil_test"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
-    assert "no inpainter plugin named 'mean_fil_test'; did you mean 'mean_fill_test'?" in err[0]
+    assert "no inpainter plugin or preset named 'mean_fil_test'; did you mean 'mean_fill_test'?" in err[0]
     assert "available:" in err[0]
 
 
