@@ -93,8 +93,9 @@ class Recorder:
         import cv2
 
         img = _to_uint8(image[:: self.downscale, :: self.downscale])
-        ok, buf = cv2.imencode(".jpg", img[..., ::-1] if img.ndim == 3 else img,
-                               [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
+        if img.ndim == 3:
+            img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
+        ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
         from foxglove.messages import CompressedImage
 
         self._channel(topic, "CompressedImage").log(CompressedImage(
@@ -209,7 +210,10 @@ class Recorder:
 def _to_uint8(image: np.ndarray) -> np.ndarray:
     if image.dtype == np.uint8:
         return image
-    return (np.clip(image, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    import cv2
+
+    # convertScaleAbs rounds and saturates in one pass (|x| is harmless: images are >= 0)
+    return cv2.convertScaleAbs(np.ascontiguousarray(image), alpha=255.0)
 
 
 def _vec(v):

@@ -20,8 +20,10 @@ def test_artifacts_round_trip_without_pickles(tmp_path):
     back = store.load(str(tmp_path))
     assert _same(back["scene"], value["scene"]) and _same(back["frames"], value["frames"])
     assert back["m"].unavailable == {"lpips": "no weights"}
-    with np.load(tmp_path / "arrays.npz", allow_pickle=False) as npz:  # would raise on pickles
-        assert len(npz.files) > 5
+    files = list((tmp_path / "arrays").glob("*.npy"))
+    assert len(files) > 5
+    for f in files:  # would raise on pickled object arrays
+        np.load(f, allow_pickle=False)
     json.loads((tmp_path / "artifact.json").read_text())
 
 
