@@ -34,6 +34,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     argv = [a for a in argv if a != "--debug"]
+    if debug:
+        os.environ["DOORWAY_DEBUG"] = "1"  # the Hydra task re-raises with the traceback
     try:
         return _dispatch(argv)
     except DoorwayError as err:
