@@ -207,6 +207,15 @@ class RunState:
         except Exception as err:  # noqa: BLE001 - recording never costs a result
             self.recorder.log_json("/recorder/error", {"step": step.name, "error": repr(err)})
 
+    def record_cached_steps(self) -> None:
+        """Record steps served from the cache (their record hooks), so a cached re-run still
+        writes a complete run file."""
+        if self.recorder is None or not self.record_cached:
+            return
+        for step in self.flow.order():
+            if step.record is not None and self.reports[step.name].status == "cached":
+                self.value(step.name)
+
     # results -------------------------------------------------------------------------------
     def metrics(self) -> Metrics:
         out = Metrics()

@@ -83,6 +83,7 @@ def run_flow(cfg, out_dir: str) -> dict[str, Any]:
     try:
         with state.progress:
             make_executor(cfg).run(state)
+        state.record_cached_steps()
     except DoorwayError as err:
         result.update(status="failed", error=str(err))
         raise

@@ -48,6 +48,10 @@ def test_second_run_is_served_from_the_cache(tmp_path):
     assert toyplugins.CALLS["inpaint"] == calls
     steps = json.loads((tmp_path / "again" / "run" / "metrics.json").read_text())["steps"]
     assert steps["score"]["status"] == "cached"
+    from engine.record import summarize
+
+    topics = summarize(str(tmp_path / "again" / "run" / "run.mcap"))["topics"]
+    assert topics["/inpaint/2/image"]["count"] == 1  # cached outputs are recorded too
 
 
 def test_plugin_typo_gets_did_you_mean(tmp_path, capsys):
