@@ -1,6 +1,6 @@
 # @package _global_
 defaults:
-  - /inpainter: opencv
+  - /inpainter: ???  # chosen by each test: inpainter=NAME
 flow:
   name: toy
   build: toyflow.build
