@@ -168,20 +168,28 @@ def validate_overrides(overrides: list[str], multirun: bool = False) -> None:
         with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
             cfg = compose(config_name=CONFIG_NAME, overrides=single)
     except (HydraException, OmegaConfBaseException) as err:
-        raise ConfigError(_explain_compose_error(err)) from None
+        raise ConfigError(_explain_compose_error(err, single)) from None
     from engine.runner import build_flow
 
     build_flow(cfg)  # DAG edges checked before anything runs
 
 
-def _explain_compose_error(err: Exception) -> str:
+def _explain_compose_error(err: Exception, overrides: list[str] = ()) -> str:
     """One line for Hydra's composition errors, with a did-you-mean for unknown plugins."""
     import re
 
     text = _first_line(err)
     missing = re.search(r"Could not find '([^']+)/([^']+)'", str(err))
-    if missing:
-        group, name = missing.group(1).split("@")[0], missing.group(2)
+    unset = re.search(r"You must specify '([^']+)'", str(err))
+    if unset:  # Hydra says this when the group has no option at all
+        chosen = [o.split("=", 1)[1] for o in overrides if o.split("=", 1)[0] == unset.group(1)]
+        if not chosen:
+            return f"choose a plugin for '{unset.group(1)}': {unset.group(1)}=NAME (`doorway plugins`)"
+        missing_group, missing_name = unset.group(1), chosen[0]
+    elif missing:
+        missing_group, missing_name = missing.group(1), missing.group(2)
+    if unset or missing:
+        group, name = missing_group.split("@")[0], missing_name
         options = re.findall(r"^\t(\S+)$", str(err), flags=re.M)
         kind = "plugin or preset" if group in _stages() else "option"
         return (f"no {group} {kind} named '{name}'{did_you_mean(name, options)}; "
