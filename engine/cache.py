@@ -59,7 +59,12 @@ class Cache:
         return os.path.join(self.root, key[:2], key)
 
     def has(self, key: str) -> bool:
-        return self.reads and os.path.exists(os.path.join(self.path(key), "meta.json"))
+        """Whether a read would hit (never in refresh/off mode)."""
+        return self.reads and self.exists(key)
+
+    def exists(self, key: str) -> bool:
+        """Whether a complete entry is on disk, whatever the mode (e.g. written by this run)."""
+        return os.path.exists(os.path.join(self.path(key), "meta.json"))
 
     def get(self, key: str) -> Any:
         return store.load(self.path(key))

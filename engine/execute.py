@@ -51,6 +51,7 @@ class RunState:
         self.record_cached = record_cached
         self.values: dict[str, Any] = {}
         self.element_keys: dict[str, list[str]] = {}
+        self.element_outputs: dict[str, dict[int, Any]] = {}  # map step -> index -> output
         self.reports: dict[str, StepReport] = {s: StepReport() for s in flow.steps}
         self._plugins: dict[str, Any] = {}
         self._lock = threading.RLock()
@@ -90,7 +91,10 @@ class RunState:
         with self._step_locks[name]:
             if name not in self.values:
                 step = self.flow.steps[name]
-                if self.reports[name].status != "cached":
+                status = self.reports[name].status
+                # "ran" without a value: it ran in another process (a Dask worker) and wrote
+                # its result to the cache
+                if status not in ("cached", "ran") or not self.cache.exists(step.key):
                     raise DoorwayError(f"internal: value of '{name}' requested before it ran")
                 t0 = time.perf_counter()
                 stored = self.cache.get(step.key)

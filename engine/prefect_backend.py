@@ -1,30 +1,78 @@
 """Prefect as an execution backend: each step (and each map element) is a Prefect task inside one
 Prefect flow run, so retries, the Prefect UI and Prefect's task runners work.
 
-Doorway's own cache stays the source of truth (Prefect caching is off and tasks return nothing
-heavy): large arrays as Prefect results are slow, and the content-addressed cache is shared with the
-local executor, so switching executors never recomputes anything. Without PREFECT_API_URL Prefect
-starts a temporary server in this process (5-15 s); point PREFECT_API_URL at a long-running
-`prefect server start` to share one server between runs and multirun jobs (see docs/architecture.md).
+Doorway's own cache stays the source of truth (Prefect caching is off and tasks return only keys):
+large arrays as Prefect results are slow, and the content-addressed cache is shared with the local
+executor, so switching executors never recomputes anything. Tasks are module-level functions of
+(run id, config, step): in this process they find the live run state; in a Dask worker process
+they rebuild the flow from the config and exchange results through the (shared) cache, so the
+Dask task runner works with a threaded local cluster and with a remote scheduler alike.
+
+Without PREFECT_API_URL Prefect starts a temporary server in this process (5-15 s); point
+PREFECT_API_URL at a long-running `prefect server start` to share one server between runs and
+multirun jobs (docs/architecture.md).
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import threading
 import time
+import uuid
 from dataclasses import dataclass
 
-from engine.errors import ConfigError
+from engine.errors import ConfigError, DoorwayError, StepError
 from engine.execute import Executor, RunState
+
+_LIVE: dict[str, RunState] = {}  # run id -> state, for tasks that run in this process
+_LIVE_LOCK = threading.Lock()
 
 
 def _quiet_prefect() -> None:
     os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "90")
     os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
     os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
-    for name in ("httpx", "prefect", "prefect.server", "uvicorn"):
+    for name in ("httpx", "prefect", "prefect.server", "uvicorn", "distributed"):
         logging.getLogger(name).setLevel(logging.WARNING)
+
+
+def _state(run_id: str, cfg, cache_dir: str, cache_mode: str, seed: int) -> RunState:
+    with _LIVE_LOCK:
+        state = _LIVE.get(run_id)
+        if state is None:  # a worker in another process: same flow, same keys, shared cache
+            from engine.cache import Cache
+            from engine.runner import build_flow
+
+            if cache_mode == "off":
+                raise ConfigError("steps on remote Dask workers exchange results through the "
+                                  "cache: run with cache=on or refresh, on a shared file system")
+            from omegaconf import OmegaConf
+
+            state = RunState(build_flow(OmegaConf.create(cfg)), Cache(cache_dir, cache_mode), seed=seed)
+            state.plan()
+            _LIVE[run_id] = state
+        return state
+
+
+# The task functions reach module state through an import inside the body: Prefect's Dask path
+# may pickle them by value, and a by-value function must not capture the locks held at module level.
+def _run_step(run_id, cfg, cache_dir, cache_mode, seed, name: str) -> str:
+    from engine import prefect_backend as backend
+
+    state = backend._state(run_id, cfg, cache_dir, cache_mode, seed)
+    state.run_step(state.flow.steps[name])
+    return state.flow.steps[name].key
+
+
+def _run_element(run_id, cfg, cache_dir, cache_mode, seed, name: str, index: int, key: str) -> str:
+    from engine import prefect_backend as backend
+
+    state = backend._state(run_id, cfg, cache_dir, cache_mode, seed)
+    step = state.flow.steps[name]
+    out = state.run_element(step, index, state.value(step.over)[index], key)
+    state.element_outputs.setdefault(name, {})[index] = out
+    return key
 
 
 @dataclass
@@ -49,9 +97,8 @@ class PrefectExecutor(Executor):
                                   "pip install 'doorway[prefect]'") from err
             if self.dask_address:
                 return DaskTaskRunner(address=self.dask_address)
-            # Threads, not processes: steps share this process's run state and recorder.
             return DaskTaskRunner(cluster_kwargs={"n_workers": 1, "threads_per_worker": self.workers,
-                                                  "processes": False})
+                                                  "processes": False, "dashboard_address": None})
         raise ConfigError(f"executor.task_runner={self.task_runner!r}; use thread or dask")
 
     def run(self, state: RunState, targets: list[str] | None = None) -> None:
@@ -61,61 +108,98 @@ class PrefectExecutor(Executor):
             from prefect.cache_policies import NONE
         except ImportError as err:
             raise ConfigError("executor=prefect needs prefect: pip install 'doorway[prefect]'") from err
+        from omegaconf import OmegaConf
 
-        plan = state.plan(targets)
-        planned = {s.name for s in plan}
+        run_id = uuid.uuid4().hex
+        # plain values only: the config travels as YAML text
+        cfg_yaml = OmegaConf.to_yaml(state.flow.cfg) if state.flow.cfg is not None else "{}"
         options = dict(cache_policy=NONE, persist_result=False, retries=self.retries,
                        retry_delay_seconds=self.retry_delay_s)
-
-        @task(**options)
-        def step_task(name: str) -> str:
-            state.run_step(state.flow.steps[name])
-            return name
-
-        outputs: dict[str, dict[int, object]] = {}  # map step -> element index -> output
-
-        @task(**options)
-        def element_task(name: str, index: int, key: str) -> str:
-            step = state.flow.steps[name]
-            outputs[name][index] = state.run_element(step, index, state.value(step.over)[index], key)
-            return key
-
-        @flow(name=f"doorway-{state.flow.name}", task_runner=self._runner(), log_prints=False,
-              validate_parameters=False)
-        def prefect_flow() -> None:
-            futures: dict[str, list] = {}
-            for step in plan:
-                wait = [f for up in step.upstream if up in planned for f in futures[up]]
-                if not step.is_map:
-                    futures[step.name] = [step_task.with_options(name=step.name).submit(
-                        step.name, wait_for=wait)]
-                    continue
-                for fut in wait:  # the element count is known once the list exists
-                    fut.wait()
-                if any(state.reports[u].status == "failed" for u in step.upstream):
-                    state.reports[step.name].status = "skipped"
-                    futures[step.name] = []
-                    continue
-                t0 = time.perf_counter()
-                items = state.map_items(step)
-                outputs[step.name] = {}
-                efuts = [element_task.with_options(name=f"{step.name}[{i}]").submit(
-                    step.name, i, key) for i, _, key in items]
-                for fut in efuts:
-                    fut.wait()
-                if all(f.state.is_completed() for f in efuts):
-                    got = outputs.pop(step.name)
-                    state.finish_map(step, [k for *_, k in items], [got[i] for i in range(len(items))],
-                                     time.perf_counter() - t0)
-                futures[step.name] = efuts
-            for futs in futures.values():
-                for fut in futs:
-                    fut.wait()
-
-        prefect_flow(return_state=True)
-        for step in plan:  # a step Prefect never started (upstream failed) is reported as skipped
-            if state.reports[step.name].status == "pending":
-                state.reports[step.name].status = "skipped"
+        _RUNS[run_id] = _PrefectRun(state, state.plan(targets),
+                                    (run_id, cfg_yaml, state.cache.root, state.cache.mode, state.seed),
+                                    task(_run_step, **options), task(_run_element, **options))
+        with _LIVE_LOCK:
+            _LIVE[run_id] = state
+        # The flow body is a module-level function of the run id: Prefect serialises the flow run
+        # context for Dask, and a closure over the run state (locks, recorder) would not pickle.
+        prefect_flow = flow(_flow_body, name=f"doorway-{state.flow.name}", task_runner=self._runner(),
+                            log_prints=False, validate_parameters=False)
+        try:
+            prefect_flow(run_id, return_state=True)
+        finally:
+            _RUNS.pop(run_id, None)
+            with _LIVE_LOCK:
+                _LIVE.pop(run_id, None)
         error = state.first_error()
         if error is not None:
             raise error
+
+
+@dataclass
+class _PrefectRun:
+    state: RunState
+    plan: list
+    args: tuple
+    step_task: object
+    element_task: object
+
+    def settle(self, step, futures) -> bool:
+        """Wait for a step's futures; record a failure Prefect saw in another process."""
+        state = self.state
+        if any(state.reports[u].status in ("failed", "skipped") for u in step.upstream):
+            for fut in futures:
+                fut.wait()
+            state.reports[step.name].status = "skipped"
+            return False
+        ok = True
+        for fut in futures:
+            fut.wait()
+            if not fut.state.is_completed():
+                ok = False
+                report = state.reports[step.name]
+                if report.exception is None:
+                    err = fut.state.result(raise_on_failure=False)
+                    report.status = "failed"
+                    report.exception = StepError(
+                        step.name, err if isinstance(err, BaseException) else DoorwayError(str(err)))
+                    report.error = str(report.exception)
+        if ok and state.reports[step.name].status == "pending":
+            state.reports[step.name].status = "ran"  # it ran in a worker process
+        return ok
+
+    def execute(self) -> None:
+        state, planned = self.state, {s.name for s in self.plan}
+        futures: dict[str, list] = {}
+        for step in self.plan:
+            upstream = [u for u in step.upstream if u in planned]
+            wait = [f for up in upstream for f in futures[up]]
+            if not step.is_map:
+                futures[step.name] = [self.step_task.with_options(name=step.name).submit(
+                    *self.args, step.name, wait_for=wait)]
+                continue
+            for up in upstream:  # the element count is known once the list exists
+                self.settle(state.flow.steps[up], futures[up])
+            if any(state.reports[u].status in ("failed", "skipped") for u in upstream):
+                state.reports[step.name].status = "skipped"
+                futures[step.name] = []
+                continue
+            t0 = time.perf_counter()
+            items = state.map_items(step)
+            efuts = [self.element_task.with_options(name=f"{step.name}[{i}]").submit(
+                *self.args, step.name, i, key) for i, _, key in items]
+            if self.settle(step, efuts):
+                done = state.element_outputs.pop(step.name, {})
+                outputs = [done[i] if i in done else state.cache.get(key) for i, _, key in items]
+                state.finish_map(step, [k for *_, k in items], outputs, time.perf_counter() - t0)
+            futures[step.name] = efuts
+        for step in self.plan:
+            self.settle(step, futures[step.name])
+
+
+_RUNS: dict[str, _PrefectRun] = {}
+
+
+def _flow_body(run_id: str) -> None:
+    from engine import prefect_backend as backend
+
+    backend._RUNS[run_id].execute()

@@ -131,14 +131,31 @@ def test_failure_skips_dependents_but_not_independent_steps(tmp_path):
 
 
 @pytest.mark.prefect
-def test_prefect_gives_identical_results(tmp_path):
+@pytest.mark.parametrize("runner", ["thread", "dask"])
+def test_prefect_gives_identical_results(tmp_path, runner):
     from engine.prefect_backend import PrefectExecutor
 
+    if runner == "dask":
+        pytest.importorskip("prefect_dask")
     local = run(make_flow(n=3), tmp_path / "a")
-    pref = run(make_flow(n=3), tmp_path / "b", executor=PrefectExecutor(workers=2))
+    pref = run(make_flow(n=3), tmp_path / "b", executor=PrefectExecutor(task_runner=runner, workers=2))
     assert pref.reports["fill"].status == "ran" and pref.reports["fill"].elements == 3
     assert _same(local.values["fill"], pref.values["fill"])
     assert local.metrics().values == pref.metrics().values
     # and Prefect reads what the local executor cached
-    again = run(make_flow(n=3), tmp_path / "a", executor=PrefectExecutor(workers=2))
+    again = run(make_flow(n=3), tmp_path / "a", executor=PrefectExecutor(task_runner=runner, workers=2))
     assert again.reports["score"].status == "cached"
+
+
+@pytest.mark.prefect
+def test_prefect_reports_a_failing_element(tmp_path):
+    from engine.prefect_backend import PrefectExecutor
+
+    FAIL.add(1)
+    try:
+        with pytest.raises(StepError, match=r"fill\[1\].*fails on purpose"):
+            run(make_flow(n=3), tmp_path, executor=PrefectExecutor(workers=2))
+    finally:
+        FAIL.clear()
+    s = run(make_flow(n=3), tmp_path, executor=PrefectExecutor(workers=2))
+    assert s.reports["fill"].cached_elements == 2
