@@ -1,3 +1,112 @@
-"""Scene sources that read datasets researchers have on disk."""
+"""Scene sources that read datasets researchers have on disk (formats: docs/loaders.md).
 
-SPECS: list = []
+Each spec's `fixture` names a function in plugins.loaders.fixtures that writes a tiny valid
+dataset in the exact on-disk format and returns the config overrides pointing at it."""
+
+from dataclasses import dataclass
+from typing import Optional
+
+from engine.registry import PluginSpec
+
+
+@dataclass
+class ColmapConfig:
+    path: str = ""
+    """COLMAP model folder (cameras/images/points3D as .bin or .txt, plus rigs/frames for 4.x)."""
+    images_dir: Optional[str] = None
+    """Folder the image names are relative to; default: the first of <path>/images,
+    <path>/../images, <path>/../../images that exists."""
+    max_images: int = 0
+    """Load at most this many registered images (sorted by name); 0 = all."""
+    name: str = ""
+    """Scene name; default: the model folder's name."""
+
+
+@dataclass
+class NerfstudioConfig:
+    path: str = ""
+    """Folder holding the transforms file (or the path of the file itself)."""
+    transforms: str = "transforms.json"
+    """File name of the transforms file inside `path`."""
+    depth_scale: float = 0.001
+    """Metres per unit of integer depth PNGs (0.001: millimetres, as ScanNet++ ships them)."""
+    undo_applied_transform: bool = False
+    """Map poses back through the inverse of the file's `applied_transform` (the original data
+    frame, e.g. COLMAP's); default keeps the file's own world frame."""
+    include_test_frames: bool = True
+    """Also load `test_frames` (ScanNet++ DSLR) as a second sequence named 'test'."""
+    undistort: bool = False
+    """Undistort images (bilinear) and depth (nearest) with OpenCV for camera_model OPENCV
+    (k1, k2, p1, p2, k3) and OPENCV_FISHEYE (k1..k4), keeping K; default: use them as they are."""
+    max_frames: int = 0
+    """Load at most this many frames per sequence; 0 = all."""
+    name: str = ""
+    """Scene name; default: the folder's name."""
+
+
+@dataclass
+class MeshSourceConfig:
+    path: str = ""
+    """PLY or OBJ triangle mesh (vertex colours are kept)."""
+    poses: Optional[str] = None
+    """Optional poses JSON (format in docs/loaders.md): images with K and T_world_cam."""
+    depth_scale: float = 0.001
+    """Metres per unit of integer depth PNGs named in the poses file."""
+    name: str = ""
+    """Scene name; default: the mesh file's stem."""
+
+
+@dataclass
+class ZindConfig:
+    path: str = ""
+    """ZInD home folder holding zind_data.json and panos/."""
+    floor: Optional[str] = None
+    """Floor key (e.g. 'floor_01'); default: the first floor with a metric scale."""
+    layout: str = "complete"
+    """Room polygons from 'complete' layouts (one room per complete room) or 'raw' layouts (one
+    per partial room)."""
+    openings_as: str = "door"
+    """ZInD 'openings' (passages without a door leaf) become 'door' openings, or 'skip'."""
+    camera_height: Optional[float] = None
+    """Camera height in metres; default: ZInD's camera_height (1.0 in layout units) in metres."""
+    pano_height: Optional[int] = None
+    """Resize panoramas to this height (width 2x); default: keep the file's size."""
+    load_images: bool = True
+    """Read the panorama images (False: black images of pano_height or 64 rows)."""
+    name: str = ""
+    """Scene name; default: the folder's name."""
+
+
+@dataclass
+class Structured3dConfig:
+    path: str = ""
+    """Structured3D scene folder (scene_XXXXX) holding annotation_3d.json and 2D_rendering/."""
+    variant: str = "full"
+    """Panorama furniture variant: 'full', 'simple' or 'empty'."""
+    lighting: str = "raw"
+    """Panorama lighting: 'raw', 'cold' or 'warm' (file rgb_<lighting>light.png)."""
+    door_room_distance: float = 0.35
+    """A door/window belongs to the rooms whose outline lies within this distance (metres)."""
+    name: str = ""
+    """Scene name; default: the folder's name."""
+
+
+SPECS = [
+    PluginSpec("colmap", "scene_source", ColmapConfig, "plugins.loaders.colmap.ColmapSource",
+               "COLMAP model (bin/txt, 4.x rigs/frames) via pycolmap, with its images and points",
+               fixture="plugins.loaders.fixtures.colmap_fixture"),
+    PluginSpec("nerfstudio", "scene_source", NerfstudioConfig,
+               "plugins.loaders.nerfstudio.NerfstudioSource",
+               "nerfstudio/Blender transforms.json (ScanNet++ DSLR) with optional depth",
+               fixture="plugins.loaders.fixtures.nerfstudio_fixture"),
+    PluginSpec("mesh", "scene_source", MeshSourceConfig, "plugins.loaders.mesh.MeshSource",
+               "PLY/OBJ mesh with vertex colours plus optional posed images",
+               fixture="plugins.loaders.fixtures.mesh_fixture"),
+    PluginSpec("zind", "scene_source", ZindConfig, "plugins.loaders.zind.ZindSource",
+               "Zillow Indoor Dataset home: panoramas + rooms/doors/windows in metres",
+               fixture="plugins.loaders.fixtures.zind_fixture"),
+    PluginSpec("structured3d", "scene_source", Structured3dConfig,
+               "plugins.loaders.structured3d.Structured3dSource",
+               "Structured3D scene: panoramas (RGB, range depth) + room/door/window layout",
+               fixture="plugins.loaders.fixtures.structured3d_fixture"),
+]

@@ -49,6 +49,13 @@ class DepthErrors(Metric):
             return Metrics(values=values, unavailable={k: reason for k in ("mae", "rmse", "delta1")})
         return Metrics(values=values)
 
+    def example_inputs(self) -> tuple:
+        rng = np.random.default_rng(0)
+        gt = rng.uniform(1.0, 5.0, (24, 32)).astype(np.float32)
+        gt[0] = 0.0  # a row without ground truth
+        pred = (gt * rng.uniform(0.9, 1.2, gt.shape)).astype(np.float32)
+        return pred, gt, np.ones(gt.shape, bool)
+
     def errors(self, prediction, reference, mask=None) -> dict[str, float]:
         return depth_errors(prediction, reference, mask, self.config.min_depth,
                             self.config.max_depth)

@@ -18,6 +18,8 @@ def psnr(prediction, reference, mask=None, data_range: float = 1.0) -> float:
     m = mask_of(mask, ref.shape[:2], "psnr")
     if not m.any():
         return float("nan")
+    if np.array_equal(ref[m], pred[m]):  # skimage would divide by a zero MSE
+        return float("inf")
     return float(peak_signal_noise_ratio(ref[m], pred[m], data_range=data_range))
 
 
@@ -50,6 +52,9 @@ class Psnr(Metric):
 
     psnr = staticmethod(psnr)
 
+    def example_inputs(self) -> tuple:
+        return _example_images()
+
 
 class Ssim(Metric):
     """As Psnr; value `ssim` in [-1, 1]."""
@@ -64,3 +69,16 @@ class Ssim(Metric):
         return Metrics(values={"ssim": value})
 
     ssim = staticmethod(ssim)
+
+    def example_inputs(self) -> tuple:
+        return _example_images()
+
+
+def _example_images(h: int = 48, w: int = 64) -> tuple:
+    """A textured reference, a noisier prediction and a mask of the left two thirds."""
+    rng = np.random.default_rng(0)
+    ref = rng.random((h, w, 3)).astype(np.float32)
+    pred = np.clip(ref + 0.05 * rng.standard_normal(ref.shape), 0, 1).astype(np.float32)
+    mask = np.zeros((h, w), bool)
+    mask[:, : 2 * w // 3] = True
+    return pred, ref, mask

@@ -30,11 +30,11 @@ _HEAD_KEY = re.compile(r"(?:^|\.)lin(\d)\.model\.1\.weight$")
 
 
 def _load_state(path: str, key: str) -> dict:
-    import torch
-
     if not os.path.isfile(path):
         raise ConfigError(f"lpips: {key}='{path}' does not exist; give the local weight file "
                           f"(or unset {key} to report LPIPS as unavailable)")
+    import torch
+
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # noqa: BLE001 - torch's own message goes into ours
@@ -149,3 +149,8 @@ class Lpips(Metric):
         if m is not None and not m.any():
             return Metrics(unavailable={"lpips": "the mask selects no pixel"})
         return Metrics(values={"lpips": self.network().distance(pred, ref, m)})
+
+    def example_inputs(self) -> tuple:
+        from plugins.metrics.image import _example_images
+
+        return _example_images(64, 64)

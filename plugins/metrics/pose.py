@@ -101,6 +101,9 @@ class PoseErrors(Metric):
             unavailable.update({"ate_se3_rmse_m": reason, "ate_sim3_rmse_m": reason})
         return Metrics(values, unavailable)
 
+    def example_inputs(self) -> tuple:
+        return _example_poses() + (None,)
+
     umeyama = staticmethod(umeyama)
     per_frame_errors = staticmethod(per_frame_errors)
     ate = staticmethod(ate)
@@ -133,4 +136,23 @@ class EndGap(Metric):
         trans, rot = end_gap(est[-1], ref[-1])
         return Metrics(values={"end_gap_translation_m": trans, "end_gap_rotation_deg": rot})
 
+    def example_inputs(self) -> tuple:
+        est, ref = _example_poses()
+        return est, ref[-1], None
+
     end_gap = staticmethod(end_gap)
+
+
+def _example_poses(n: int = 6) -> tuple:
+    """A curved reference trajectory and an estimate with drift that grows along it."""
+    from engine.geometry import look_at
+
+    ref, est = [], []
+    for i in range(n):
+        a = 0.3 * i
+        eye = np.array([2 * np.cos(a), 2 * np.sin(a), 1.5])
+        T = look_at(eye, np.zeros(3))
+        ref.append(T)
+        drift = look_at(eye + 0.02 * i, np.array([0.0, 0.05 * i, 0.0]))
+        est.append(drift)
+    return est, ref

@@ -15,8 +15,9 @@ class TsdfConfig:
     """Truncation distance in voxels (the signed distance is clipped to +-trunc_voxels*voxel_size)."""
     block_resolution: int = 8
     """Voxels per block edge of the VoxelBlockGrid."""
-    block_count: int = 40000
-    """Initial capacity of the block hash map (it grows when needed)."""
+    block_count: int = 4000
+    """Initial capacity of the block hash map; it grows when needed (memory is allocated up
+    front: 16 kB per block at resolution 8 with colour and labels)."""
     weight_threshold: float = 1.0
     """Voxels with less accumulated weight are left out of the extracted mesh."""
     name: str = "tsdf"

@@ -5,10 +5,9 @@ from __future__ import annotations
 from engine.artifacts import Frame, Scene
 from engine.errors import InputError
 from engine.stages import Reconstructor
-from plugins.recon.tsdf_grid import extract_mesh, grid_to_volume, integrate_frame, new_grid, \
-    volume_to_grid
-
 from plugins.recon import TsdfConfig
+from plugins.recon.tsdf_grid import (extract_mesh, grid_to_volume, integrate_frame, new_grid,
+                                     volume_to_grid)
 
 
 class TsdfReconstructor(Reconstructor):
@@ -21,7 +20,10 @@ class TsdfReconstructor(Reconstructor):
 
     def reconstruct(self, frames: list[Frame], base: Scene | None = None) -> Scene:
         c = self.config
-        if base is not None and base.tsdf is not None:
+        if base is not None and base.tsdf is None:
+            raise InputError(f"tsdf: base scene '{base.name}' has no TsdfVolume to continue; "
+                             "pass base=None or a scene this reconstructor returned")
+        if base is not None:
             if abs(base.tsdf.voxel_size - c.voxel_size) > 1e-9:
                 raise InputError(
                     f"tsdf: base scene '{base.name}' has voxel size {base.tsdf.voxel_size} m but "

@@ -32,7 +32,7 @@ def _o3d():
     return o3d, o3c
 
 
-def new_grid(voxel_size: float, block_resolution: int = 8, block_count: int = 20000,
+def new_grid(voxel_size: float, block_resolution: int = 8, block_count: int = 4000,
              labels: bool = True):
     """An empty grid with tsdf/weight/color (and space_votes) attributes, on the CPU."""
     o3d, o3c = _o3d()
@@ -77,6 +77,9 @@ def integrate_frame(grid, frame: Frame, *, voxel_size: float, depth_max: float,
         return 0
     grid.integrate(blocks, depth_img, color_img, K_t, E_t, 1.0, float(depth_max),
                    float(trunc_voxels))
+    if frame.space is not None and np.shape(frame.space) != (h, w):
+        raise InputError(f"tsdf: frame '{frame.name}' space labels {np.shape(frame.space)} and "
+                         f"depth {(h, w)} differ in size")
     if frame.space is not None and _has_votes(grid):
         _vote_space(grid, blocks, depth, np.asarray(frame.space), K, extrinsic,
                     trunc=trunc_voxels * voxel_size, depth_max=depth_max)
@@ -95,13 +98,15 @@ def _vote_space(grid, blocks, depth, space, K, extrinsic, *, trunc, depth_max):
     weight = grid.attribute("weight").numpy().reshape(-1)
     near = np.flatnonzero((np.abs(tsdf[flat]) < 1.0) & (weight[flat] > 0))
     flat = flat[near]
-    xyz = coords.numpy()[near].astype(np.float64)
-    cam = xyz @ extrinsic[:3, :3].T + extrinsic[:3, 3]
-    z = cam[:, 2]
+    xyz = coords.numpy()[near]
+    R, t = extrinsic[:3, :3], extrinsic[:3, 3]
+    # three explicit rows instead of `xyz @ R.T`: a BLAS call here stalls on a loaded machine
+    x, y, z = (xyz[:, 0] * R[i, 0] + xyz[:, 1] * R[i, 1] + xyz[:, 2] * R[i, 2] + t[i]
+               for i in range(3))
     front = np.flatnonzero(z > 1e-6)
-    cam, z, flat = cam[front], z[front], flat[front]
-    u = np.round(K[0, 0] * cam[:, 0] / z + K[0, 2]).astype(np.int64)
-    v = np.round(K[1, 1] * cam[:, 1] / z + K[1, 2]).astype(np.int64)
+    x, y, z, flat = x[front], y[front], z[front], flat[front]
+    u = np.round(K[0, 0] * x / z + K[0, 2]).astype(np.int64)
+    v = np.round(K[1, 1] * y / z + K[1, 2]).astype(np.int64)
     h, w = depth.shape
     inside = np.flatnonzero((u >= 0) & (u < w) & (v >= 0) & (v < h))
     u, v, z, flat = u[inside], v[inside], z[inside], flat[inside]
@@ -130,10 +135,11 @@ def grid_to_volume(grid, voxel_size: float, block_resolution: int) -> TsdfVolume
         a = grid.attribute(name).numpy()[buf_np]
         return a.reshape((len(buf_np), r, r, r) + ((channels,) if channels > 1 else ()))
 
-    space = None
+    space = None  # no labelled frame ever voted: the volume has no space labels
     if _has_votes(grid):
         votes = take("space_votes", SPACE_CLASSES)
-        space = np.where(votes.max(axis=-1) > 0, votes.argmax(axis=-1) + 1, 0).astype(np.uint8)
+        if votes.max() > 0:
+            space = np.where(votes.max(axis=-1) > 0, votes.argmax(axis=-1) + 1, 0).astype(np.uint8)
     return TsdfVolume(
         voxel_size=float(voxel_size), block_resolution=r, block_keys=keys[order],
         tsdf=take("tsdf", 1).astype(np.float32), weight=take("weight", 1).astype(np.float32),

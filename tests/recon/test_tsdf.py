@@ -82,6 +82,14 @@ def test_space_labels_follow_the_frames(fused):
     assert set(np.unique(scene.tsdf.space)) <= {0, 1, 2}
 
 
+def test_frames_without_labels_give_no_space_labels(fused):
+    frames, _ = fused
+    plain = [Frame(f.image, f.camera, f.pose, depth=f.depth, name=f.name) for f in frames[:3]]
+    scene = make().reconstruct(plain)
+    assert scene.tsdf.space is None and scene.mesh.face_space is None
+    assert len(scene.mesh.faces) > 0
+
+
 def test_volume_round_trip_rebuilds_the_same_grid(fused):
     from plugins.recon.tsdf_grid import extract_mesh, grid_to_volume, volume_to_grid
 
@@ -111,6 +119,15 @@ def test_continuing_a_base_volume_equals_one_pass(room, fused):
     np.testing.assert_allclose(continued.tsdf.weight, whole.tsdf.weight, atol=1e-5)
 
 
+def test_a_small_initial_capacity_grows_without_changing_the_result(fused):
+    frames, whole = fused
+    small = make(block_count=50).reconstruct(frames)
+    assert len(small.tsdf.block_keys) > 50
+    np.testing.assert_array_equal(small.tsdf.block_keys, whole.tsdf.block_keys)
+    np.testing.assert_array_equal(small.tsdf.tsdf, whole.tsdf.tsdf)
+    np.testing.assert_array_equal(small.tsdf.space, whole.tsdf.space)
+
+
 def test_bad_inputs_say_what_is_wrong(room, fused):
     frames, whole = fused
     no_depth = Frame(frames[0].image, frames[0].camera, frames[0].pose, name="nodepth")
@@ -120,3 +137,5 @@ def test_bad_inputs_say_what_is_wrong(room, fused):
         make(voxel_size=0.05).reconstruct(frames[:1], base=whole)
     with pytest.raises(InputError, match="no frames"):
         make().reconstruct([])
+    with pytest.raises(InputError, match="has no TsdfVolume to continue"):
+        make().reconstruct(frames[:1], base=Scene(name="meshonly", mesh=whole.mesh))
