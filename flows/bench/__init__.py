@@ -19,7 +19,10 @@ from dataclasses import dataclass, field
 from engine.errors import ConfigError, did_you_mean
 
 BENCHMARKS = ("engine", "render", "transition", "panofloor")
-DOCS = os.path.join(os.path.dirname(__file__), "..", "..", "docs", "benchmarks.md")
+_REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+# In a checkout the figures go to the repo's docs/; from an installed wheel, to ./docs/.
+DOCS = os.path.join(_REPO if os.path.exists(os.path.join(_REPO, "pyproject.toml")) else os.getcwd(),
+                    "docs", "benchmarks.md")
 
 
 @dataclass
@@ -64,10 +67,11 @@ def median_time(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> 
     return statistics.median(times)
 
 
-def write_section(name: str, text: str, path: str = DOCS) -> None:
+def write_section(name: str, text: str, path: str | None = None) -> None:
     """Replace the block between `<!-- bench:NAME -->` markers (appending it if absent)."""
     begin, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
-    path = os.path.abspath(path)
+    path = os.path.abspath(path or DOCS)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
     doc = open(path).read() if os.path.exists(path) else "# Benchmarks\n\nRegenerate each section with the command it names.\n"
     block = f"{begin}\n## {name}\n\n{text}\n{end}"
     if begin in doc and end in doc:
@@ -99,5 +103,5 @@ def main(args: list[str]) -> int:
     print(text)
     if not opts.no_write:
         write_section(opts.name, text)
-        print(f"\nwritten to {os.path.relpath(os.path.abspath(DOCS))}")
+        print(f"\nwritten to {os.path.abspath(DOCS)}")
     return 0

@@ -139,3 +139,17 @@ def test_multirun_with_parallel_launchers(tmp_path, monkeypatch, launcher):
     results = [json.loads(p.read_text()) for p in sorted((tmp_path / "multi").glob("[0-9]*/metrics.json"))]
     assert len(results) == 2 and all(r["status"] == "ok" for r in results)
     assert results[1]["metrics"]["mask_mae"] == pytest.approx(3 * results[0]["metrics"]["mask_mae"])
+
+
+def test_bench_engine_smoke(capsys, tmp_path, monkeypatch):
+    import flows.bench as bench
+
+    monkeypatch.setattr(bench, "DOCS", str(tmp_path / "benchmarks.md"))
+    assert main(["bench", "engine", "--quick", "--no-prefect"]) == 0
+    out = capsys.readouterr().out
+    for row in ("local executor overhead", "cache hit", "record a 640x480 image"):
+        assert row in out
+    doc = (tmp_path / "benchmarks.md").read_text()
+    assert "<!-- bench:engine -->" in doc and "doorway bench engine --no-prefect" in doc
+    assert main(["bench", "engien"]) == 2
+    assert "did you mean 'engine'" in capsys.readouterr().err
