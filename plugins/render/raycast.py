@@ -20,11 +20,14 @@ from engine.artifacts import Frame, Panorama, PinholeCamera, Scene
 from engine.errors import InputError
 from engine.geometry import check_equirect_shape, equirect_rays, pixel_grid, pixels_to_rays
 from engine.stages import Renderer
-from plugins.render.prepared import PreparedScene, prepare
+from plugins.render import RaycastConfig
+from plugins.render.prepared import PreparedScene, in_chunks, prepare
 
 
 class RaycastRenderer(Renderer):
     """See plugins.render.RaycastConfig for the settings."""
+
+    Config = RaycastConfig
 
     def __init__(self, config=None, **fields):
         super().__init__(config, **fields)
@@ -58,7 +61,8 @@ class RaycastRenderer(Renderer):
         prep = self.prepared(scene)
         key = ("equirect", width)
         if key not in self._rays:
-            self._rays[key] = equirect_rays(width, height).reshape(-1, 3).astype(np.float32)
+            self._rays[key] = np.ascontiguousarray(
+                equirect_rays(width, height).reshape(-1, 3).T.astype(np.float32))
         out = self._trace(prep, scene, self._rays[key], pose)
         return Panorama(
             image=out["image"].reshape(height, width, 3), pose=pose.copy(),
@@ -93,51 +97,43 @@ class RaycastRenderer(Renderer):
         rays = self._rays.get(key)
         if rays is None:
             u, v = pixel_grid(camera.width, camera.height)
-            rays = pixels_to_rays(K, np.stack([u, v], axis=-1)).reshape(-1, 3).astype(np.float32)
+            rays = np.ascontiguousarray(
+                pixels_to_rays(K, np.stack([u, v], axis=-1)).reshape(-1, 3).T.astype(np.float32))
             if len(self._rays) > 16:
                 self._rays.clear()
             self._rays[key] = rays
         return rays
 
     def _trace(self, prep: PreparedScene, scene: Scene, rays_cam: np.ndarray, pose: np.ndarray):
+        """Cast camera-frame rays (3 x N, float32) from `pose`; shade; gather labels. Everything
+        but the Embree cast (which threads itself) runs in ray chunks on two threads."""
         import open3d as o3d
 
         R = pose[:3, :3].astype(np.float32)
         origin = pose[:3, 3].astype(np.float32)
-        n = len(rays_cam)
+        n = rays_cam.shape[1]
         rays = np.empty((n, 6), np.float32)
-        rays[:, :3] = origin
-        np.matmul(rays_cam, R.T, out=rays[:, 3:])
+        dirs = np.empty((3, n), np.float32)  # world directions (same length as the camera rays)
+
+        def make_rays(a: int, b: int) -> None:
+            rays[a:b, :3] = origin
+            x, y, z = rays_cam[:, a:b]
+            for j in range(3):  # three fused row updates beat numpy's 3x3 @ 3xN matmul here
+                d = dirs[j, a:b]
+                np.multiply(x, R[j, 0], out=d)
+                d += y * R[j, 1]
+                d += z * R[j, 2]
+                rays[a:b, 3 + j] = d
+
+        in_chunks(n, make_rays)
         result = prep.raycaster.cast_rays(o3d.core.Tensor.from_numpy(rays),
                                           nthreads=self.config.threads)
-        t = result["t_hit"].numpy()
-        hit = np.isfinite(t)
-        prim = result["primitive_ids"].numpy()
-        out = {"hit": hit}
-        t_valid = np.where(hit, t, 0.0).astype(np.float32)
-        out["t"] = t_valid
-        idx = np.flatnonzero(hit)
-        face = prim[idx].astype(np.int64)
-        dirs = rays[idx, 3:]
-        normals = result["primitive_normals"].numpy()[idx]
-        # face the viewer: two-sided shading, and the texture chart of a wall seen from its room
-        flip = np.einsum("ij,ij->i", normals, dirs) > 0
-        normals[flip] *= -1.0
-        points = origin + dirs * t_valid[idx, None]
-        uvs = result["primitive_uvs"].numpy()[idx] if prep.vertex_colors is not None else None
-        colors = prep.shade(scene.lighting, points, normals, face, uvs, self.config, rays_origin=origin)
-        image = np.empty((n, 3), np.float32)
-        image[:] = np.asarray(self.config.background, np.float32)
-        image[idx] = colors
-        out["image"] = image
-        full_normals = np.zeros((n, 3), np.float32)
-        full_normals[idx] = normals
-        out["normals"] = full_normals
-        semantic = np.zeros(n, np.uint8)
-        semantic[idx] = prep.face_semantic[face]
-        space = np.zeros(n, np.uint8)
-        space[idx] = prep.face_space[face]
-        out["semantic"], out["space"] = semantic, space
+        out = {"t": result["t_hit"].numpy(), "hit": np.empty(n, bool),
+               "image": np.empty((n, 3), np.float32), "normals": np.empty((n, 3), np.float32),
+               "semantic": np.empty(n, np.uint8), "space": np.empty(n, np.uint8)}
+        prep.shade_into(scene.lighting, self.config, origin, dirs, result["primitive_ids"].numpy(),
+                        result["primitive_normals"].numpy(), result["primitive_uvs"].numpy(),
+                        out, np.asarray(self.config.background, np.float32))
         return out
 
 

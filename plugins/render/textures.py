@@ -4,26 +4,27 @@ A material's texture lives on a plane chart computed from the world point and th
 (both in the material's frame, see engine.scene_ops.material_frame):
 
 - near-horizontal surfaces (|n_z| > 0.7): (s, t) = (x, y);
-- other surfaces: s = position along the wall (x, y) . (-n_y, n_x) / |n_xy| with the normal facing
-  the viewer, t = z.
+- other surfaces: s = position along the wall (x, y) . (-n_y, n_x) / |n_xy|, t = z, where n is the
+  face's front normal (right-hand rule on its vertex order; the generator puts it towards the
+  room), so a poster reads left to right from the room.
 
-Each kind is evaluated on a regular grid of that chart (texel size `params["texel"]` metres) over
-one period and stored; rendering then is a table look-up, which keeps shading at a few
-nanoseconds per ray. Periodic noise makes the bake tile seamlessly. Materials with
-`params["repeat"] = 0` (posters, paintings, rugs) cover exactly [s0, s0 + size_s] x
-[t0, t0 + size_t] and are placed by the generator on a quad of that size.
+Each kind is evaluated on a regular grid of that chart over one period (`params["period"]` or
+`size_s` x `size_t` metres, texel about `params["texel"]`, rounded to power-of-two sizes) and
+stored; the renderer then interpolates per-face chart corners and looks the texel up. Periodic
+noise makes the bake tile seamlessly. Materials with `params["repeat"] = 0` (posters, paintings,
+rugs, window panes) cover exactly [s0, s0 + size_s] x [t0, t0 + size_t] and are placed by the
+generator on a quad of that size.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
 from engine.artifacts import Material
 from engine.errors import InputError
 
 EMISSIVE_KINDS = {"window", "sky", "lamp"}
-DEFAULT_TEXEL = 0.004  # metres: ~1 texel per pixel at 1.3 m for a 640 px, 60 degree camera
+DEFAULT_TEXEL = 0.005  # metres: ~1 texel per pixel at 1.6 m for a 640 px, 60 degree camera
 
 
 def chart_size(material: Material) -> tuple[float, float, float]:
@@ -34,20 +35,30 @@ def chart_size(material: Material) -> tuple[float, float, float]:
     return float(p.get("size_s", period)), float(p.get("size_t", period)), texel
 
 
+def bake_shape(material: Material, max_texels: int = 1_200_000) -> tuple[int, int]:
+    """(width, height) in texels of a material's bake: powers of two (so wrapping is a bit mask)
+    near size / texel, within `max_texels`."""
+    size_s, size_t, texel = chart_size(material)
+    w = 2 ** int(np.clip(np.round(np.log2(max(size_s / texel, 1.0))), 2, 12))
+    h = 2 ** int(np.clip(np.round(np.log2(max(size_t / texel, 1.0))), 2, 12))
+    while w * h > max_texels and max(w, h) > 4:
+        if w >= h:
+            w //= 2
+        else:
+            h //= 2
+    return w, h
+
+
 def bake(material: Material, max_texels: int = 1_200_000) -> np.ndarray:
     """HxWx3 float32 image of the material over one chart period (rows = t, cols = s)."""
-    size_s, size_t, texel = chart_size(material)
-    w = max(4, int(round(size_s / texel)))
-    h = max(4, int(round(size_t / texel)))
-    if w * h > max_texels:  # coarser texels rather than an unbounded bake
-        f = np.sqrt(w * h / max_texels)
-        w, h = max(4, int(w / f)), max(4, int(h / f))
+    w, h = bake_shape(material, max_texels)
+    size_s, size_t, _ = chart_size(material)
     fn = KINDS.get(material.kind)
     if fn is None:
         raise InputError(f"material kind '{material.kind}' is unknown; kinds: {', '.join(sorted(KINDS))}")
     rng = np.random.default_rng(material.seed)
-    s = (np.arange(w) + 0.5) / w * size_s
-    t = (np.arange(h) + 0.5) / h * size_t
+    s = ((np.arange(w) + 0.5) / w * size_s).astype(np.float32)
+    t = ((np.arange(h) + 0.5) / h * size_t).astype(np.float32)
     S, T = np.meshgrid(s, t)
     ctx = _Ctx(material, rng, S, T, size_s, size_t)
     img = fn(ctx)
@@ -66,23 +77,35 @@ class _Ctx:
         return float(self.m.params.get(key, default))
 
     def noise(self, cells_per_m: float, octaves: int = 4, persistence: float = 0.5) -> np.ndarray:
-        """Periodic fractal value noise in [-1, 1] (roughly), `cells_per_m` lattice cells per metre
-        at the first octave."""
+        """Periodic fractal noise, roughly in [-1, 1]: spectral synthesis with energy from
+        `cells_per_m`/2 cycles per metre up over `octaves` octaves, amplitude falling by
+        `persistence` per octave. Periodic over the chart, so bakes tile seamlessly. Band-limited
+        noise is synthesised on the smallest grid that holds its band, then upsampled."""
         h, w = self.S.shape
-        out = np.zeros((h, w), np.float32)
-        amp, total = 1.0, 0.0
-        for o in range(octaves):
-            freq = cells_per_m * (2**o)
-            gw = max(2, int(round(freq * self.size_s)))
-            gh = max(2, int(round(freq * self.size_t)))
-            if gw >= w or gh >= h:
-                break
-            grid = self.rng.uniform(-1.0, 1.0, (gh, gw)).astype(np.float32)
-            up = ndimage.zoom(grid, (h / gh, w / gw), order=3, mode="grid-wrap", grid_mode=True)
-            out += amp * up[:h, :w]
-            total += amp
-            amp *= persistence
-        return out / max(total, 1e-6)
+        f0 = 0.5 * cells_per_m
+        f1 = f0 * 2.0**octaves
+        # grid just large enough for the band (2 samples per cycle, x2 margin), at most full size
+        gh = int(min(h, 2 ** int(np.ceil(np.log2(max(8.0, 4.0 * f1 * self.size_t))))))
+        gw = int(min(w, 2 ** int(np.ceil(np.log2(max(8.0, 4.0 * f1 * self.size_s))))))
+        fy = np.fft.fftfreq(gh, d=self.size_t / gh)[:, None]  # cycles per metre
+        fx = np.fft.rfftfreq(gw, d=self.size_s / gw)[None, :]
+        f = np.sqrt(fx * fx + fy * fy)
+        band = np.flatnonzero((f >= f0 * 0.7) & (f <= f1))
+        if not len(band):
+            return np.zeros((h, w), np.float32)
+        beta = -np.log2(max(persistence, 1e-3))  # amplitude ~ f^-beta per octave
+        amp = (f.ravel()[band] / f0) ** (-beta)
+        spectrum = np.zeros(f.size, np.complex128)
+        spectrum[band] = amp * (self.rng.standard_normal(len(band))
+                                + 1j * self.rng.standard_normal(len(band)))
+        small = np.fft.irfft2(spectrum.reshape(f.shape), s=(gh, gw))
+        small /= 2.5 * max(float(small.std()), 1e-9)
+        small = small.astype(np.float32)
+        if (gh, gw) == (h, w):
+            return small
+        from scipy import ndimage
+
+        return ndimage.zoom(small, (h / gh, w / gw), order=1, mode="grid-wrap", grid_mode=True)[:h, :w]
 
     def mix(self, a, b, t):
         t = np.asarray(t, np.float32)[..., None]
@@ -98,10 +121,17 @@ def _fit(size: float, cell: float) -> float:
 
 
 def plaster(c: _Ctx) -> np.ndarray:
-    n = c.noise(3.0 * c.scale, octaves=6, persistence=0.6)
-    speck = c.noise(60.0, octaves=2)
-    stain = np.clip(c.noise(0.8, octaves=3), 0, 1)
-    shade = 1.0 + 0.22 * n + 0.10 * speck - 0.12 * stain
+    """Knock-down plaster: soft low-frequency shading plus flattened blobs of trowelled plaster
+    (the finish of many real walls), fine speckle and faint stains."""
+    n = c.noise(4.0 * c.scale, octaves=5, persistence=0.7)
+    blobs = c.noise(9.0 * c.scale, octaves=3, persistence=0.55)
+    knock = np.clip((blobs - 0.05) * 5.0, 0.0, 1.0)
+    knock += 0.6 * np.clip((c.noise(22.0 * c.scale, octaves=2) - 0.15) * 5.0, 0.0, 1.0)
+    pores = np.clip((c.noise(45.0, octaves=1) - 0.45) * 4.0, 0.0, 1.0)
+    speck = c.noise(90.0, octaves=1)
+    stain = np.clip(c.noise(0.8, octaves=2), 0, 1)
+    k = c.p("knock", 0.18)  # relief strength: smooth ceilings use less
+    shade = 1.0 + 0.06 * n + k * knock - 0.55 * k * pores + 0.04 * speck - 0.04 * stain
     return c.base * shade[..., None]
 
 
@@ -122,8 +152,10 @@ def wallpaper(c: _Ctx) -> np.ndarray:
         fu2 = (u + 0.5 * (np.floor(v) % 2)) % 1.0 - 0.5
         r = np.hypot(fu2, fv)
         motif = (np.abs(r - 0.28) < 0.05) | (r < 0.07)
-    grain = 1.0 + 0.08 * c.noise(12.0, octaves=4)
-    img = c.mix(c.base, c.accent, motif.astype(np.float32) * 0.85) * grain[..., None]
+    grain = 1.0 + 0.12 * c.noise(12.0, octaves=4) + 0.06 * c.noise(70.0, octaves=1)
+    fine_u, fine_v = (u * 3.0) % 1.0 - 0.5, (v * 3.0) % 1.0 - 0.5  # a small secondary print
+    fine = (np.hypot(fine_u, fine_v) < 0.12).astype(np.float32) * 0.35
+    img = c.mix(c.base, c.accent, np.maximum(motif.astype(np.float32) * 0.85, fine)) * grain[..., None]
     seam = _fit(c.size_s, 0.53)
     img *= (1.0 - 0.15 * (np.abs((c.S / seam) % 1.0 - 0.5) > 0.497))[..., None]
     return img
@@ -145,8 +177,8 @@ def wood(c: _Ctx) -> np.ndarray:
     gap_s = np.minimum((c.S + offset) % length, length - (c.S + offset) % length) < 0.0025
     img[gap_t | gap_s] *= 0.35
     # knots
-    knots = np.clip(c.noise(4.0, octaves=2) - 0.55, 0, 1) * 3.0
-    return img * (1.0 - 0.5 * np.clip(knots, 0, 1))[..., None]
+    knots = np.clip(c.noise(6.0, octaves=2) - 0.7, 0, 1) * 3.0
+    return img * (1.0 - 0.3 * np.clip(knots, 0, 1))[..., None]
 
 
 def tiles(c: _Ctx) -> np.ndarray:

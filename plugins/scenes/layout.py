@@ -207,10 +207,17 @@ def generate_layout(rng, cfg) -> Layout:
         rooms = [c.buffer(-t / 2, join_style="mitre").simplify(1e-6) for c in cells]
         if any(not isinstance(r, Polygon) or r.is_empty for r in rooms):
             continue
-        doors = _doors(rng, cells, cfg, height)
+        # one door height and one window sill/top per scene (as built), which also keeps the
+        # wall layers between opening levels from becoming slivers
+        door_top = min(height - 0.3, rng.uniform(2.0, 2.15))
+        sill = rng.uniform(0.75, 1.0)
+        window_top = min(height - 0.25, sill + rng.uniform(1.1, 1.4))
+        if abs(window_top - door_top) < 0.08:
+            window_top = door_top
+        doors = _doors(rng, cells, cfg, door_top)
         if doors is None:
             continue
-        windows = _windows(rng, footprint, cells, cfg, height)
+        windows = _windows(rng, footprint, cells, cfg, sill, window_top)
         names = ROOM_LABELS.get(cfg.style, ROOM_LABELS["apartment"])
         order = np.argsort([-r.area for r in rooms])
         labels = [""] * len(rooms)
@@ -222,7 +229,7 @@ def generate_layout(rng, cfg) -> Layout:
         f"doors of width {list(cfg.door_width)} m; widen room_size or use fewer rooms")
 
 
-def _doors(rng, cells, cfg, height) -> list[Gap] | None:
+def _doors(rng, cells, cfg, door_top: float) -> list[Gap] | None:
     n = len(cells)
     if n == 1:
         return []
@@ -253,12 +260,11 @@ def _doors(rng, cells, cfg, height) -> list[Gap] | None:
         a, b = edges[(i, j)]
         width = _uniform(rng, cfg.door_width)
         placed = _place_on_edge(rng, a, b, width, 0.25 + t)
-        top = min(height - 0.3, rng.uniform(2.0, 2.15))
-        doors.append(Gap("door", placed[0], placed[1], 0.0, top, [i, j]))
+        doors.append(Gap("door", placed[0], placed[1], 0.0, door_top, [i, j]))
     return doors
 
 
-def _windows(rng, footprint, cells, cfg, height) -> list[Gap]:
+def _windows(rng, footprint, cells, cfg, sill: float, top: float) -> list[Gap]:
     t = cfg.wall_thickness
     out = []
     boundary = footprint.boundary
@@ -276,8 +282,6 @@ def _windows(rng, footprint, cells, cfg, height) -> list[Gap]:
             placed = _place_on_edge(rng, a, b, width, 0.3 + t)
             if placed is None:
                 continue
-            sill = rng.uniform(0.75, 1.0)
-            top = min(height - 0.25, sill + rng.uniform(1.1, 1.4))
             # orient so the normal points into the room (p0 -> p1 with the room on the left)
             p0, p1 = placed
             mid = 0.5 * (p0 + p1)
@@ -292,7 +296,3 @@ def _point(xy):
     from shapely.geometry import Point
 
     return Point(float(xy[0]), float(xy[1]))
-
-
-def union_rooms(layout: Layout) -> Polygon | MultiPolygon:
-    return unary_union(layout.rooms)

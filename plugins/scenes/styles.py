@@ -49,30 +49,30 @@ class MaterialBank:
 
 
 def wood_colors(rng):
-    h = rng.uniform(0.05, 0.1)
-    v = rng.uniform(0.35, 0.75)
-    return hsv(h, rng.uniform(0.45, 0.7), v), hsv(h - 0.01, 0.7, v * 0.6)
+    h = rng.uniform(0.06, 0.1)
+    v = rng.uniform(0.4, 0.75)
+    return hsv(h, rng.uniform(0.3, 0.55), v), hsv(h - 0.01, 0.55, v * 0.6)
 
 
 def wall_material(bank: MaterialBank, style: str, label: str) -> int:
     rng = bank.rng
     if style == "gallery":
         return bank.add("plaster", hsv(rng.uniform(0.05, 0.15), rng.uniform(0.0, 0.06),
-                                       rng.uniform(0.85, 0.95)), period=3.0)
+                                       rng.uniform(0.72, 0.82)), period=2.56)
     if style == "office":
         if rng.uniform() < 0.3:  # an accent wallpaper / textured panel
             base = hsv(rng.uniform(0, 1), 0.15, 0.85)
             return bank.add("wallpaper", base, hsv(rng.uniform(0, 1), 0.3, 0.55), pattern=1,
-                            motif=0.3, period=3.0)
+                            motif=0.3, period=2.56)
         return bank.add("plaster", hsv(rng.uniform(0.5, 0.65), rng.uniform(0.0, 0.08),
-                                       rng.uniform(0.75, 0.9)), period=3.0)
+                                       rng.uniform(0.75, 0.9)), period=2.56)
     if label in ("bedroom", "study", "dining room") and rng.uniform() < 0.6:
         base = hsv(rng.uniform(0, 1), rng.uniform(0.1, 0.3), rng.uniform(0.75, 0.92))
         accent = hsv(rng.uniform(0, 1), rng.uniform(0.3, 0.6), rng.uniform(0.35, 0.6))
         return bank.add("wallpaper", base, accent, pattern=int(rng.integers(3)),
-                        motif=rng.uniform(0.16, 0.3), period=3.0)
+                        motif=rng.uniform(0.16, 0.3), period=2.56)
     return bank.add("plaster", hsv(rng.uniform(0.0, 1.0), rng.uniform(0.05, 0.22),
-                                   rng.uniform(0.75, 0.93)), period=3.0)
+                                   rng.uniform(0.75, 0.93)), period=2.56)
 
 
 def floor_material(bank: MaterialBank, style: str, label: str, shared: dict) -> int:
@@ -80,19 +80,22 @@ def floor_material(bank: MaterialBank, style: str, label: str, shared: dict) -> 
     wet = label in ("kitchen", "bathroom", "kitchenette")
     if wet:
         return bank.add("tiles", hsv(rng.uniform(0, 1), rng.uniform(0.0, 0.15), rng.uniform(0.6, 0.9)),
-                        hsv(rng.uniform(0, 1), 0.1, 0.5), tile=rng.uniform(0.2, 0.45), period=3.6)
+                        hsv(rng.uniform(0, 1), 0.1, 0.5), tile=rng.uniform(0.2, 0.45), period=4.0,
+                        texel=0.008)
     if "floor" not in shared:
         if style == "office":
             shared["floor"] = bank.add("carpet", hsv(rng.uniform(0.5, 0.7), rng.uniform(0.1, 0.35),
                                                      rng.uniform(0.3, 0.55)),
                                        hsv(rng.uniform(0.5, 0.7), 0.2, 0.25), scale=rng.uniform(0.8, 1.4),
-                                       period=3.0)
+                                       period=2.56, texel=0.008)
         elif style == "gallery" and rng.uniform() < 0.6:
-            shared["floor"] = bank.add("concrete", hsv(0.08, 0.03, rng.uniform(0.5, 0.7)), period=4.5)
+            shared["floor"] = bank.add("concrete", hsv(0.08, 0.03, rng.uniform(0.5, 0.7)), period=4.0,
+                                       texel=0.008)
         else:
             base, accent = wood_colors(rng)
             shared["floor"] = bank.add("wood", base, accent, plank_width=rng.uniform(0.12, 0.22),
-                                       plank_length=rng.uniform(1.0, 2.0), period=4.0)
+                                       plank_length=rng.uniform(1.0, 2.0), period=4.0,
+                                       texel=0.008)
     return shared["floor"]
 
 
@@ -101,9 +104,10 @@ def ceiling_material(bank: MaterialBank, style: str, shared: dict) -> int:
     if "ceiling" not in shared:
         if style == "office":
             shared["ceiling"] = bank.add("tiles", hsv(0.1, 0.02, 0.9), hsv(0.1, 0.0, 0.6), tile=0.6,
-                                         grout=0.012, period=3.6)
+                                         grout=0.012, period=4.0)
         else:
-            shared["ceiling"] = bank.add("plaster", hsv(0.1, 0.03, rng.uniform(0.88, 0.96)), period=3.0)
+            shared["ceiling"] = bank.add("plaster", hsv(0.1, 0.03, rng.uniform(0.88, 0.96)), period=2.56,
+                                         knock=0.07)
     return shared["ceiling"]
 
 
@@ -114,10 +118,10 @@ def lighting_for(rng, style: str, lamp_positions: list[np.ndarray]) -> Lighting:
     azimuth, elevation = rng.uniform(0, 2 * np.pi), rng.uniform(np.radians(35), np.radians(70))
     direction = [float(np.cos(elevation) * np.cos(azimuth)), float(np.cos(elevation) * np.sin(azimuth)),
                  float(-np.sin(elevation))]
-    lamp_power = rng.uniform(0.35, 0.8)
+    lamp_power = rng.uniform(0.25, 0.5)
     lamp_kelvin = rng.uniform(*kelvin)
     lamp_color = kelvin_to_rgb(lamp_kelvin)
     point_lights = [[float(p[0]), float(p[1]), float(p[2]), float(lamp_power * rng.uniform(0.8, 1.2))]
                     + lamp_color for p in lamp_positions]
-    return Lighting(ambient=float(rng.uniform(0.3, 0.5)), direction=direction,
-                    intensity=float(rng.uniform(0.25, 0.5)), color=color, point_lights=point_lights)
+    return Lighting(ambient=float(rng.uniform(0.5, 0.7)), direction=direction,
+                    intensity=float(rng.uniform(0.25, 0.45)), color=color, point_lights=point_lights)

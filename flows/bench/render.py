@@ -1,0 +1,98 @@
+"""`doorway bench render`: CPU renderer and TSDF integration speed on a built-in synthetic room.
+
+Rows: end-to-end Mrays/s (rays generated, cast, shaded, labels gathered) for a 640x480 pinhole
+and a 1024x512 panorama, the raw Embree cast of the same rays for reference, and TSDF integration
+ms/frame at 320x240 with the `tsdf` reconstructor (skipped with a note when none is installed).
+Plugins are reached through the registry, as flows do.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+
+from engine.artifacts import PinholeCamera
+from engine.errors import UnknownPluginError
+from engine.geometry import intrinsics_from_fov, look_at
+from engine.registry import registry
+from flows.bench import BenchResult, median_time
+
+TARGET_MRAYS = 10.0
+
+
+def _plugin(stage: str, name: str, **values):
+    cls = registry().get(stage, name).load_class()
+    return cls(cls.Config(**values))
+
+
+def _views(scene, n: int):
+    """Eye-height views from the room's middle turning around it."""
+    poly = np.asarray(scene.floorplan.rooms[0].polygon)
+    c = poly.mean(axis=0)
+    poses = []
+    for k in range(n):
+        a = 2 * np.pi * k / n
+        eye = np.array([c[0], c[1], 1.5])
+        poses.append(look_at(eye, eye + np.array([np.cos(a), np.sin(a), -0.1])))
+    return poses
+
+
+def run(args: list[str], quick: bool = False) -> BenchResult:
+    parser = argparse.ArgumentParser(prog="doorway bench render")
+    parser.add_argument("--seed", type=int, default=0, help="synthetic scene seed")
+    parser.add_argument("--threads", type=int, default=0, help="ray-casting threads (0: all)")
+    opts = parser.parse_args(args)
+    repeats = 2 if quick else 7
+    source = _plugin("scene_source", "synthetic", seed=opts.seed, sequences={"count": 0},
+                     panoramas={"per_room": 0})
+    scene = source.build_scene()[0]
+    renderer = _plugin("renderer", "raycast", threads=opts.threads)
+    result = BenchResult("render")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    note_scene = f"seed {opts.seed} room, {len(scene.mesh.faces)} triangles, load avg {load:.1f}"
+
+    cam = PinholeCamera(intrinsics_from_fov(640, 480, np.radians(60)), 640, 480)
+    poses = _views(scene, 4)
+    renderer.render(scene, cam, poses[0])  # builds the Embree scene and bakes the textures
+    it = iter(range(10**9))
+    t = median_time(lambda: renderer.render(scene, cam, poses[next(it) % len(poses)]),
+                    repeats=repeats)
+    mrays = 640 * 480 / t / 1e6
+    result.add("pinhole 640x480, shaded, end to end", mrays, "Mrays/s", f">= {TARGET_MRAYS:g}",
+               mrays >= TARGET_MRAYS, note_scene)
+    result.add("pinhole 640x480 frame time", t * 1e3, "ms")
+
+    import open3d as o3d
+
+    prep = renderer.prepared(scene)
+    rays_cam = renderer._pinhole_rays(cam)
+    R, o = poses[0][:3, :3].astype(np.float32), poses[0][:3, 3].astype(np.float32)
+    rays = np.empty((rays_cam.shape[1], 6), np.float32)
+    rays[:, :3], rays[:, 3:] = o, (R @ rays_cam).T
+    tensor = o3d.core.Tensor.from_numpy(rays)
+    t_raw = median_time(lambda: prep.raycaster.cast_rays(tensor, nthreads=opts.threads),
+                        repeats=repeats)
+    result.add("pinhole 640x480, Embree cast only", 640 * 480 / t_raw / 1e6, "Mrays/s",
+               note="reference: the share of the frame time spent outside numpy")
+
+    renderer.render_panorama(scene, 1024, poses[0])
+    t_pano = median_time(lambda: renderer.render_panorama(scene, 1024, poses[0]), repeats=repeats)
+    mrays_pano = 1024 * 512 / t_pano / 1e6
+    result.add("equirect 1024x512, shaded, end to end", mrays_pano, "Mrays/s",
+               f">= {TARGET_MRAYS:g}", mrays_pano >= TARGET_MRAYS)
+
+    try:
+        recon = _plugin("reconstructor", "tsdf")
+    except UnknownPluginError:
+        result.add("TSDF integration 320x240", float("nan"), "ms/frame",
+                   note="skipped: no 'tsdf' reconstructor plugin installed")
+        return result
+    small = PinholeCamera(intrinsics_from_fov(320, 240, np.radians(60)), 320, 240)
+    frames = [renderer.render(scene, small, p) for p in _views(scene, 8 if not quick else 4)]
+    recon.reconstruct(frames[:1])  # warm-up (imports, allocation)
+    t_fuse = median_time(lambda: recon.reconstruct(frames), repeats=max(1, repeats // 2), warmup=0)
+    result.add("TSDF integration 320x240", t_fuse / len(frames) * 1e3, "ms/frame",
+               note=f"{len(frames)} frames per run, reconstructor defaults (incl. mesh extraction)")
+    return result

@@ -1,0 +1,82 @@
+"""Built-in suites (conf/suite) and `doorway scenes preview`."""
+
+import os
+
+import numpy as np
+import pytest
+
+from engine.errors import ConfigError
+from flows import scenes
+
+
+def test_transition_pairs_has_six_same_and_six_cross_style_pairs():
+    entries = scenes.suite_entries("transition_pairs")
+    assert len(entries) == 12
+    kinds = [e["type"] for e in entries.values()]
+    assert kinds.count("same") == 6 and kinds.count("cross") == 6
+    seeds = set()
+    for e in entries.values():
+        a, b = e["scenes"]["a"], e["scenes"]["b"]
+        assert a["kind"] == b["kind"] == "room"
+        assert (a["style"] == b["style"]) == (e["type"] == "same")
+        seeds |= {a["seed"], b["seed"]}
+    assert len(seeds) == 24  # every scene captured separately
+
+
+def test_homes_has_disjoint_splits_of_at_least_fifty_homes():
+    entries = scenes.suite_entries("homes")
+    assert len(entries) >= 50
+    splits = {s: set(scenes.split_seeds("homes", s)) for s in ("train", "val", "test")}
+    assert all(splits.values())
+    assert not (splits["train"] & splits["val"] or splits["train"] & splits["test"]
+                or splits["val"] & splits["test"])
+    styles = {e["scenes"]["scene"]["style"] for e in entries.values()}
+    assert styles == {"apartment", "office", "gallery"}
+    assert all(e["scenes"]["scene"]["kind"] == "home" for e in entries.values())
+
+
+def test_suite_configs_build_valid_generators():
+    from scenekit_helpers import synthetic
+
+    cfg = scenes.suite_entries("homes")["home3001"]["scenes"]["scene"]
+    src = synthetic(**cfg)
+    assert src.config.kind == "home" and src.config.seed == 3001
+
+
+def test_unknown_suite_and_entry_names_say_what_exists():
+    with pytest.raises(ConfigError, match="did you mean 'homes'"):
+        scenes.load_suite("hoems")
+    with pytest.raises(ConfigError, match="no entry"):
+        scenes.resolve("transition_pairs/nope")
+    with pytest.raises(ConfigError, match="KEY=VALUE"):
+        scenes.parse_overrides(["seed"])
+
+
+def test_overrides_parse_into_nested_typed_settings():
+    out = scenes.parse_overrides(["seed=3", "kind=home", "sequences.width=640", "room_size=[3,4]"])
+    assert out == {"seed": 3, "kind": "home", "sequences": {"width": 640}, "room_size": [3, 4]}
+
+
+def test_preview_writes_a_contact_sheet(tmp_path):
+    from engine.cli import main
+
+    out = tmp_path / "sheet.png"
+    assert main(["scenes", "preview", "synthetic", "seed=2", "clutter=2",
+                 "panoramas.width=128", "sequences.width=64", "sequences.height=48",
+                 "--out", str(out)]) == 0
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(str(out))
+    assert img.shape[0] > 300 and img.shape[1] > 600 and np.std(img[..., :3]) > 0.05
+    assert os.path.getsize(out) > 20_000
+
+
+def test_render_benchmark_runs_and_reports_every_row(capsys):
+    from engine.cli import main
+
+    assert main(["bench", "render", "--quick", "--no-write"]) == 0
+    out = capsys.readouterr().out
+    for row in ("pinhole 640x480, shaded, end to end", "Embree cast only",
+                "equirect 1024x512, shaded, end to end", "TSDF integration 320x240"):
+        assert row in out
+    assert "Mrays/s" in out and "| >= 10 |" in out
