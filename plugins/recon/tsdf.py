@@ -6,7 +6,7 @@ from engine.artifacts import Frame, Scene
 from engine.errors import InputError
 from engine.stages import Reconstructor
 from plugins.recon import TsdfConfig
-from plugins.recon.tsdf_grid import (extract_mesh, grid_to_volume, integrate_frame, new_grid,
+from engine.tsdf import (extract_mesh, grid_to_volume, integrate_frame, new_grid,
                                      volume_to_grid)
 
 

@@ -293,9 +293,16 @@ def _face_charts(vertices, faces, face_material, materials, widths, heights):
 
 
 def _mesh_from_tsdf(scene: Scene) -> Mesh:
-    from plugins.render.tsdf_mesh import tsdf_to_mesh
+    from engine.errors import InputError
+    from engine.tsdf import extract_mesh, volume_to_grid
 
-    return tsdf_to_mesh(scene.tsdf)
+    if len(scene.tsdf.block_keys) == 0:
+        raise InputError(f"scene '{scene.name}': its TSDF has no allocated blocks; integrate frames first")
+    mesh = extract_mesh(volume_to_grid(scene.tsdf), scene.tsdf)
+    if len(mesh.faces) == 0:
+        raise InputError(f"scene '{scene.name}': its TSDF has no surface (no zero crossing above "
+                         "the weight threshold)")
+    return mesh
 
 
 def prepare(scene: Scene, max_texels: int = 1_200_000) -> PreparedScene:

@@ -91,7 +91,7 @@ def test_frames_without_labels_give_no_space_labels(fused):
 
 
 def test_volume_round_trip_rebuilds_the_same_grid(fused):
-    from plugins.recon.tsdf_grid import extract_mesh, grid_to_volume, volume_to_grid
+    from engine.tsdf import extract_mesh, grid_to_volume, volume_to_grid
 
     _, scene = fused
     vol = scene.tsdf

@@ -10,8 +10,8 @@ band where the frame's pixel has a label. The stored label is the arg-max (0 whe
 grid is rebuilt from a `TsdfVolume`, its stored label counts as `weight` votes, so continuing the
 integration keeps the old majority unless new frames outvote it.
 
-This module imports only numpy, open3d and engine, so it can move to engine/ unchanged if other
-plugins (a TSDF renderer) need it.
+It lives in the engine because it is the artifact's own behaviour: the reconstructor integrates
+with it and the renderer meshes TSDF-only scenes with it (open3d is imported lazily).
 """
 
 from __future__ import annotations
