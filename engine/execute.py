@@ -12,6 +12,7 @@ import concurrent.futures as cf
 import functools
 import inspect
 import os
+import queue
 import threading
 import time
 import typing
@@ -63,7 +64,8 @@ class RunState:
         flow = self.flow
         wanted = set(targets or [])
         if not targets:
-            wanted = {s.name for s in flow.order() if not flow.downstream(s.name) or s.metrics}
+            consumed = {up for s in flow.order() for up in s.upstream}
+            wanted = {s.name for s in flow.order() if s.name not in consumed or s.metrics}
             if self.recorder is not None and self.record_cached:
                 wanted |= {s.name for s in flow.order() if s.record is not None}
         to_run: set[str] = set()
@@ -283,55 +285,74 @@ class LocalExecutor(Executor):
 
     def run(self, state: RunState, targets: list[str] | None = None) -> None:
         plan = state.plan(targets)
-        deps = {s.name: {u for u in s.upstream if u in {p.name for p in plan}} for s in plan}
-        done: set[str] = set()
-        failed: set[str] = set()
+        planned = {s.name for s in plan}
+        # dependency counting: a step is submitted when its last planned input finishes
+        waiting = {s.name: {u for u in s.upstream if u in planned} for s in plan}
+        dependents: dict[str, list[Step]] = {s.name: [] for s in plan}
+        for step in plan:
+            for up in waiting[step.name]:
+                dependents[up].append(step)
         futures: dict[cf.Future, tuple[Step, int | None]] = {}
+        completed: queue.SimpleQueue[cf.Future] = queue.SimpleQueue()  # O(1) per finished task
         map_parts: dict[str, dict] = {}
-        pending = list(plan)
+
         with cf.ThreadPoolExecutor(max_workers=max(1, self.workers)) as pool:
-            while pending or futures:
-                for step in list(pending):
-                    if deps[step.name] & failed:
-                        pending.remove(step)
-                        state.reports[step.name].status = "skipped"
-                        failed.add(step.name)
-                    elif deps[step.name] <= done:
-                        pending.remove(step)
-                        if not step.is_map:
-                            futures[pool.submit(state.run_step, step)] = (step, None)
-                            continue
-                        try:
-                            items = state.map_items(step)
-                        except BaseException as err:  # noqa: BLE001 - e.g. a corrupt cache entry
-                            state._fail(step, err, time.perf_counter())
-                            failed.add(step.name)
-                            continue
-                        map_parts[step.name] = {"t0": time.perf_counter(), "keys": [k for *_, k in items],
-                                                "out": [None] * len(items), "left": len(items)}
-                        if not items:
-                            state.finish_map(step, [], [], 0.0)
-                            done.add(step.name)
-                        for i, item, key in items:
-                            futures[pool.submit(state.run_element, step, i, item, key)] = (step, i)
-                if not futures:
+
+            def launch(fn, *args, tag) -> None:
+                fut = pool.submit(fn, *args)
+                futures[fut] = tag
+                fut.add_done_callback(completed.put)
+
+            def submit(step: Step) -> None:
+                if not step.is_map:
+                    launch(state.run_step, step, tag=(step, None))
+                    return
+                try:
+                    items = state.map_items(step)
+                except BaseException as err:  # noqa: BLE001 - e.g. a corrupt cache entry
+                    state._fail(step, err, time.perf_counter())
+                    fail(step)
+                    return
+                map_parts[step.name] = {"t0": time.perf_counter(), "keys": [k for *_, k in items],
+                                        "out": [None] * len(items), "left": len(items)}
+                if not items:
+                    state.finish_map(step, [], [], 0.0)
+                    finish(step)
+                for i, item, key in items:
+                    launch(state.run_element, step, i, item, key, tag=(step, i))
+
+            def finish(step: Step) -> None:
+                for down in dependents[step.name]:
+                    waiting[down.name].discard(step.name)
+                    if not waiting[down.name] and state.reports[down.name].status == "pending":
+                        submit(down)
+
+            def fail(step: Step) -> None:
+                for down in dependents[step.name]:
+                    if state.reports[down.name].status == "pending":
+                        state.reports[down.name].status = "skipped"
+                        fail(down)
+
+            for step in plan:
+                if not waiting[step.name]:
+                    submit(step)
+            while futures:
+                fut = completed.get()
+                step, index = futures.pop(fut)
+                if fut.exception() is not None:
+                    if step.name in map_parts:
+                        map_parts[step.name]["left"] = -1  # never finishes
+                    fail(step)
                     continue
-                finished, _ = cf.wait(list(futures), return_when=cf.FIRST_COMPLETED)
-                for fut in finished:
-                    step, index = futures.pop(fut)
-                    err = fut.exception()
-                    if err is not None:
-                        failed.add(step.name)
-                        continue
-                    if index is None:
-                        done.add(step.name)
-                        continue
-                    part = map_parts[step.name]
-                    part["out"][index] = fut.result()
-                    part["left"] -= 1
-                    if part["left"] == 0 and step.name not in failed:
-                        state.finish_map(step, part["keys"], part["out"], time.perf_counter() - part["t0"])
-                        done.add(step.name)
+                if index is None:
+                    finish(step)
+                    continue
+                part = map_parts[step.name]
+                part["out"][index] = fut.result()
+                part["left"] -= 1
+                if part["left"] == 0:
+                    state.finish_map(step, part["keys"], part["out"], time.perf_counter() - part["t0"])
+                    finish(step)
         error = state.first_error()
         if error is not None:
             raise error

@@ -45,8 +45,10 @@ class BenchResult:
         self.rows.append(Row(what, value, unit, target, met, note))
 
     def markdown(self, command: str) -> str:
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         lines = [f"Command: `{command}` — {datetime.date.today().isoformat()}, "
-                 f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}",
+                 f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}, "
+                 f"load average {load:.1f} when it finished (figures on a busy machine are pessimistic)",
                  "", "| measurement | median | unit | target | met | note |",
                  "|---|---:|---|---|---|---|"]
         for r in self.rows:
