@@ -45,6 +45,7 @@ class HomeDensity:
     density: DensityMap | None = None
     below: DensityMap | None = None
     cameras_px: np.ndarray | None = None  # Nx2 (col, row) of the panorama centres
+    reference: Floorplan | None = None  # ground truth (metres), when the source has it
     error: str = ""
 
 
@@ -74,4 +75,5 @@ class HomeFloorplan:
     name: str
     floorplan: Floorplan | None = None
     density: DensityMap | None = None
+    reference: Floorplan | None = None
     error: str = ""

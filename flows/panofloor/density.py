@@ -12,9 +12,11 @@ The `DensityMap` keeps `origin = min` and `scale = (max - min) / 256` per axis, 
 row) is world x = origin_x + col * scale_x, y = origin_y + row * scale_y (its centre).
 
 The below-horizon map (clutter) uses the same grid but only points seen below each panorama's
-horizon (latitude < 0), and counts per pixel the occupied 100 mm height bins rather than points:
-the floor is exactly one occurrence whatever the pixel size, walls and furniture are several, which
-is what the seed's 10 % occurrence threshold separates (see docs/panofloor.md).
+horizon (latitude < 0), and counts per pixel the occupied 100 mm height bins rather than points,
+leaving out the floor band (the most populated bin and `floor_band` metres above it, so depth noise
+on the floor does not stack up): the walkable floor is zero occurrences whatever the pixel size,
+walls and furniture several, which is what the seed's 10 % occurrence threshold separates (see
+docs/panofloor.md). Both maps are normalised by their maximum.
 """
 
 from __future__ import annotations
@@ -38,21 +40,6 @@ def _rays(height: int, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return out
 
 
-def panorama_points(range_map: np.ndarray, pose: np.ndarray, min_range: float = 0.5,
-                    below_horizon: bool = False) -> np.ndarray:
-    """World points (Nx3 float32) of the pixels with range > `min_range`; with `below_horizon`
-    only the lower half of the panorama (rays pointing below the horizon)."""
-    h, w = range_map.shape
-    geometry.check_equirect_shape(h, w, "panorama depth")
-    first = (h // 2) * w if below_horizon else 0
-    rng = range_map.reshape(-1)[first:]
-    valid = rng > min_range
-    rays = [r[first:][valid] for r in _rays(h, w)]
-    R, t = pose[:3, :3].astype(np.float32), pose[:3, 3].astype(np.float32)
-    return np.stack([(R[i, 0] * rays[0] + R[i, 1] * rays[1] + R[i, 2] * rays[2]) * rng[valid] + t[i]
-                     for i in range(3)], axis=1)
-
-
 def _voxel_indices(range_map: np.ndarray, pose: np.ndarray, min_range: float,
                    steps: tuple[float, float, float]) -> tuple[list[np.ndarray], int]:
     """Per-axis int32 voxel indices of a panorama's valid pixels (flat 1D arrays, no Nx3 copies:
@@ -68,8 +55,7 @@ def _voxel_indices(range_map: np.ndarray, pose: np.ndarray, min_range: float,
     for i, step in enumerate(steps):
         coord = (R[i, 0] * rx + R[i, 1] * ry + R[i, 2] * rz) * r
         coord += t[i]
-        coord *= np.float32(1.0 / step)
-        out.append(np.rint(coord).astype(np.int32))
+        out.append(snap(coord, step))
     return out, n_above
 
 
@@ -77,8 +63,8 @@ MAX_BITMAP_CELLS = 1 << 27  # 128 MB of bools; larger extents fall back to sorti
 
 
 def unique_keys(key: np.ndarray, cells: int) -> np.ndarray:
-    """Sorted distinct values of non-negative int keys below `cells`."""
-    if cells <= MAX_BITMAP_CELLS:
+    """Sorted distinct values of non-negative int keys below `cells` (0: unknown bound, sort)."""
+    if 0 < cells <= MAX_BITMAP_CELLS:
         seen = np.zeros(cells, bool)
         seen[key] = True
         return np.flatnonzero(seen)
@@ -86,12 +72,18 @@ def unique_keys(key: np.ndarray, cells: int) -> np.ndarray:
     return key[np.r_[True, key[1:] != key[:-1]]]
 
 
+def snap(coord: np.ndarray, step: float) -> np.ndarray:
+    """Voxel index along one axis: round(coord / step) (int32; coord may be overwritten)."""
+    coord = np.multiply(coord, np.float32(1.0 / step), out=coord if coord.dtype == np.float32 else None)
+    return np.rint(coord).astype(np.int32)
+
+
 def voxelize(points: np.ndarray, xy_step: float = 0.01, z_step: float = 0.1) -> np.ndarray:
     """Snap Nx3 points to the (xy_step, xy_step, z_step) grid and keep one per voxel: Mx3 int64
     voxel indices (multiply by the steps for metres)."""
     if len(points) == 0:
         return np.zeros((0, 3), np.int64)
-    cols = [np.rint(points[:, i] / s).astype(np.int64)
+    cols = [snap(np.array(points[:, i], np.float32), s).astype(np.int64)
             for i, s in enumerate((xy_step, xy_step, z_step))]
     return _unique_voxels(cols)
 
@@ -123,43 +115,133 @@ def pixel_indices(xy: np.ndarray, lo: np.ndarray, hi: np.ndarray, size: int) -> 
 
 def density_maps(ranges: list[np.ndarray], poses: list[np.ndarray], *, size: int = 256,
                  min_range: float = 0.5, xy_step: float = 0.01, z_step: float = 0.1,
-                 pad: float = 0.1, name: str = "") -> tuple[DensityMap, DensityMap]:
+                 pad: float = 0.1, floor_band: float = 0.1,
+                 name: str = "") -> tuple[DensityMap, DensityMap]:
     """(full density map, below-horizon height-occupancy map) on one shared pixel grid."""
     steps = (xy_step, xy_step, z_step)
-    full_cols: list[list[np.ndarray]] = [[], [], []]
-    below_cols: list[list[np.ndarray]] = [[], [], []]
-    for rng, pose in zip(ranges, poses):
-        cols, n_above = _voxel_indices(rng, pose, min_range, steps)
-        for i in range(3):
-            full_cols[i].append(cols[i])
-            below_cols[i].append(cols[i][n_above:])
-    n = sum(len(c) for c in full_cols[0])
+    per_pano = [_voxel_indices(rng, pose, min_range, steps) for rng, pose in zip(ranges, poses)]
+    per_pano = [(cols, n_above) for cols, n_above in per_pano if len(cols[0])]
+    n = sum(len(cols[0]) for cols, _ in per_pano)
     if n < 3:
         raise InputError(f"home '{name}': empty density map ({n} points with range > "
                          f"{min_range} m from {len(ranges)} panoramas); check the depth maps")
-    vox = _unique_voxels([np.concatenate(c) for c in full_cols])
-    xy = vox[:, :2] * xy_step
-    lo, hi = padded_bounds(xy, pad)
-    if np.any(hi - lo <= 0):
+    lo = [min(int(cols[i].min()) for cols, _ in per_pano) for i in range(3)]
+    span = [max(int(cols[i].max()) for cols, _ in per_pano) - lo[i] + 1 for i in range(3)]
+    # z-major voxel keys: ((z * X) + x) * Y + y
+    keys = [((cols[2] - lo[2]).astype(np.int64) * span[0] + (cols[0] - lo[0])) * span[1]
+            + (cols[1] - lo[1]) for cols, _ in per_pano]
+    # the extreme voxels exist, so the padded bounds follow from lo/span directly
+    vlo = np.array(lo[:2], float) * xy_step
+    vhi = (np.array(lo[:2]) + np.array(span[:2]) - 1) * xy_step
+    blo, bhi = vlo - pad * (vhi - vlo), vhi + pad * (vhi - vlo)
+    if np.any(bhi - blo <= 0):
         raise InputError(f"home '{name}': degenerate density map (all points on a line); "
                          "check the depth maps and poses")
-    px = pixel_indices(xy, lo, hi, size)
-    counts = np.bincount(px[:, 1] * size + px[:, 0], minlength=size * size).astype(np.float32)
-    density = (counts / counts.max()).reshape(size, size)
-    scale = ((hi - lo) / size).tolist()
-    full = DensityMap(density, origin=lo.tolist(), scale=scale, name=name)
+    scale = ((bhi - blo) / size).tolist()
+    band = int(round(floor_band / z_step))
+    sx, cols_px = _axis_groups(lo[0], span[0], xy_step, blo[0], bhi[0], size)
+    sy, rows_px = _axis_groups(lo[1], span[1], xy_step, blo[1], bhi[1], size)
+    if span[0] * span[1] * span[2] <= MAX_BITMAP_CELLS:
+        # one flag per voxel (z-major), voxels per (x, y) column, summed over each pixel's columns
+        seen = np.zeros(span[2] * span[0] * span[1], bool)
+        for key in keys:
+            seen[key] = True
+        per_column = np.count_nonzero(seen.reshape(span[2], -1), axis=0).reshape(span[0], span[1])
+        summed = np.add.reduceat(np.add.reduceat(per_column, sx, axis=0), sy, axis=1)
+        counts = np.zeros((size, size), np.float64)
+        counts[np.ix_(rows_px, cols_px)] = summed.T
+    else:
+        uniq = unique_keys(np.concatenate(keys), 0)
+        rest = uniq % (span[0] * span[1])
+        col_of = np.repeat(cols_px, np.diff(np.r_[sx, span[0]]))
+        row_of = np.repeat(rows_px, np.diff(np.r_[sy, span[1]]))
+        flat = row_of[rest % span[1]] * size + col_of[rest // span[1]]
+        counts = np.bincount(flat, minlength=size * size).astype(np.float64).reshape(size, size)
+    occupancy = _height_bins(per_pano, lo, span, sx, sy, cols_px, rows_px, size, band)
+    full = DensityMap((counts / counts.max()).astype(np.float32), origin=blo.tolist(),
+                      scale=scale, name=name)
+    occupancy = (occupancy / max(float(occupancy.max()), 1.0)).astype(np.float32)
+    below = DensityMap(occupancy, origin=blo.tolist(), scale=scale,
+                       name=f"{name}/below")
+    return full, below
 
-    occupancy = np.zeros(size * size, np.float32)
-    below = [np.concatenate(c) for c in below_cols]
-    if len(below[0]):
-        bvox = _unique_voxels(below)
-        bpx = pixel_indices(bvox[:, :2] * xy_step, lo, hi, size)
-        z0 = int(bvox[:, 2].min())
-        zspan = int(bvox[:, 2].max()) - z0 + 1
-        pairs = unique_keys((bpx[:, 1] * size + bpx[:, 0]) * zspan + (bvox[:, 2] - z0),
-                            size * size * zspan)
-        occupancy = np.bincount(pairs // zspan, minlength=size * size).astype(np.float32)
-        occupancy /= max(float(occupancy.max()), 1.0)
-    below_map = DensityMap(occupancy.reshape(size, size), origin=lo.tolist(), scale=scale,
-                           name=f"{name}/below")
-    return full, below_map
+
+def _axis_groups(first: int, count: int, step: float, lo: float, hi: float, size: int):
+    """Pixel index of each voxel column along one axis (monotone), the start of each run of equal
+    pixel indices, and the pixel index of each run."""
+    coords = (first + np.arange(count)) * step
+    px = pixel_indices(coords[:, None], np.array([lo]), np.array([hi]), size)[:, 0]
+    starts = np.r_[0, np.flatnonzero(np.diff(px)) + 1]
+    return starts, px[starts]
+
+
+def _height_bins(per_pano, lo, span, sx, sy, cols_px, rows_px, size, band) -> np.ndarray:
+    """Per pixel, the distinct height bins of the below-horizon points above the floor band. A
+    (pixel, bin) pair is the same whether taken over points or voxels, so no voxel pass is needed."""
+    col_of = np.repeat(cols_px, np.diff(np.r_[sx, span[0]]))  # pixel column of each voxel x
+    row_of = np.repeat(rows_px, np.diff(np.r_[sy, span[1]]))
+    below = [(c[0][n:] - lo[0], c[1][n:] - lo[1], c[2][n:] - lo[2]) for c, n in per_pano]
+    iz_all = np.concatenate([z for _, _, z in below])
+    if len(iz_all) == 0:
+        return np.zeros((size, size), np.float64)
+    floor = int(np.argmax(np.bincount(iz_all)))
+    pairs = np.zeros(size * size * span[2], bool)
+    for ix, iy, iz in below:
+        keep = iz > floor + band
+        pix = row_of[iy[keep]] * size + col_of[ix[keep]]
+        pairs[pix.astype(np.int64) * span[2] + iz[keep]] = True
+    return np.count_nonzero(pairs.reshape(size * size, span[2]), axis=1).astype(np.float64).reshape(size, size)
+
+
+# -- flow steps ----------------------------------------------------------------------------------
+
+
+def build_density(home, params: dict):
+    """Step: the full and below-horizon maps of one home (HomeDepth -> HomeDensity)."""
+    from flows.panofloor.artifacts import HomeDensity
+
+    if home.error:
+        return HomeDensity(home.name, error=home.error)
+    try:
+        full, below = density_maps(home.ranges, home.poses, name=home.name,
+                                   size=int(params.get("size", 256)),
+                                   min_range=float(params.get("min_range", 0.5)),
+                                   xy_step=float(params.get("xy_step", 0.01)),
+                                   z_step=float(params.get("z_step", 0.1)),
+                                   pad=float(params.get("pad", 0.1)),
+                                   floor_band=float(params.get("floor_band", 0.1)))
+    except InputError as err:
+        return HomeDensity(home.name, error=str(err))
+    cams = np.array([T[:2, 3] for T in home.poses]) if home.poses else np.zeros((0, 2))
+    return HomeDensity(home.name, full, below, full.to_pixels(cams), reference=home.gt_floorplan)
+
+
+def density_image(density: np.ndarray) -> np.ndarray:
+    """uint8 image of a normalised map (value x 255, as RoomFormer stores density.png)."""
+    return np.clip(np.rint(np.asarray(density) * 255.0), 0, 255).astype(np.uint8)
+
+
+def record_densities(recorder, topic: str, homes) -> None:
+    for h in homes:
+        if h.density is not None:
+            recorder.log_image(f"{topic}/{h.name}/density", density_image(h.density.density))
+            recorder.log_image(f"{topic}/{h.name}/below", density_image(h.below.density))
+
+
+def denoise_home(home, denoiser):
+    """Step: the denoiser plugin on one home's full map (HomeDensity -> HomeMap)."""
+    from engine.errors import DoorwayError
+    from flows.panofloor.artifacts import HomeMap
+
+    if home.error:
+        return HomeMap(home.name, error=home.error)
+    try:
+        return HomeMap(home.name, denoiser.denoise(home.density))
+    except DoorwayError as err:
+        return HomeMap(home.name, error=str(err))
+
+
+def record_maps(recorder, topic: str, homes) -> None:
+    for h in homes:
+        if h.density is not None:
+            recorder.log_image(f"{topic}/{h.name}", density_image(h.density.density))

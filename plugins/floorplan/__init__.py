@@ -1,3 +1,91 @@
-"""floorplan plugins: specs here (light imports only), implementations in submodules."""
+"""Floorplan segmenters and the floorplan evaluator: specs here (light imports only),
+implementations in submodules."""
 
-SPECS: list = []
+from dataclasses import dataclass
+
+from engine.registry import PluginSpec
+
+
+@dataclass
+class ClassicalSegmenterConfig:
+    """Walls as dense ridges, rooms by a marker watershed of free space, openings as weak wall runs."""
+
+    wall_contrast: float = 3.0
+    """A pixel is wall where its density exceeds this multiple of the local floor level (the
+    median of a `floor_window_px` window): walls stack many points per pixel, floors one layer,
+    whatever the sampling density."""
+    floor_window_px: int = 9
+    """Window (pixels) of the local floor level."""
+    wall_min: float = 0.05
+    """Walls also need at least this fraction of the map's 99.5th-percentile density."""
+    room_dynamic: float = 0.3
+    """Metres a room's clearance peak must rise above the neck (door) joining it to a neighbour
+    for the two to be separate rooms (h-maxima of the distance-to-wall map)."""
+    merge_wall_fraction: float = 0.6
+    """Neighbouring regions are merged when less than this fraction of their shared boundary is
+    wall (a split through open floor or along furniture, not a wall with a door in it)."""
+    min_room_area: float = 1.5
+    """Rooms smaller than this (square metres) are merged away."""
+    simplify_px: float = 3.0
+    """Douglas-Peucker tolerance (pixels) of the room outlines."""
+    min_edge_px: float = 9.0
+    """Outline edges shorter than this (pixels) are removed: their vertices merge into the
+    intersection of the neighbouring walls (door notches, jagged corners)."""
+    collinear_deg: float = 12.0
+    """Vertices whose outline turns by less than this are dropped (straight walls)."""
+    wall_window_px: int = 2
+    """Half size (pixels) of the window that measures wall evidence across a boundary."""
+    wall_reach: float = 1.5
+    """Radius (metres) along the boundary over which the typical wall level is the median."""
+    max_opening_width_px: float = 4.0
+    """Runs wider than this across the wall (pixels) are blobs, not openings."""
+    door_ratio: float = 0.9
+    """Boundary pixels between two rooms whose wall evidence is below this fraction of the typical
+    wall level are door candidates."""
+    window_ratio: float = 0.45
+    """Outer-boundary pixels below this fraction of the typical wall level are window candidates."""
+    door_min: float = 0.6
+    """Shortest accepted door, metres."""
+    door_max: float = 2.2
+    """Longest accepted door, metres."""
+    window_min: float = 0.6
+    """Shortest accepted window, metres."""
+    window_max: float = 2.5
+    """Longest accepted window, metres."""
+
+
+@dataclass
+class FloorplanMetricConfig:
+    """RoomFormer/HEAT floorplan metrics on the density-map pixel grid (see docs/panofloor.md)."""
+
+    size: int = 256
+    """Raster size (pixels) of the room masks."""
+    room_iou: float = 0.5
+    """A GT room matches the best prediction whose IoU exceeds this."""
+    corner_px: float = 10.0
+    """Corner match radius in pixels (RoomFormer: 10; the seed authors' earlier evaluator: 20)."""
+    angle_deg: float = 5.0
+    """Angle match tolerance in degrees."""
+    opening_px: float = 10.0
+    """Each opening endpoint must lie closer than this (pixels)."""
+    overlap_kernel: int = 5
+    """Predictions whose masks, eroded by this square kernel, share a pixel are both rejected."""
+    ignore_kernel: int = 5
+    """GT rooms are dilated by this kernel before being cut from the outer-wall ignore region."""
+    wall_px: float = 3.0
+    """Width (pixels) of the outer-wall band around the GT rooms (the ignore region) when the GT
+    floorplan gives no wall thickness."""
+    min_room_corners: int = 4
+    """Predicted rooms with fewer corners are dropped (RoomFormer post-processing)."""
+    min_room_area_px: float = 100.0
+    """Predicted rooms smaller than this (pixels^2) are dropped (RoomFormer post-processing)."""
+
+
+SPECS = [
+    PluginSpec(name="classical", stage="segmenter", config=ClassicalSegmenterConfig,
+               target="plugins.floorplan.classical.ClassicalSegmenter",
+               description="wall ridges + watershed rooms, doors/windows as weak wall runs"),
+    PluginSpec(name="floorplan", stage="metric", config=FloorplanMetricConfig,
+               target="plugins.floorplan.evaluate.FloorplanMetric",
+               description="RoomFormer/HEAT room, corner, angle and opening P/R/F1"),
+]

@@ -122,3 +122,38 @@ def scene_data(home: Home, width: int = 256, name: str = "testhome", yaw: float 
         panos.append(Panorama(image, geometry.yaw_pose(pos, yaw * i), depth=rng,
                               name=f"{name}/pano{i}", room_id=i))
     return SceneData(name, panoramas=panos, floorplan=home.floorplan())
+
+
+# -- a scene source for flow tests ----------------------------------------------------------------
+
+from dataclasses import dataclass as _dataclass  # noqa: E402
+
+from engine.stages import SceneSource  # noqa: E402
+
+
+@_dataclass
+class GridHomeConfig:
+    """A grid home from the closed-form caster (tests only)."""
+
+    seed: int = 0
+    """Selects the grid: 2x1 rooms for even seeds, 2x2 for odd ones."""
+    width: int = 128
+    """Panorama width."""
+    broken: str = ""
+    """'' | 'no_pose' | 'outside' | 'narrow': make the capture unusable in that way."""
+
+
+class GridHomeSource(SceneSource):
+    Config = GridHomeConfig
+
+    def load(self) -> SceneData:
+        cfg = self.config
+        home = grid_home(cols=2, rows=1 + cfg.seed % 2)
+        data = scene_data(home, cfg.width, name=f"grid{cfg.seed}")
+        if cfg.broken == "no_pose":
+            data.panoramas[1].pose = None
+        elif cfg.broken == "outside":
+            data.panoramas[0].pose = geometry.yaw_pose(np.array([-5.0, -5.0, 1.5]))
+        elif cfg.broken == "narrow":
+            data.panoramas[0].image = data.panoramas[0].image[:, : cfg.width // 3]
+        return data

@@ -1,0 +1,62 @@
+"""The clutter map: what stands on the floor, from the below-horizon map (seed, Sec. 4.3).
+
+The below-horizon map counts, per pixel, the occupied 100 mm height bins seen below the observers'
+horizons (ceilings and hangings removed). The walkable floor is one bin; a pixel is clutter when its
+normalised count exceeds the seed's 10 % occurrence threshold, lies inside a room and is not on the
+room's walls (a `wall_margin` band along the segmented outlines). Components smaller than
+`min_area` are projection noise. Outlines are returned in metres.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from engine.artifacts import DensityMap, Floorplan
+from flows.panofloor.artifacts import HomeClutter, HomeDensity, HomeFloorplan
+
+
+def clutter_mask(below: DensityMap, floorplan: Floorplan, threshold: float = 0.1,
+                 wall_margin: float = 0.15, min_area: float = 0.1) -> np.ndarray:
+    size_y, size_x = below.density.shape
+    rooms = np.zeros((size_y, size_x), np.uint8)
+    walls = np.zeros_like(rooms)
+    margin_px = max(1, int(round(wall_margin / float(np.mean(below.scale)))))
+    for room in floorplan.rooms:
+        px = np.rint(below.to_pixels(room.polygon)).astype(np.int32).reshape(-1, 1, 2)
+        cv2.fillPoly(rooms, [px], 1)
+        cv2.polylines(walls, [px], True, 1, thickness=2 * margin_px + 1)
+    mask = (below.density > threshold) & (rooms > 0) & (walls == 0)
+    # furniture seen from above: its top is one bin like the floor, so fill enclosed tops
+    n, comps, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    keep = np.zeros_like(mask)
+    px_area = float(below.scale[0] * below.scale[1])
+    for c in range(1, n):
+        if stats[c, cv2.CC_STAT_AREA] * px_area >= min_area / 4:
+            keep |= comps == c
+    filled = np.zeros_like(rooms)
+    contours, _ = cv2.findContours(keep.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    for cnt in contours:
+        if cv2.contourArea(cnt) * px_area >= min_area:
+            cv2.drawContours(filled, [cnt], -1, 1, thickness=cv2.FILLED)
+    return (filled > 0) & (rooms > 0)
+
+
+def clutter_polygons(mask: np.ndarray, grid: DensityMap, tolerance_px: float = 1.0) -> list[np.ndarray]:
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    out = []
+    for cnt in contours:
+        approx = cv2.approxPolyDP(cnt, tolerance_px, True).reshape(-1, 2).astype(float)
+        if len(approx) >= 3:
+            out.append(grid.to_world(approx))
+    return out
+
+
+def clutter_home(home: HomeDensity, floorplans: list[HomeFloorplan], params: dict, ctx) -> HomeClutter:
+    """Step: the clutter of one home, given its segmented floorplan (same index in the batch)."""
+    seg = floorplans[ctx.index]
+    if home.error or seg.error:
+        return HomeClutter(home.name, error=home.error or seg.error)
+    mask = clutter_mask(home.below, seg.floorplan, float(params.get("threshold", 0.1)),
+                        float(params.get("wall_margin", 0.15)), float(params.get("min_area", 0.1)))
+    return HomeClutter(home.name, mask, clutter_polygons(mask, home.below))

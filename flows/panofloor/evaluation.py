@@ -1,0 +1,71 @@
+"""Evaluation: floorplan metrics on each home's density-map grid, depth metrics per panorama.
+
+Ground-truth rooms and openings (metres) are mapped onto the pixel grid of the density map the
+prediction was segmented from (its origin and metres-per-pixel), so the 10 px corner and opening
+thresholds mean what they mean in RoomFormer/HEAT: pixels of a 256x256 map normalised per axis.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from engine.artifacts import DensityMap, Floorplan, Metrics
+from engine.stages import Metric
+from flows.panofloor.artifacts import HomeDepth, HomeFloorplan
+
+
+def to_pixels(floorplan: Floorplan, grid: DensityMap) -> Floorplan:
+    rooms = [dataclasses.replace(r, polygon=grid.to_pixels(r.polygon)) for r in floorplan.rooms]
+    openings = [dataclasses.replace(o, segment=grid.to_pixels(o.segment)) for o in floorplan.openings]
+    return Floorplan(rooms, openings, [grid.to_pixels(c) for c in floorplan.clutter],
+                     floorplan.wall_thickness)
+
+
+def depth_scores(home: HomeDepth, metric: Metric) -> Metrics:
+    """Step: the depth metric per panorama of one home, averaged over its panoramas."""
+    if home.error:
+        return Metrics(unavailable={"depth": home.error})
+    if not home.gt_ranges:
+        return Metrics(unavailable={"depth": "the scene source gives no ground-truth depth"})
+    per = [metric.compute(p, g) for p, g in zip(home.ranges, home.gt_ranges)]
+    keys = sorted(set().union(*[m.values for m in per]))
+    return Metrics({k: float(np.mean([m.values[k] for m in per if k in m.values])) for k in keys})
+
+
+def evaluate(floorplans: list[HomeFloorplan], depths: list[Metrics], floorplan_metric: Metric) -> Metrics:
+    """Flow metrics: floorplan P/R/F1 over the homes with ground truth (precision and recall
+    averaged over homes, then F1), mean depth metrics, and one line per failed home."""
+    values, unavailable = {}, {}
+    preds, refs = [], []
+    for h in floorplans:
+        if h.error:
+            unavailable[f"home/{h.name}"] = h.error
+            continue
+        if h.reference is None or not h.reference.rooms:
+            unavailable[f"home/{h.name}/floorplan"] = "no ground-truth floorplan"
+            continue
+        pred, ref = to_pixels(h.floorplan, h.density), to_pixels(h.reference, h.density)
+        preds.append(pred)
+        refs.append(ref)
+        per_home = floorplan_metric.compute(pred, ref)
+        for k in ("room_f1", "corner_f1", "angle_f1", "opening_f1"):
+            if k in per_home.values:
+                values[f"home/{h.name}/{k}"] = per_home.values[k]
+    if preds:
+        agg = floorplan_metric.compute(preds, refs)
+        values.update({f"floorplan/{k}": v for k, v in agg.values.items()})
+        unavailable.update({f"floorplan/{k}": v for k, v in agg.unavailable.items()})
+    else:
+        unavailable["floorplan"] = "no home with a prediction and a ground-truth floorplan"
+    ok = [m for m in depths if m.values]
+    for k in sorted(set().union(*[m.values for m in ok])) if ok else []:
+        values[f"depth/{k}"] = float(np.mean([m.values[k] for m in ok if k in m.values]))
+    if not ok:
+        unavailable["depth"] = next(iter(depths[0].unavailable.values()), "no depth") if depths else "no homes"
+    values["homes"] = float(len(floorplans))
+    values["homes_failed"] = float(sum(1 for h in floorplans if h.error))
+    return Metrics(values, unavailable)
+
+

@@ -1,0 +1,42 @@
+"""Segmentation and the world-scaled floorplan.
+
+The segmenter plugin works on the (denoised) density map and returns rooms and openings in metres
+through the map's origin and metres-per-pixel; this module attaches the clutter outlines and the
+ground truth, giving the floorplan the rest of the pipeline (navigation, paths) uses.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from engine.errors import DoorwayError
+from engine.stages import FloorplanSegmenter
+from flows.panofloor.artifacts import HomeClutter, HomeDensity, HomeFloorplan, HomeMap
+
+
+def segment_home(home: HomeMap, segmenter: FloorplanSegmenter) -> HomeFloorplan:
+    if home.error:
+        return HomeFloorplan(home.name, error=home.error)
+    try:
+        floorplan = segmenter.segment(home.density)
+    except DoorwayError as err:
+        return HomeFloorplan(home.name, error=str(err))
+    return HomeFloorplan(home.name, floorplan, home.density)
+
+
+def world_floorplan(home: HomeFloorplan, clutter: list[HomeClutter], densities: list[HomeDensity],
+                    ctx) -> HomeFloorplan:
+    dens = densities[ctx.index]
+    if home.error:
+        return dataclasses.replace(home, reference=dens.reference)
+    clut = clutter[ctx.index]
+    floorplan = dataclasses.replace(home.floorplan, clutter=list(clut.polygons))
+    return HomeFloorplan(home.name, floorplan, home.density, dens.reference)
+
+
+def record_floorplans(recorder, topic: str, homes) -> None:
+    for h in homes:
+        if h.floorplan is not None:
+            recorder.log_floorplan(f"{topic}/{h.name}", h.floorplan)
+        if h.reference is not None:
+            recorder.log_floorplan(f"{topic}/{h.name}/ground_truth", h.reference)

@@ -1,0 +1,110 @@
+"""Which homes a run covers, loading each from the scene source, and checking the captures.
+
+A batch is a list of `HomeSpec`s: scene-source config overrides per home (`panofloor.homes.seeds`
+with `key`, or explicit `overrides`). Each home is loaded by a fresh instance of the configured
+source with its overrides, so any scene source (synthetic homes, ZInD, Structured3D) batches the
+same way. A home whose capture is unusable keeps its one-line reason in `meta["error"]`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from shapely.geometry import Point, Polygon
+
+from engine.artifacts import Floorplan, SceneData
+from engine.errors import ConfigError, DoorwayError, InputError
+from engine.stages import SceneSource
+from flows.panofloor.artifacts import HomeSpec
+
+
+def list_homes(params: dict) -> list[HomeSpec]:
+    """HomeSpecs from a scene suite split (`suite`, `split`: a split name or "all", `limit`),
+    from `seeds` (each becomes {key: seed}) and from explicit `overrides` dicts; `set` is merged
+    into every one (e.g. {"panoramas": {"width": 512}}). Nothing given: the source as configured."""
+    extra = dict(params.get("set") or {})
+    homes = []
+    if params.get("suite"):
+        from flows.scenes import suite_entries
+
+        split = params.get("split", "test")
+        for name, entry in suite_entries(params["suite"]).items():
+            if split in ("all", entry.get("split")) and "scene" in entry.get("scenes", {}):
+                homes.append(HomeSpec(name, merge(entry["scenes"]["scene"], extra)))
+        if not homes:
+            raise ConfigError(f"panofloor.homes: suite '{params['suite']}' has no homes in split "
+                              f"'{split}'")
+    key = params.get("key", "seed")
+    homes += [HomeSpec(f"{key}{s}", merge({key: s}, extra)) for s in params.get("seeds") or []]
+    for i, ov in enumerate(params.get("overrides") or []):
+        ov = dict(ov)
+        label = "_".join(f"{k}{v}" for k, v in sorted(ov.items()) if not isinstance(v, dict))
+        homes.append(HomeSpec(label or f"home{i}", merge(ov, extra)))
+    limit = params.get("limit")
+    if limit:
+        homes = homes[: int(limit)]
+    return homes or [HomeSpec("home", extra)]
+
+
+def merge(base: dict, over: dict) -> dict:
+    """Recursive dict merge (nested sections merge key by key)."""
+    out = dict(base)
+    for k, v in (over or {}).items():
+        out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def configured(config, overrides: dict):
+    """The source config with `overrides`; nested dict overrides merge into nested sections."""
+    if not any(isinstance(v, dict) for v in overrides.values()):
+        return dataclasses.replace(config, **overrides)
+    return type(config)(**merge(dataclasses.asdict(config), overrides))
+
+
+def load_home(home: HomeSpec, source: SceneSource, params: dict) -> SceneData:
+    try:
+        if home.overrides:
+            try:
+                config = configured(source.config, home.overrides)
+            except TypeError as err:
+                raise ConfigError(f"home '{home.name}': scene source {type(source).__name__} "
+                                  f"has no setting {sorted(home.overrides)} ({err})") from err
+            source = type(source)(config)
+        data = source.load()
+        check_capture(data, home.name, float(params.get("inside_tolerance", 0.3)))
+    except ConfigError:
+        raise  # a wrong key is the whole batch's problem, not one home's
+    except DoorwayError as err:
+        return SceneData(home.name, meta={"error": str(err)})
+    data.meta = {**data.meta, "home": home.name}
+    return data
+
+
+def check_capture(data: SceneData, home: str, tolerance: float = 0.3) -> None:
+    """One clear InputError for a capture the flow cannot use."""
+    if not data.panoramas:
+        raise InputError(f"home '{home}': no panoramas; panofloor needs at least one per room")
+    for i, pano in enumerate(data.panoramas):
+        name = pano.name or f"{home}/panorama{i}"
+        h, w = pano.image.shape[:2]
+        if w != 2 * h:
+            raise InputError(f"{name}: equirectangular image must be twice as wide as high, "
+                             f"got {w}x{h}")
+        pose = None if pano.pose is None else np.asarray(pano.pose, float)
+        if pose is None or pose.shape != (4, 4) or not np.isfinite(pose).all() \
+                or not np.allclose(pose[3], [0, 0, 0, 1]):
+            raise InputError(f"{name}: missing or invalid pose (need a 4x4 T_world_pano); "
+                             "panofloor fuses panoramas by their poses")
+    if data.floorplan is not None and data.floorplan.rooms:
+        outside = cameras_outside(data.floorplan, [p.pose for p in data.panoramas], tolerance)
+        if outside:
+            names = ", ".join(data.panoramas[i].name or f"panorama{i}" for i in outside)
+            raise InputError(f"home '{home}': camera of {names} lies outside every room of the "
+                             "floorplan; check its pose")
+
+
+def cameras_outside(floorplan: Floorplan, poses, tolerance: float) -> list[int]:
+    rooms = [Polygon(r.polygon).buffer(tolerance) for r in floorplan.rooms if len(r.polygon) >= 3]
+    return [i for i, T in enumerate(poses)
+            if not any(room.contains(Point(T[0][3], T[1][3])) for room in rooms)]

@@ -1,0 +1,271 @@
+"""The `classical` floorplan segmenter: rooms, doors and windows from a density map, model-free.
+
+Walls are where points stack up (dense ridges); rooms are the free space between them. Rooms are
+split where free space narrows (doors): a marker watershed on the distance-to-wall map whose markers
+are the clearance peaks that rise `room_dynamic` metres above their neck (h-maxima). Room masks
+become polygons by Douglas-Peucker simplification, so any wall direction is allowed.
+
+Openings are runs of weak wall evidence (maximum density across the boundary, relative to the
+nearby wall level) on room boundaries: between two rooms a run is a door (an empty gap or only a
+lintel above it), on the outer boundary of the home a window (sill and lintel remain, or nothing
+is seen through it). See docs/panofloor.md for the heuristics and their limits.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+from shapely.geometry import Polygon
+from shapely.geometry.polygon import orient
+from skimage.morphology import h_maxima
+from skimage.segmentation import watershed
+
+from engine.artifacts import DensityMap, Floorplan, Opening, Room
+from engine.errors import InputError
+from engine.stages import FloorplanSegmenter
+from plugins.floorplan import ClassicalSegmenterConfig
+
+NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+
+
+class ClassicalSegmenter(FloorplanSegmenter):
+    Config = ClassicalSegmenterConfig
+
+    def segment(self, density: DensityMap) -> Floorplan:
+        d = np.asarray(density.density, np.float32)
+        if d.ndim != 2 or not np.isfinite(d).all():
+            raise InputError(f"density map '{density.name}': expected a finite HxW array")
+        if not (d > 0).any():
+            raise InputError(f"density map '{density.name}' is empty; nothing to segment "
+                             "(check the depth maps of that home)")
+        labels = self.room_labels(d, density)
+        rooms = self.room_polygons(labels, density)
+        openings = self.openings(d, labels, density) if rooms else []
+        # walls are found as density ridges, one pixel or so wide: that is all we know of them
+        return Floorplan(rooms, openings, [], wall_thickness=float(np.mean(density.scale)))
+
+    # walls and rooms -------------------------------------------------------------------------
+    def wall_mask(self, d: np.ndarray) -> np.ndarray:
+        cfg = self.config
+        occupied = d[d > 0]
+        strong = float(np.percentile(occupied, 99.5))
+        # 8-bit median (cv2: fast for any window) relative to the strong level: floors sit far
+        # below the walls, so 1/255 of the wall level is precision enough
+        q = np.clip(np.rint(d / max(strong, 1e-9) * 255.0), 0, 255).astype(np.uint8)
+        k = cfg.floor_window_px | 1
+        floor = cv2.medianBlur(q, k).astype(np.float32) * (strong / 255.0)
+        floor = np.maximum(floor, cfg.wall_min * strong / cfg.wall_contrast)
+        return (d > cfg.wall_contrast * floor) & (d >= cfg.wall_min * strong)
+
+    def room_labels(self, d: np.ndarray, density: DensityMap) -> np.ndarray:
+        cfg = self.config
+        sy, sx = float(density.scale[1]), float(density.scale[0])
+        px_area = sx * sy
+        wall = self.wall_mask(d)
+        occupied = d > 0
+        # the home's footprint: everything seen, small gaps closed, enclosed holes filled
+        disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+        closed = cv2.morphologyEx(occupied.astype(np.uint8), cv2.MORPH_CLOSE, disk) > 0
+        interior = ndimage.binary_fill_holes(closed | wall)
+        free = interior & ~wall
+        dist = ndimage.distance_transform_edt(free, sampling=(sy, sx))
+        peaks = h_maxima(dist, cfg.room_dynamic) > 0 if dist.max() > cfg.room_dynamic else dist == dist.max()
+        markers, n = ndimage.label(peaks & free)
+        labels = watershed(-dist, markers, mask=interior)
+        # merge rooms that are too small into their neighbours (re-flood without their markers)
+        areas = np.bincount(labels.ravel(), minlength=n + 1) * px_area
+        small = [i for i in range(1, n + 1) if areas[i] < cfg.min_room_area]
+        if small and len(small) < n:
+            markers[np.isin(markers, small)] = 0
+            labels = watershed(-dist, markers, mask=interior)
+        elif small:
+            labels[:] = 0
+        labels = merge_weak_splits(labels, ndimage.binary_dilation(wall), cfg.merge_wall_fraction)
+        # renumber 1..k
+        ids = np.unique(labels[labels > 0])
+        remap = np.zeros(labels.max() + 1, np.int32)
+        remap[ids] = np.arange(1, len(ids) + 1)
+        return remap[labels]
+
+    def room_polygons(self, labels: np.ndarray, density: DensityMap) -> list[Room]:
+        cfg = self.config
+        rooms = []
+        for rid in range(1, int(labels.max()) + 1):
+            mask = (labels == rid).astype(np.uint8)
+            contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+            if not contours:
+                continue
+            contour = max(contours, key=cv2.contourArea)
+            approx = cv2.approxPolyDP(contour, cfg.simplify_px, True).reshape(-1, 2).astype(float)
+            approx = drop_collinear(approx, np.radians(cfg.collinear_deg))
+            approx = drop_short_edges(approx, cfg.min_edge_px)
+            approx = drop_collinear(approx, np.radians(cfg.collinear_deg))
+            if len(approx) < 3:
+                continue
+            world = density.to_world(approx)
+            poly = Polygon(world)
+            if not poly.is_valid or poly.area <= 0:
+                poly = poly.buffer(0)
+                if poly.geom_type != "Polygon" or poly.area <= 0:
+                    continue
+            poly = orient(poly, 1.0)
+            rooms.append(Room(np.asarray(poly.exterior.coords)[:-1], room_id=len(rooms)))
+        return rooms
+
+    # openings --------------------------------------------------------------------------------
+    def openings(self, d: np.ndarray, labels: np.ndarray, density: DensityMap) -> list[Opening]:
+        cfg = self.config
+        w = 2 * cfg.wall_window_px + 1
+        evidence = ndimage.maximum_filter(d, size=w)
+        h, wd = labels.shape
+        padded = np.pad(labels, 1, constant_values=0)
+        shared = np.zeros_like(labels, bool)
+        outer = np.zeros_like(labels, bool)
+        other = np.zeros_like(labels)  # a neighbouring room id, for door room pairs
+        for dy, dx in NEIGHBOURS:
+            nb = padded[1 + dy:1 + dy + h, 1 + dx:1 + dx + wd]
+            inside = labels > 0
+            is_shared = inside & (nb > 0) & (nb != labels)
+            other = np.where(is_shared & (other == 0), nb, other)
+            shared |= is_shared
+            outer |= inside & (nb == 0)
+        boundary = shared | outer
+        if not boundary.any():
+            return []
+        rows, cols = np.nonzero(boundary)
+        ratio = np.ones_like(d)
+        ratio[rows, cols] = evidence[rows, cols] / np.maximum(
+            local_median(np.stack([cols * density.scale[0], rows * density.scale[1]], axis=1),
+                         evidence[rows, cols], cfg.wall_reach), 1e-6)
+        door_px = shared & (ratio < cfg.door_ratio)
+        window_px = outer & ~shared & (ratio < cfg.window_ratio)
+        grow = cfg.wall_window_px * float(np.mean(density.scale))  # the evidence window eats the ends
+        found = []
+        for mask, kind, lo, hi in ((door_px, "door", cfg.door_min, cfg.door_max),
+                                   (window_px, "window", cfg.window_min, cfg.window_max)):
+            comps, n = ndimage.label(mask, structure=np.ones((3, 3)))
+            for c in range(1, n + 1):
+                rr, cc = np.nonzero(comps == c)
+                pts = density.to_world(np.stack([cc, rr], axis=1).astype(float))
+                seg, width = principal_segment(pts)
+                if width > cfg.max_opening_width_px * float(np.mean(density.scale)):
+                    continue  # a blob (a corner, clutter), not a run along a wall
+                axis = (seg[1] - seg[0]) / max(np.linalg.norm(seg[1] - seg[0]), 1e-9)
+                seg = np.stack([seg[0] - grow * axis, seg[1] + grow * axis])
+                length = float(np.linalg.norm(seg[1] - seg[0]))
+                if not lo <= length <= hi:
+                    continue
+                ids = {int(labels[r, q]) - 1 for r, q in zip(rr, cc)}
+                if kind == "door":
+                    ids |= {int(v) - 1 for v in other[rr, cc] if v > 0}
+                found.append(Opening(seg, kind, sorted(ids)))
+        return found
+
+
+def local_median(points: np.ndarray, values: np.ndarray, radius: float, stride: int = 4) -> np.ndarray:
+    """Median of `values` over the points within `radius` of each point (computed at every
+    `stride`-th point and passed on to the others by nearest neighbour: it varies slowly)."""
+    tree = cKDTree(points)
+    anchors = points[::stride]
+    medians = np.array([np.median(values[nb]) for nb in tree.query_ball_point(anchors, radius)])
+    _, nearest = cKDTree(anchors).query(points)
+    return medians[nearest]
+
+
+def shared_boundaries(labels: np.ndarray) -> dict[tuple[int, int], np.ndarray]:
+    """(a, b) with a < b -> bool mask of the pixels of either room that touch the other."""
+    h, w = labels.shape
+    padded = np.pad(labels, 1, constant_values=0)
+    out: dict[tuple[int, int], np.ndarray] = {}
+    for dy, dx in NEIGHBOURS:
+        nb = padded[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
+        touch = (labels > 0) & (nb > 0) & (nb != labels)
+        for a, b in set(zip(labels[touch].tolist(), nb[touch].tolist())):
+            key = (min(a, b), max(a, b))
+            mask = touch & (((labels == a) & (nb == b)) | ((labels == b) & (nb == a)))
+            out[key] = out[key] | mask if key in out else mask
+    return out
+
+
+def merge_weak_splits(labels: np.ndarray, wall: np.ndarray, min_fraction: float) -> np.ndarray:
+    """Merge neighbouring regions whose shared boundary is mostly not wall: a real wall between
+    two rooms is wall along most of its length (all but the doors); a split that runs through
+    open floor or along furniture is not."""
+    labels = labels.copy()
+    while True:
+        weakest, pair = min_fraction, None
+        for (a, b), mask in shared_boundaries(labels).items():
+            fraction = float(wall[mask].mean())
+            if fraction < weakest:
+                weakest, pair = fraction, (a, b)
+        if pair is None:
+            return labels
+        labels[labels == pair[1]] = pair[0]
+
+
+def drop_collinear(poly: np.ndarray, min_turn: float) -> np.ndarray:
+    """Remove vertices where the outline turns by less than `min_turn` radians (repeatedly)."""
+    pts = [p for p in poly]
+    changed = True
+    while changed and len(pts) > 3:
+        changed = False
+        for i in range(len(pts)):
+            a, b, c = pts[i - 1], pts[i], pts[(i + 1) % len(pts)]
+            u, v = b - a, c - b
+            nu, nv = np.linalg.norm(u), np.linalg.norm(v)
+            if nu < 1e-9 or nv < 1e-9:
+                del pts[i]
+                changed = True
+                break
+            turn = abs(np.arctan2(u[0] * v[1] - u[1] * v[0], u @ v))
+            if turn < min_turn:
+                del pts[i]
+                changed = True
+                break
+    return np.asarray(pts)
+
+
+def drop_short_edges(poly: np.ndarray, min_length: float) -> np.ndarray:
+    """Remove edges shorter than `min_length` (door notches, jagged corners): the two vertices of
+    the shortest edge become the intersection of the neighbouring edges' lines when that point is
+    near, else their midpoint; repeated until every edge is long enough."""
+    pts = [np.asarray(p, float) for p in poly]
+    while len(pts) > 3:
+        n = len(pts)
+        lengths = [np.linalg.norm(pts[(i + 1) % n] - pts[i]) for i in range(n)]
+        i = int(np.argmin(lengths))
+        if lengths[i] >= min_length:
+            break
+        a0, a1 = pts[i - 1], pts[i]
+        b0, b1 = pts[(i + 1) % n], pts[(i + 2) % n]
+        merged = line_intersection(a0, a1, b0, b1)
+        if merged is None or np.linalg.norm(merged - 0.5 * (a1 + b0)) > 2 * min_length:
+            merged = 0.5 * (a1 + b0)
+        pts[i] = merged
+        del pts[(i + 1) % n]
+    return np.asarray(pts)
+
+
+def line_intersection(a0, a1, b0, b1):
+    """Intersection of the lines a0-a1 and b0-b1, or None when (nearly) parallel."""
+    da, db = a1 - a0, b1 - b0
+    denom = da[0] * db[1] - da[1] * db[0]
+    if abs(denom) < 1e-9 * max(np.linalg.norm(da) * np.linalg.norm(db), 1e-12):
+        return None
+    t = ((b0[0] - a0[0]) * db[1] - (b0[1] - a0[1]) * db[0]) / denom
+    return a0 + t * da
+
+
+def principal_segment(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """The 2x2 segment spanning `points` along their principal direction, and their spread
+    across it (max minus min, same units)."""
+    centre = points.mean(0)
+    if len(points) < 2:
+        return np.stack([centre, centre]), 0.0
+    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
+    t = (points - centre) @ vt[0]
+    across = (points - centre) @ vt[1]
+    return (np.stack([centre + t.min() * vt[0], centre + t.max() * vt[0]]),
+            float(across.max() - across.min()))

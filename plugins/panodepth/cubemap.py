@@ -1,0 +1,89 @@
+"""The `cubemap` panoramic depth: a pinhole depth plugin on the six faces of a cube.
+
+Each face is a 90-degree OpenCV pinhole view at the panorama's centre (image resampled from the
+panorama, ground-truth z-depth too when the panorama has range, for oracle-style plugins). The
+face z-depths are stitched back: every equirect ray takes the face its dominant axis points at,
+the face pixel it hits (nearest, so depth edges are not blended across), and range = z / cos, the
+cosine between the ray and the face's optical axis.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from engine import geometry
+from engine.artifacts import Frame, Panorama, PinholeCamera
+from engine.errors import ConfigError, InputError
+from engine.registry import registry
+from engine.stages import DepthEstimator, PanoramaDepthEstimator
+from plugins.panodepth import CubemapConfig
+
+# optical axis of each face in the panorama frame (x at longitude 0, z up)
+AXES = {"front": (1, 0, 0), "left": (0, 1, 0), "back": (-1, 0, 0), "right": (0, -1, 0),
+        "up": (0, 0, 1), "down": (0, 0, -1)}
+
+
+def face_rotations() -> dict[str, np.ndarray]:
+    """camera-to-panorama rotation of each face (OpenCV axes, roll-free)."""
+    return {name: geometry.look_at(np.zeros(3), np.array(axis, float))[:3, :3]
+            for name, axis in AXES.items()}
+
+
+class CubemapPanoramaDepth(PanoramaDepthEstimator):
+    Config = CubemapConfig
+
+    def __init__(self, config=None, **fields):
+        super().__init__(config, **fields)
+        try:
+            spec = registry().get("depth", self.config.depth)
+        except Exception as err:  # noqa: BLE001 - unknown plugin name: say which
+            raise ConfigError(f"pano_depth/cubemap: depth={self.config.depth!r}: {err}") from err
+        cls = spec.load_class()
+        try:
+            self.inner: DepthEstimator = cls(cls.Config(**dict(self.config.depth_settings)))
+        except TypeError as err:
+            raise ConfigError(f"pano_depth/cubemap: depth_settings for '{spec.name}': {err}") from err
+        self.rotations = face_rotations()
+
+    def estimate(self, panorama: Panorama) -> np.ndarray:
+        h, w = panorama.image.shape[:2]
+        geometry.check_equirect_shape(h, w, panorama.name or "panorama")
+        n = int(self.config.face_size) or max(8, h // 2)
+        K = geometry.intrinsics_from_fov(n, n, np.pi / 2)
+        u, v = geometry.pixel_grid(n, n)
+        rays_cam = geometry.pixels_to_rays(K, np.stack([u, v], axis=-1))  # unit z
+        faces = {}
+        for name, R in self.rotations.items():
+            uv = geometry.dir_to_equirect(rays_cam @ R.T, w, h).astype(np.float32)
+            mx, my = np.mod(uv[..., 0], w), uv[..., 1]
+            image = cv2.remap(panorama.image.astype(np.float32), mx, my, cv2.INTER_LINEAR,
+                              borderMode=cv2.BORDER_REFLECT)
+            depth = None
+            if panorama.depth is not None:
+                rng = cv2.remap(panorama.depth.astype(np.float32), mx, my, cv2.INTER_NEAREST,
+                                borderMode=cv2.BORDER_REFLECT)
+                depth = (rng / np.linalg.norm(rays_cam, axis=-1)).astype(np.float32)  # range -> z
+            pose = geometry.compose(np.asarray(panorama.pose, float), geometry.make_pose(R, np.zeros(3)))
+            frame = Frame(np.clip(image, 0, 1), PinholeCamera(K, n, n), pose, depth=depth,
+                          name=f"{panorama.name}/{name}")
+            z = np.asarray(self.inner.estimate(frame), np.float32)
+            if z.shape != (n, n):
+                raise InputError(f"{frame.name}: depth plugin '{self.config.depth}' returned "
+                                 f"{z.shape}, expected {(n, n)}")
+            faces[name] = z
+        return self._stitch(faces, K, n, h, w)
+
+    def _stitch(self, faces: dict[str, np.ndarray], K: np.ndarray, n: int, h: int, w: int) -> np.ndarray:
+        d = geometry.equirect_rays(w, h).reshape(-1, 3)
+        out = np.zeros(len(d), np.float32)
+        axes = np.array([AXES[k] for k in faces], float)
+        best = np.argmax(d @ axes.T, axis=1)
+        for i, name in enumerate(faces):
+            sel = best == i
+            cam = d[sel] @ self.rotations[name]  # panorama -> camera (R^T d)
+            px, cos = geometry.project(K, cam)
+            col = np.clip(np.rint(px[:, 0]), 0, n - 1).astype(int)
+            row = np.clip(np.rint(px[:, 1]), 0, n - 1).astype(int)
+            out[sel] = faces[name][row, col] / np.maximum(cos, 1e-6)
+        return out.reshape(h, w)

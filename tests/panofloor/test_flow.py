@@ -1,0 +1,98 @@
+"""The panofloor flow end to end (shrunken), composed as `doorway run flow=panofloor` would."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from engine.artifacts import Floorplan, Opening, Panorama, Room, SceneData
+from engine.errors import InputError
+from engine.record import summarize
+from engine.registry import PluginSpec, registry
+from engine.runner import run_flow
+from flows.panofloor.inputs import check_capture, list_homes
+from synthhome import GridHomeConfig
+
+SPEC = PluginSpec("testgrid", "scene_source", GridHomeConfig, "synthhome.GridHomeSource",
+                  "closed-form grid homes (panofloor tests)")
+
+
+@pytest.fixture
+def grid_source():
+    registry().add(SPEC)
+    yield
+    registry().specs["scene_source"].pop("testgrid", None)
+
+
+def compose(overrides):
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_module
+
+    registry().register_configs()
+    with initialize_config_module(config_module="conf", version_base="1.3"):
+        return hydra_compose(config_name="config", overrides=["flow=panofloor", *overrides])
+
+
+def test_flow_runs_end_to_end_and_a_bad_home_does_not_stop_the_batch(grid_source, tmp_path):
+    cfg = compose(["scene_source=testgrid", "scene_source.width=256", "denoiser=none",
+                   "panofloor.homes.seeds=[0,1]",
+                   "panofloor.homes.set=null", "+panofloor.homes.overrides=[{seed: 2, broken: outside}]",
+                   f"cache_dir={tmp_path / 'cache'}", "quiet=true"])
+    out = tmp_path / "run"
+    result = run_flow(cfg, str(out))
+    assert result["status"] == "ok"
+    m = result["metrics"]
+    assert m["homes"] == 3 and m["homes_failed"] == 1
+    assert "outside every room" in result["unavailable"]["home/brokenoutside_seed2"]
+    assert m["floorplan/scenes"] == 2 and m["floorplan/room_f1"] > 0.9
+    assert 0.0 < m["depth/delta1"] <= 1.0 and m["depth/mae"] > 0
+    files = set(os.listdir(out / "export"))
+    for name in ("seed0_density.png", "seed0_denoised.png", "seed0_floorplan.json",
+                 "seed0_floorplan.png", "brokenoutside_seed2_error.txt"):
+        assert name in files, name
+    plan = json.load(open(out / "export" / "seed1_floorplan.json"))
+    assert plan["units"] == "metres" and len(plan["rooms"]) == 4
+    xs = np.concatenate([np.asarray(r["polygon"])[:, 0] for r in plan["rooms"]])
+    assert -0.5 < xs.min() < 0.5 and 7.5 < xs.max() < 8.5  # the home spans x in [0, 8] m (+oracle bias)
+    topics = summarize(str(out / "run.mcap"))["topics"]
+    assert "/floorplan/seed0" in topics and "/density/seed0/density" in topics
+    assert "/denoise/seed1" in topics
+
+
+def test_changing_the_denoiser_reuses_depth_and_density(grid_source, tmp_path):
+    base = ["scene_source=testgrid", "panofloor.homes.seeds=[0]", "panofloor.homes.set=null",
+            f"cache_dir={tmp_path / 'cache'}", "quiet=true"]
+    run_flow(compose(base + ["denoiser=none"]), str(tmp_path / "a"))
+    second = run_flow(compose(base + ["denoiser=classical"]), str(tmp_path / "b"))
+    steps = second["steps"]
+    assert steps["density"]["status"] == "cached" or steps["density"].get("cached_elements") == 1
+    assert steps["denoise"]["status"] == "ran" and steps["denoise"]["cached_elements"] == 0
+
+
+def _capture(**changes):
+    pano = Panorama(np.zeros((8, 16, 3), np.float32), np.eye(4), name="h/p0")
+    for k, v in changes.items():
+        setattr(pano, k, v)
+    room = Room(np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]))
+    return SceneData("h", panoramas=[pano], floorplan=Floorplan([room], [Opening(np.zeros((2, 2)))]))
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"pose": None}, "h/p0: missing or invalid pose"),
+    ({"image": np.zeros((8, 12, 3), np.float32)}, "h/p0: equirectangular image must be twice"),
+    ({"pose": np.array([[1, 0, 0, 5.0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])},
+     "home 'h': camera of h/p0 lies outside every room"),
+])
+def test_bad_captures_get_one_line_naming_the_panorama(changes, message):
+    with pytest.raises(InputError, match=message):
+        check_capture(_capture(**changes), "h")
+
+
+def test_homes_come_from_suite_splits_seeds_and_overrides():
+    homes = list_homes({"suite": "homes", "split": "test", "set": {"panoramas": {"width": 256}}})
+    assert len(homes) >= 1 and all(h.name.startswith("home") for h in homes)
+    assert all(h.overrides["kind"] == "home" and h.overrides["panoramas"]["width"] == 256 for h in homes)
+    assert all(h.overrides["panoramas"]["per_room"] == 1 for h in homes)  # merged, not replaced
+    assert [h.name for h in list_homes({"seeds": [4, 5]})] == ["seed4", "seed5"]
+    assert list_homes({})[0].overrides == {}
