@@ -85,8 +85,8 @@ def cmd_run(args: list[str]) -> int:
         args.append("quiet=true")
     if any(a in ("-h", "--help") for a in args):
         print("usage: doorway run [flow=NAME] [STAGE=PLUGIN] [STAGE.FIELD=VALUE ...] [-m]\n"
-              "  e.g. doorway run inpainter=opencv anchoring.gate.reprojection_px=0.8\n"
-              "       doorway run -m anchoring.blending=true,false\n"
+              "  e.g. doorway run inpainter=opencv selection.max_mae=0.35 localizer.max_reprojection_px=0.8\n"
+              "       doorway run -m anchoring.blending=true,false anchoring.iterative=true,false\n"
               "  `doorway plugins` lists the plugins; `doorway run --cfg job` prints the config.")
         return 0
     from engine.registry import registry

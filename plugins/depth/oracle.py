@@ -10,10 +10,13 @@ import numpy as np
 from engine.artifacts import Frame
 from engine.errors import InputError
 from engine.stages import DepthEstimator
+from plugins.depth import OracleDepthConfig
 
 
 class OracleDepth(DepthEstimator):
     """See plugins.depth.OracleDepthConfig."""
+
+    Config = OracleDepthConfig
 
     def estimate(self, frame: Frame) -> np.ndarray:
         if frame.depth is None:

@@ -15,19 +15,20 @@ class SiftPnPConfig:
 
     ratio: float = 0.75
     """Lowe's ratio test threshold (nearest / second nearest descriptor distance)."""
-    max_features: int = 2000
+    max_features: int = 1000
     """SIFT keypoints kept per image (0: no limit)."""
-    contrast_threshold: float = 0.02
+    contrast_threshold: float = 0.01
     """SIFT contrast threshold (lower finds more features on smooth generated content)."""
-    cap_ratio: float = 3.0
+    cap_ratio: float = 2.0
     """Balance: the dominant anchor space (A or B) keeps at most cap_ratio x the minority's matches
     (and at least `cap_floor`)."""
-    cap_floor: int = 40
+    cap_floor: int = 30
     """The dominant space always keeps this many matches, so a view that sees little of one space
     still has enough constraints (the balance gate then judges it)."""
-    transition_matches: bool = True
+    transition_matches: bool = False
     """Also use matches whose anchor pixel lies in the transition region T (their depth is the
-    anchor's aligned generated depth); they are not counted in the balance."""
+    anchor's aligned generated depth, and their content may drift); never counted in the balance.
+    Off by default: the seed localizes on trusted anchor pixels."""
     ransac_px: float = 2.0
     """PnP-RANSAC inlier threshold in pixels (tight: the gate is < 1 px)."""
     ransac_iterations: int = 2000

@@ -12,6 +12,7 @@ from engine.artifacts import SPACE_A, SPACE_B, SPACE_T, Frame, Localization
 from engine.errors import InputError
 from engine.geometry import invert_pose, make_pose, pixels_to_rays, transform_points
 from engine.stages import FrameLocalizer
+from plugins.pose import SiftPnPConfig
 
 SPACE_NAMES = {SPACE_A: "A", SPACE_B: "B", SPACE_T: "T"}
 
@@ -63,15 +64,13 @@ def balance_ratio(labels: np.ndarray) -> float:
 class SiftPnPLocalizer(FrameLocalizer):
     """See plugins.pose.SiftPnPConfig."""
 
-    def __init__(self, config=None, **fields):
-        super().__init__(config, **fields)
-        c = self.config
-        self._sift = cv2.SIFT_create(nfeatures=int(c.max_features),
-                                     contrastThreshold=float(c.contrast_threshold))
-        self._matcher = cv2.BFMatcher(cv2.NORM_L2)
+    Config = SiftPnPConfig
 
     def features(self, image: np.ndarray):
-        kps, desc = self._sift.detectAndCompute(to_gray_u8(image), None)
+        # a detector per call: flows localize regions on parallel threads
+        sift = cv2.SIFT_create(nfeatures=int(self.config.max_features),
+                               contrastThreshold=float(self.config.contrast_threshold))
+        kps, desc = sift.detectAndCompute(to_gray_u8(image), None)
         pts = np.array([k.pt for k in kps], np.float64).reshape(-1, 2)
         return pts, desc
 
@@ -88,7 +87,7 @@ class SiftPnPLocalizer(FrameLocalizer):
         pa, da = self.features(anchor.image)
         if dq is None or da is None or len(pq) < 6 or len(pa) < 6:
             return Localization(None, False, f"too few SIFT features (query {len(pq)}, anchor {len(pa)})")
-        knn = self._matcher.knnMatch(dq, da, k=2)
+        knn = cv2.BFMatcher(cv2.NORM_L2).knnMatch(dq, da, k=2)
         qi, ai, score = [], [], []
         for pair in knn:
             if len(pair) == 2 and pair[0].distance < c.ratio * pair[1].distance:

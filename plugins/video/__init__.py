@@ -1,3 +1,74 @@
-"""video plugins: specs here (light imports only), implementations in submodules."""
+"""Video generator plugins (keyframe to keyframe): specs here, implementations in submodules.
+Generated frames carry the pose they were really produced at and the depth of what they show
+(the offline generators know both); `poses_known` is False: flows keep those poses for
+evaluation only and read the depth only through the `oracle` depth plugin."""
 
-SPECS: list = []
+from dataclasses import dataclass
+
+from engine.registry import PluginSpec
+
+
+@dataclass
+class WarpVideoConfig:
+    """Depth-based view interpolation: both RGB-D keyframes are forward-warped (z-buffered) into
+    every trajectory pose, blended by their distance in time, and the holes filled (OpenCV Telea)."""
+
+    hole_radius: float = 3.0
+    """Telea inpainting radius for pixels neither keyframe reaches."""
+    depth_tolerance: float = 0.05
+    """Relative depth difference under which both warps count as the same surface and are mixed."""
+    seed: int = 0
+    """Unused (deterministic); kept for the seeded-stage convention."""
+
+
+@dataclass
+class BlueprintVideoConfig:
+    """Renders the composite scene along a hidden trajectory (the request's arc plus smooth jitter
+    the flow never sees); the generated region carries the two keyframes' content (projected onto
+    the blueprint surfaces, weighted by time: the video is conditioned on both ends), and what
+    neither keyframe saw gets a structure dressed in their mean colour. An inconsistency model
+    mimics video diffusion: drift of the generated region growing away from the keyframes,
+    lighting shifts, hallucinated blobs in T and anchor regions, occasional broken frames. The
+    first and last frames are the given keyframes."""
+
+    renderer: str = "raycast"
+    """Renderer plugin (by name) that draws the hidden world."""
+    jitter_m: float = 0.03
+    """Hidden trajectory: smooth position jitter (metres, std) around the requested arc."""
+    jitter_deg: float = 0.6
+    """Hidden trajectory: smooth rotation jitter (degrees, std)."""
+    drift_m: float = 0.03
+    """Geometric drift of the generated structure (metres) at the middle of the video."""
+    drift_deg: float = 0.4
+    """Rotational drift of the generated structure (degrees) at the middle of the video."""
+    lighting_shift: float = 0.06
+    """Smooth per-frame per-channel gain changes (std, relative)."""
+    blob_rate: float = 0.3
+    """Expected hallucinated blobs per frame (in T and anchor regions)."""
+    blob_radius_px: float = 10.0
+    """Typical blob radius in pixels (at 320 px width; scaled with the image)."""
+    broken_rate: float = 0.06
+    """Probability that an inner frame is broken (melted, smeared, colour-shifted)."""
+    seed: int = 0
+    """Mixed into the request's seed."""
+
+
+SPECS: list = [
+    PluginSpec(
+        name="warp",
+        stage="video",
+        config=WarpVideoConfig,
+        target="plugins.video.warp.WarpVideo",
+        description="Depth-based interpolation: z-buffered forward warping of both keyframes + hole filling",
+        test_overrides={},
+    ),
+    PluginSpec(
+        name="blueprint",
+        stage="video",
+        config=BlueprintVideoConfig,
+        target="plugins.video.blueprint.BlueprintVideo",
+        description="Keyframe-conditioned render along a hidden trajectory with a video-diffusion "
+                    "inconsistency model (drift, lighting, blobs, broken frames)",
+        test_overrides={},
+    ),
+]

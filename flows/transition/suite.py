@@ -1,0 +1,158 @@
+"""The Table 2 analogue: the transition flow and its two ablations on the built-in 12-pair suite.
+
+    python -m flows.transition.suite [--pairs N] [--out DIR] [--no-write]
+
+Pairs come from conf/suite/transition_pairs.yaml (6 same-style, 6 cross-style); structures are
+assigned as in the seed (8 wing walls, 2 pony walls, 2 internal windows, by pair index). Every
+variant of a pair shares the cache, so the ablations recompute only anchoring and below. Results
+are pooled over all regions (2 per pair) and written to the `## Transition (Table 2 analogue)`
+section of docs/results.md."""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import time
+
+import numpy as np
+
+STRUCTURES = ["wing_wall"] * 8 + ["pony_wall"] * 2 + ["internal_window"] * 2
+VARIANTS = {"full": [], "w/o iterative": ["anchoring.iterative=false"],
+            "w/o blending": ["anchoring.blending=false"]}
+DOCS = os.path.join(os.path.dirname(__file__), "..", "..", "docs", "results.md")
+HEADING = "## Transition (Table 2 analogue)"
+
+
+def load_pairs() -> list[dict]:
+    from omegaconf import OmegaConf
+
+    path = os.path.join(os.path.dirname(__file__), "..", "..", "conf", "suite", "transition_pairs.yaml")
+    suite = OmegaConf.to_container(OmegaConf.load(path))
+    base = suite.get("base", {})
+    return [{"name": p["name"], "a": {**base, **p["a"]}, "b": {**base, **p["b"]}} for p in suite["pairs"]]
+
+
+def overrides_for(pair: dict, structure: str) -> list[str]:
+    out = [f"structure={structure}"]
+    for side in ("a", "b"):
+        for k, v in pair[side].items():
+            out.append(f"scene_{side}.{k}={json.dumps(v).replace(' ', '')}")
+    return out
+
+
+def run_variant(overrides: list[str], out_dir: str):
+    from hydra import compose, initialize_config_module
+
+    from engine.runner import run_flow
+
+    with initialize_config_module(config_module="conf", version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    t0 = time.perf_counter()
+    result = run_flow(cfg, out_dir)
+    seconds = time.perf_counter() - t0
+    with open(os.path.join(out_dir, "export", "localization.json")) as f:
+        return result, json.load(f), seconds
+
+
+def main(argv: list[str] | None = None) -> int:
+    from engine.registry import registry
+
+    ap = argparse.ArgumentParser(prog="python -m flows.transition.suite", description=__doc__)
+    ap.add_argument("--pairs", type=int, default=12, help="first N pairs of the suite")
+    ap.add_argument("--out", default="outputs/transition_suite", help="run directories")
+    ap.add_argument("--cache", default=None, help="cache directory (default: the usual one)")
+    ap.add_argument("--no-write", action="store_true", help="print only; leave docs/ alone")
+    opts = ap.parse_args(argv)
+    registry().register_configs()
+    pairs = load_pairs()[: opts.pairs]
+    # a region that never localizes counts as 0 frames (not a failed run) so variants compare
+    common = ["quiet=true", "record.enabled=false", "export.flythrough_frames=0",
+              "anchoring.require_localized=false"]
+    if opts.cache:
+        common.append(f"cache_dir={opts.cache}")
+    pooled = {v: {"rot": [], "trans": [], "psnr": [], "ssim": [], "inliers": [], "reproj": [],
+                  "loc": 0, "left": 0, "videos": 0, "failed": [], "seconds": []} for v in VARIANTS}
+    for i, pair in enumerate(pairs):
+        structure = STRUCTURES[i % len(STRUCTURES)]
+        for variant, extra in VARIANTS.items():
+            tag = variant.replace("/", "").replace(" ", "_")
+            out = os.path.join(opts.out, f"{i:02d}-{pair['name']}", tag)
+            P = pooled[variant]
+            try:
+                res, anchoring, seconds = run_variant(overrides_for(pair, structure) + common + extra, out)
+            except Exception as err:  # noqa: BLE001 - a failed pair is reported, not hidden
+                P["failed"].append(f"{pair['name']}: {str(err).splitlines()[0][:160]}")
+                print(f"[{i:02d} {pair['name']} {variant}] FAILED: {err}", flush=True)
+                continue
+            m = res["metrics"]
+            P["seconds"].append(seconds)
+            for r in anchoring.values():
+                for lf in r["frames"]:
+                    P["rot"].append(lf["rot_err_deg"])
+                    P["trans"].append(lf["trans_err_m"])
+                    P["inliers"].append(lf["inliers"])
+                    P["reproj"].append(lf["reprojection_px"])
+                P["loc"] += len(r["frames"])
+                P["left"] += r["unlocalized"]
+                P["videos"] += r["videos"]
+            for region in ("LEFT", "RIGHT"):
+                for k in ("psnr", "ssim"):
+                    if f"{region}/{k}" in m:
+                        P[k].append(m[f"{region}/{k}"])
+            print(f"[{i:02d} {pair['name']} {structure} {variant}] {seconds:.0f}s psnr={m.get('psnr', float('nan')):.2f} "
+                  f"rot={m.get('rot_err_med_deg', float('nan')):.3f} trans={m.get('trans_err_med_m', float('nan')):.4f} "
+                  f"loc={m.get('localized_fraction', float('nan')):.2f}", flush=True)
+    text = table(pooled, len(pairs), opts)
+    print(text)
+    if not opts.no_write:
+        write_section(text)
+    return 0
+
+
+def _f(values, fn=np.mean, fmt="{:.3f}"):
+    return fmt.format(fn(values)) if len(values) else "n/a"
+
+
+def table(pooled: dict, n_pairs: int, opts) -> str:
+    cmd = "python -m flows.transition.suite" + (f" --pairs {opts.pairs}" if opts.pairs != 12 else "")
+    lines = [f"Command: `{cmd}` — {datetime.date.today().isoformat()}, {os.cpu_count()} cores, "
+             f"{platform.machine()}; {n_pairs} pairs ({2 * n_pairs} regions), `blueprint` inpainter and "
+             "video generator at their default inconsistency, `oracle` depth, `sift_pnp`.", "",
+             "| variant | PSNR (T, held-out) | SSIM | LPIPS | Inliers | Reproj (px) | rot. err. median (deg) | "
+             "trans. err. median (cm) | localized | videos | failed runs | s / pair |",
+             "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for variant, P in pooled.items():
+        frac = P["loc"] / max(1, P["loc"] + P["left"])
+        lines.append(
+            f"| {variant} | {_f(P['psnr'], fmt='{:.2f}')} | {_f(P['ssim'])} | unavailable (no local weights) | "
+            f"{_f(P['inliers'], fmt='{:.0f}')} | {_f(P['reproj'])} | {_f(P['rot'], np.median)} | "
+            f"{_f([t * 100 for t in P['trans']], np.median, '{:.2f}')} | {100 * frac:.1f}% ({P['loc']}) | "
+            f"{P['videos']} | {len(P['failed'])} | {_f(P['seconds'], fmt='{:.0f}')} |")
+    for variant, P in pooled.items():
+        for f in P["failed"]:
+            lines.append(f"\n- {variant} failed: {f}")
+    return "\n".join(lines)
+
+
+def write_section(text: str, path: str = DOCS) -> None:
+    """Replace this section of docs/results.md (up to the next `## ` heading), keeping the rest."""
+    path = os.path.abspath(path)
+    doc = open(path).read() if os.path.exists(path) else "# Results\n"
+    body = f"{HEADING}\n\n{text}\n"
+    if HEADING in doc:
+        head, rest = doc.split(HEADING, 1)
+        nxt = rest.find("\n## ")
+        tail = rest[nxt + 1:] if nxt >= 0 else ""
+        doc = head + body + ("\n" + tail if tail else "")
+    else:
+        doc = doc.rstrip() + "\n\n" + body
+    with open(path + ".tmp", "w") as f:
+        f.write(doc)
+    os.replace(path + ".tmp", path)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
