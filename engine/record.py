@@ -48,7 +48,11 @@ class Recorder:
                 if kind == "json":
                     import foxglove
 
-                    ch = foxglove.Channel(topic, schema={"type": "object"}, context=self._ctx)
+                    # a named schema, so Foxglove and `doorway inspect` show what the messages are
+                    schema = foxglove.Schema(name="doorway.Record", encoding="jsonschema",
+                                             data=b'{"type": "object"}')
+                    ch = foxglove.Channel(topic, schema=schema, message_encoding="json",
+                                          context=self._ctx)
                 else:
                     ch = getattr(fc, f"{kind}Channel")(topic, context=self._ctx)
                 self._channels[(topic, kind)] = ch

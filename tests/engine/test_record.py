@@ -33,6 +33,7 @@ def test_recorder_writes_foxglove_schemas(tmp_path):
     assert schemas["/track"] == "foxglove.PosesInFrame"
     assert schemas["/cloud"] == "foxglove.PointCloud"
     assert schemas["/plan"] == "foxglove.SceneUpdate"
+    assert schemas["/gate"] == "doorway.Record" and schemas["/eval/metrics"] == "doorway.Record"
     assert s["metrics"]["/eval/metrics"]["values"] == {"psnr": 30.0}
     assert s["metadata"]["run"]["flow"] == "test"
 
