@@ -117,7 +117,9 @@ class PrefectExecutor(Executor):
                        retry_delay_seconds=self.retry_delay_s)
         _RUNS[run_id] = _PrefectRun(state, state.plan(targets),
                                     (run_id, cfg_yaml, state.cache.root, state.cache.mode, state.seed),
-                                    task(_run_step, **options), task(_run_element, **options))
+                                    # run names come from the parameters: no Task copy per submission
+                                    task(_run_step, task_run_name="{name}", **options),
+                                    task(_run_element, task_run_name="{name}[{index}]", **options))
         with _LIVE_LOCK:
             _LIVE[run_id] = state
         # The flow body is a module-level function of the run id: Prefect serialises the flow run
@@ -174,8 +176,7 @@ class _PrefectRun:
             upstream = [u for u in step.upstream if u in planned]
             wait = [f for up in upstream for f in futures[up]]
             if not step.is_map:
-                futures[step.name] = [self.step_task.with_options(name=step.name).submit(
-                    *self.args, step.name, wait_for=wait)]
+                futures[step.name] = [self.step_task.submit(*self.args, step.name, wait_for=wait)]
                 continue
             for up in upstream:  # the element count is known once the list exists
                 self.settle(state.flow.steps[up], futures[up])
@@ -185,8 +186,7 @@ class _PrefectRun:
                 continue
             t0 = time.perf_counter()
             items = state.map_items(step)
-            efuts = [self.element_task.with_options(name=f"{step.name}[{i}]").submit(
-                *self.args, step.name, i, key) for i, _, key in items]
+            efuts = [self.element_task.submit(*self.args, step.name, i, key) for i, _, key in items]
             if self.settle(step, efuts):
                 done = state.element_outputs.pop(step.name, {})
                 outputs = [done[i] if i in done else state.cache.get(key) for i, _, key in items]
