@@ -21,7 +21,7 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any
 
-from engine.errors import PluginLoadError, UnknownPluginError, did_you_mean
+from engine.errors import ConfigError, PluginLoadError, UnknownPluginError, did_you_mean
 from engine.stages import STAGES
 
 ENTRY_POINT_GROUP = "doorway.plugins"
@@ -137,6 +137,17 @@ class Registry:
                 f"available: {', '.join(names) or 'none'}",
                 hint="`doorway plugins` lists them",
             ) from None
+
+    def build(self, stage: str, name: str, settings: dict | None = None) -> Any:
+        """An instance of plugin `stage/name` with `settings` over its defaults: how a plugin
+        uses another stage's plugin (e.g. a generator that renders) without importing it."""
+        spec = self.get(stage, name)
+        cls = spec.load_class()
+        try:
+            config = cls.Config(**dict(settings or {}))
+        except TypeError as err:
+            raise ConfigError(f"settings for plugin '{spec}': {err}") from err
+        return cls(config)
 
     def find(self, name: str) -> list[PluginSpec]:
         """Specs named `name` (or `stage/name`) in any stage."""

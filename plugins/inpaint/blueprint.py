@@ -117,8 +117,7 @@ class BlueprintInpainter(Inpainter):
         if self._renderer is None:
             from engine.registry import registry
 
-            cls = registry().get("renderer", self.config.renderer).load_class()
-            self._renderer = cls(cls.Config())
+            self._renderer = registry().build("renderer", self.config.renderer)
         return self._renderer
 
     def is_implausible(self, k: int) -> bool:

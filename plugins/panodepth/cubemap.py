@@ -36,14 +36,10 @@ class CubemapPanoramaDepth(PanoramaDepthEstimator):
     def __init__(self, config=None, **fields):
         super().__init__(config, **fields)
         try:
-            spec = registry().get("depth", self.config.depth)
-        except Exception as err:  # noqa: BLE001 - unknown plugin name: say which
+            self.inner: DepthEstimator = registry().build("depth", self.config.depth,
+                                                          self.config.depth_settings)
+        except ConfigError as err:  # unknown name or bad settings: say where they came from
             raise ConfigError(f"pano_depth/cubemap: depth={self.config.depth!r}: {err}") from err
-        cls = spec.load_class()
-        try:
-            self.inner: DepthEstimator = cls(cls.Config(**dict(self.config.depth_settings)))
-        except TypeError as err:
-            raise ConfigError(f"pano_depth/cubemap: depth_settings for '{spec.name}': {err}") from err
         self.rotations = face_rotations()
 
     def estimate(self, panorama: Panorama) -> np.ndarray:

@@ -105,9 +105,7 @@ class SyntheticScene(SceneSource):
         sequences, panoramas = [], []
         renderer = None
         if cfg.sequences.count or cfg.panoramas.per_room or cfg.panoramas.positions:
-            spec = registry().get("renderer", cfg.renderer)
-            cls = spec.load_class()
-            renderer = cls(cls.Config())
+            renderer = registry().build("renderer", cfg.renderer)
         seq = cfg.sequences
         if seq.count:
             K = intrinsics_from_fov(seq.width, seq.height, np.radians(seq.hfov))

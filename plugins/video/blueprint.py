@@ -107,8 +107,7 @@ class BlueprintVideo(VideoGenerator):
         if self._renderer is None:
             from engine.registry import registry
 
-            cls = registry().get("renderer", self.config.renderer).load_class()
-            self._renderer = cls(cls.Config())
+            self._renderer = registry().build("renderer", self.config.renderer)
         return self._renderer
 
     def generate(self, request: VideoRequest) -> FrameSequence:
