@@ -167,11 +167,39 @@ def validate_overrides(overrides: list[str], multirun: bool = False) -> None:
     try:
         with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
             cfg = compose(config_name=CONFIG_NAME, overrides=single)
+            # plain-YAML flow settings have no schema: their defaults' types stand in for one
+            plain = [o for o in single if "=" in o and not o.startswith(("+", "~", "hydra."))
+                     and "@" not in o.split("=", 1)[0]]
+            if plain:
+                defaults = compose(config_name=CONFIG_NAME, overrides=[
+                    o for o in single if o not in plain or "." not in o.split("=", 1)[0]])
+                check_types_like_defaults(cfg, defaults, [o.split("=", 1)[0] for o in plain])
     except (HydraException, OmegaConfBaseException) as err:
         raise ConfigError(_explain_compose_error(err, single)) from None
     from engine.runner import build_flow
 
     build_flow(cfg)  # DAG edges checked before anything runs
+
+
+def check_types_like_defaults(cfg, defaults, keys: list[str]) -> None:
+    """A number or a boolean setting given a value of another kind is an error naming the key."""
+    from omegaconf import OmegaConf
+
+    for key in keys:
+        old = OmegaConf.select(defaults, key, throw_on_missing=False)
+        new = OmegaConf.select(cfg, key, throw_on_missing=False)
+        if old is None or new is None or isinstance(old, str):
+            continue
+        if isinstance(old, bool):
+            ok = isinstance(new, bool)
+        elif isinstance(old, (int, float)):
+            ok = isinstance(new, (int, float)) and not isinstance(new, bool)
+        else:
+            ok = type(new) is type(old) or not isinstance(new, (str, int, float, bool))
+        if not ok:
+            kind = "true or false" if isinstance(old, bool) else "a number" \
+                if isinstance(old, (int, float)) else type(old).__name__
+            raise ConfigError(f"{key} expects {kind} (default {old!r}), got {new!r}")
 
 
 def _explain_compose_error(err: Exception, overrides: list[str] = ()) -> str:

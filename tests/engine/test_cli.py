@@ -153,3 +153,10 @@ def test_bench_engine_smoke(capsys, tmp_path, monkeypatch):
     assert "<!-- bench:engine -->" in doc and "doorway bench engine --no-prefect" in doc
     assert main(["bench", "engien"]) == 2
     assert "did you mean 'engine'" in capsys.readouterr().err
+
+
+def test_plain_flow_settings_are_typed_by_their_defaults(tmp_path, capsys):
+    assert run(tmp_path, "toy.gain=loud") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["error: toy.gain expects a number (default 1.0), got 'loud'"]
+    assert run(tmp_path, "toy.gain=2") == 0  # an int where a float is expected is fine
