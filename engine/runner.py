@@ -87,6 +87,9 @@ def run_flow(cfg, out_dir: str) -> dict[str, Any]:
     except DoorwayError as err:
         result.update(status="failed", error=str(err))
         raise
+    except BaseException as err:  # Ctrl-C, a killed worker: say so, keep what finished
+        result.update(status="interrupted", error=f"{type(err).__name__}: {err}")
+        raise
     finally:
         try:
             metrics = state.metrics()
