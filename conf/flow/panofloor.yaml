@@ -1,6 +1,7 @@
 # @package _global_
-# PanoFloor part 1 (seed 002, Sec. 4): panoramas -> depth -> density map -> denoise -> floorplan.
-#   doorway run flow=panofloor                                   # 2 synthetic homes, oracle depth
+# PanoFloor (seed 002). Part 1 (Sec. 4): panoramas -> depth -> density map -> denoise -> floorplan.
+# Part 2 (Secs. 5-6): door graph -> optimised paths -> MCOP stereo + 360 videos -> tour export.
+#   doorway run flow=panofloor                                   # 1 synthetic home -> tour (docs/tour.md)
 #   doorway run flow=panofloor panofloor.homes.suite=homes panofloor.homes.split=test
 #   doorway run -m flow=panofloor denoiser=none,classical        # the denoising ablation
 defaults:
@@ -10,7 +11,21 @@ defaults:
   - /segmenter: classical
   - /metric@metrics.floorplan: floorplan
   - /metric@metrics.depth: depth
+  - /renderer: raycast                       # ground-truth renders for the view-synthesis scores
+  - /path_planner: hermite_annealing
+  - /path_planner@path_baseline: straight    # the seed's Fig. 8 baseline, scored alongside
+  - /view_synth: forward_warp               # stereo and the view-synthesis scores
+  - /view_synth@video_synth: forward_warp   # transition video frames (two per frame: kept cheaper)
+  - /upsampler: bicubic
+  - /exporter: tour
+  - /metric@metrics.psnr: psnr
+  - /metric@metrics.ssim: ssim
   - _self_
+
+view_synth:
+  supersample: 2           # anti-aliased forward warping (+0.5 dB at 0.25 m, ~2x time; docs/tour.md)
+video_synth:
+  supersample: 1           # video frames: two syntheses each, so the default run stays < 3 min
 
 flow:
   name: panofloor
@@ -20,7 +35,7 @@ panofloor:
   homes:
     suite: null          # a scene suite (conf/suite/NAME.yaml), e.g. homes
     split: test          # its split: train | val | test | all
-    seeds: [3048, 3049]  # extra homes: scene_source.<key>=<seed> each
+    seeds: [3048]        # extra homes: scene_source.<key>=<seed> each (one: the default run is the tour demo)
     key: seed
     overrides: []        # extra homes as explicit scene-source overrides
     limit: null          # keep the first N homes
@@ -41,3 +56,24 @@ panofloor:
     threshold: 0.1          # the seed's 10 % occurrence threshold on the below-horizon map
     wall_margin: 0.15       # metres along room outlines that are wall, not clutter
     min_area: 0.1           # square metres
+  tour:
+    enabled: true          # false: part 1 only
+    floorplan: predicted   # graph on the predicted floorplan | reference (ground truth)
+    room_tolerance: 0.3    # metres: a node this close outside a room still belongs to it
+    max_homes: 1           # stereo, videos and the view-synthesis scores for the first N homes (null: all)
+    stereo:
+      head_radius: 0.10    # metres
+      ipd: 0.065           # metres
+      slice_deg: 56.0      # slice per eye view covering both eyes -> 19 views
+      quality: 90          # JPEG
+      max_homes: ${..max_homes}
+    video:
+      fps: 30
+      speed: 1.5           # metres per second along the path (walking pace; frames = length / speed * fps)
+      width: 1024          # output width (> synthesis width: upsampler); synthesis: view_synth.width
+      crf: 23              # libx264 quality
+      max_homes: ${..max_homes}
+    eval:
+      views: 3             # target views per node and distance band (PNVS: 3 at 0.2-0.3 m, 3 at 1-2 m)
+      margin: 0.3          # metres the targets keep from the room outline
+      max_homes: ${..max_homes}

@@ -3,7 +3,11 @@
 One synthetic home (suite `homes` style, 6 rooms, one 1024x512 panorama per room) is generated,
 then each stage is timed on it: the density map from the 6 panoramas (target <= 100 ms), the
 `oracle` depth per panorama, the `classical` denoiser and the `classical` segmenter (target <= 1 s
-per home). `--quick` uses 3 rooms at 512x256 (smoke runs).
+per home); then the tour half: a `forward_warp` of one panorama to a pose 0.25 m away (z-buffer
+only, target <= 30 ms at 1024x512, and with crack filling + inpainting), `hermite_annealing` per
+arc on the ground-truth doors (target <= 2 s), an MCOP stereo pair per node and transition-video
+frames per second (two syntheses, blend, 2x bicubic, H.264) at 512x256 synthesis.
+`--quick` uses 3 rooms at 512x256 (smoke runs).
 """
 
 from __future__ import annotations
@@ -51,4 +55,59 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     clean = denoiser.denoise(full)
     t = median_time(lambda: segmenter.segment(clean), repeats)
     res.add("classical segmentation per home", t, "s", "<= 1 s", t <= 1.0, f"{rooms} rooms, oracle depth")
+    tour_rows(res, home, width, repeats, quick)
     return res
+
+
+def tour_rows(res: BenchResult, home, width: int, repeats: int, quick: bool) -> None:
+    import time
+
+    import numpy as np
+
+    from engine import geometry
+    from engine.artifacts import GraphNode
+    from flows.panofloor.stereo import mcop_pair
+    from flows.panofloor.videos import blended_frame, encode_mp4
+
+    panos = home.panoramas
+    src = panos[0]
+    target = geometry.yaw_pose(src.pose[:3, 3] + np.array([0.25, 0.0, 0.0]), 0.0)
+    raw = _plugin("view_synth", "forward_warp", fill="none", crack_passes=0)
+    t = median_time(lambda: raw.synthesize(src, target), repeats)
+    res.add(f"forward warp {width}x{width // 2} (z-buffer, written flags)", t * 1e3, "ms",
+            "<= 30 ms" if width == 1024 else "", t <= 0.03 if width == 1024 else None, "0.25 m move")
+    synth = _plugin("view_synth", "forward_warp")
+    t = median_time(lambda: synth.synthesize(src, target), repeats)
+    res.add(f"view synthesis {width}x{width // 2} (+ cracks, inpainting)", t * 1e3, "ms", "", None,
+            "forward_warp defaults")
+    fp = home.floorplan
+    by_room = {p.room_id: p for p in panos}
+    doors = [o for o in fp.openings if o.kind == "door" and len(set(o.rooms)) == 2
+             and all(r in by_room for r in o.rooms)][: 2 if quick else 4]
+    planner = _plugin("path_planner", "hermite_annealing")
+    times = []
+    for door in doors:
+        a, b = by_room[door.rooms[0]], by_room[door.rooms[1]]
+        ctx = {"source_depth": a.depth, "source_pose": a.pose, "target_depth": b.depth, "target_pose": b.pose}
+        start = time.perf_counter()
+        planner.plan(GraphNode(0, a.pose[:3, 3], a.room_id), GraphNode(1, b.pose[:3, 3], b.room_id),
+                     door, fp, ctx)
+        times.append(time.perf_counter() - start)
+    if times:
+        t = float(np.median(times))
+        res.add("hermite_annealing path optimisation per arc", t, "s", "<= 2 s", t <= 2.0,
+                f"median of {len(times)} arcs, GT doors and depth")
+    small = _plugin("view_synth", "forward_warp", width=512)
+    t = median_time(lambda: mcop_pair(src, small), 1 if quick else 2)
+    res.add("MCOP stereo pair per node (19 views)", t, "s", "", None, "512x256 per eye")
+    if len(panos) > 1:
+        b = panos[1]
+        up = _plugin("upsampler", "bicubic")
+        n = 10 if quick else 30
+        start = time.perf_counter()
+        frames = [up.upsample(blended_frame(src, b, (1 - f) * src.pose[:3, 3] + f * b.pose[:3, 3], f, small), 2)
+                  for f in np.linspace(0, 1, n)]
+        encode_mp4(frames, 30)
+        t = time.perf_counter() - start
+        res.add("transition video frames per second", n / t, "frames/s", "", None,
+                "512x256 synthesis from both ends, 2x bicubic, H.264 1024x512")

@@ -1,7 +1,11 @@
-"""The panofloor flow, part 1 (seed 002, Sec. 4): from co-registered panoramas to a floorplan.
+"""The panofloor flow (seed 002): from co-registered panoramas to a floorplan (part 1, Sec. 4)
+and on to an explorable tour (part 2, Secs. 5-6).
 
     homes -> scene (scene_source) -> depth (pano_depth) -> density -> denoise (denoiser)
           -> segment (segmenter) -> clutter -> floorplan (world-scaled) -> evaluate, export
+    floorplan -> graph (doors) -> paths (path_planner), paths_baseline (path_baseline)
+    scene, depth -> stereo (view_synth, MCOP); paths -> videos (video_synth, upsampler)
+    -> export_tour (exporter); synth_eval (view_synth, renderer, psnr, ssim) -> evaluate_tour
 
 Every per-home step is a map over the batch of homes, cached element by element, so changing the
 denoiser recomputes neither depth nor density maps. A home whose input is bad carries its one-line
@@ -17,7 +21,13 @@ from flows.panofloor.depth import predict_depth
 from flows.panofloor.evaluation import depth_scores, evaluate
 from flows.panofloor.export import export
 from flows.panofloor.floorplan import record_floorplans, segment_home, world_floorplan
+from flows.panofloor.graph import graph_home
 from flows.panofloor.inputs import list_homes, load_home
+from flows.panofloor.paths import plan_home
+from flows.panofloor.stereo import stereo_home
+from flows.panofloor.tour import export_tour
+from flows.panofloor.tour_eval import evaluate_tour, synth_scores
+from flows.panofloor.videos import videos_home
 
 
 def build(cfg) -> Flow:
@@ -45,4 +55,30 @@ def build(cfg) -> Flow:
               plugins={"floorplan_metric": "metrics.floorplan"}, metrics=True)
     flow.step("export", export, inputs={"floorplans": floorplans, "densities": density,
                                         "denoised": denoised, "clutter": clutter}, cache=False)
+    tour = p.get("tour")
+    if tour is not None and tour.get("enabled", True):
+        add_tour(flow, tour, scenes, depth, floorplans)
     return flow
+
+
+def add_tour(flow: Flow, t, scenes, depth, floorplans) -> None:
+    """Part 2: door graph, paths, MCOP stereo, transition videos, tour export, evaluation."""
+    graph = flow.map("graph", graph_home, over=floorplans, item="home", inputs={"depths": depth},
+                     params={"floorplan": t.get("floorplan", "predicted"),
+                             "room_tolerance": t.get("room_tolerance", 0.3)})
+    paths = flow.map("paths", plan_home, over=graph, item="home", inputs={"depths": depth},
+                     plugins={"planner": "path_planner"})
+    baseline = flow.map("paths_baseline", plan_home, over=graph, item="home", inputs={"depths": depth},
+                        plugins={"planner": "path_baseline"})
+    stereo = flow.map("stereo", stereo_home, over=scenes, item="scene", inputs={"depths": depth},
+                      plugins={"synth": "view_synth"}, params=t.stereo)
+    videos = flow.map("videos", videos_home, over=paths, item="home",
+                      inputs={"scenes": scenes, "depths": depth},
+                      plugins={"synth": "video_synth", "upsampler": "upsampler"}, params=t.video)
+    flow.step("export_tour", export_tour, inputs={"paths": paths, "stereo": stereo, "videos": videos},
+              plugins={"exporter": "exporter"}, cache=False)
+    synth = flow.map("synth_eval", synth_scores, over=scenes, item="scene", inputs={"depths": depth},
+                     plugins={"synth": "view_synth", "renderer": "renderer", "psnr": "metrics.psnr",
+                              "ssim": "metrics.ssim"}, params=t.eval)
+    flow.step("evaluate_tour", evaluate_tour,
+              inputs={"synth": synth, "paths": paths, "baseline": baseline}, metrics=True)
