@@ -15,19 +15,18 @@ from __future__ import annotations
 from engine.dag import Flow
 
 
-def build(cfg) -> Flow:
+def build_upstream(flow: Flow, cfg):
+    """The steps every consumer of the regions shares (scenes -> keyframes -> regions), with the
+    transition flow's names and params, so other flows (baselines) reuse their cached outputs.
+    Returns the handles (updated composite, BASE selection, region tasks)."""
     from omegaconf import OmegaConf
 
-    from flows.transition.anchoring import anchor_region, pair_keyframes, record_anchoring
+    from flows.transition.anchoring import pair_keyframes
     from flows.transition.base import update_with_base
     from flows.transition.composition import compose_scene, load_scene, record_composite
-    from flows.transition.evaluation import evaluate_region, summarize
-    from flows.transition.export import export
-    from flows.transition.reconstruction import reconstruct
     from flows.transition.keyframes import plan_base_view, plan_side_views, render_view
     from flows.transition.selection import record_selection, select_keyframe
 
-    flow = Flow("transition", cfg)
     a = flow.step("scene_a", load_scene, plugins={"source": "scene_a"})
     b = flow.step("scene_b", load_scene, plugins={"source": "scene_b"})
     comp = flow.step("compose", compose_scene, inputs={"scene_a": a, "scene_b": b},
@@ -50,6 +49,17 @@ def build(cfg) -> Flow:
                     record=record_selection)
     tasks = flow.step("regions", pair_keyframes, inputs={"selected": ssel, "views": sviews,
                                                           "composite": upd}, params=cfg.keyframes)
+    return upd, bsel, tasks
+
+
+def build(cfg) -> Flow:
+    from flows.transition.anchoring import anchor_region, record_anchoring
+    from flows.transition.evaluation import evaluate_region, summarize
+    from flows.transition.export import export
+    from flows.transition.reconstruction import reconstruct
+
+    flow = Flow("transition", cfg)
+    upd, bsel, tasks = build_upstream(flow, cfg)
     anch = flow.map("anchoring", anchor_region, over=tasks, item="task", inputs={"composite": upd},
                     plugins={"video": "video", "localizer": "localizer", "depth": "depth",
                              "renderer": "renderer"},

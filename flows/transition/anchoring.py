@@ -10,7 +10,10 @@ iteration localizes the middle frame against both anchors (keeping the better), 
 and localizes the two final segments.
 
 Ground-truth poses of generated frames are split off as soon as a video arrives; the loop only
-ever sees images (and, through the depth slot, the oracle's depth)."""
+ever sees images (and, through the depth slot, the oracle's depth).
+
+`forward_only: true` (a hook for the baselines flow's `forward_only` method; absent = false) runs
+one forward pass over every frame instead of the two passes, and never the closing iteration."""
 
 from __future__ import annotations
 
@@ -177,6 +180,12 @@ class _Loop:
 
     def bidirectional(self, frames, gt, fwd, bwd, video):
         n = len(frames) - 1
+        if self.params.get("forward_only", False):
+            # baseline hook (flows/baselines): one forward pass over every frame, the last one
+            # (the rear keyframe's image) included, so its estimated pose gives the End-Gap
+            fwd, lf = self.run_pass(frames, gt, range(1, n + 1), fwd, video, "forward")
+            lf = 0 if lf is None else lf
+            return fwd, bwd, lf, (n + 1 if lf == n else n)
         mid = n // 2
         fwd, lf = self.run_pass(frames, gt, range(1, mid + 1), fwd, video, "forward")
         bwd, lb = self.run_pass(frames, gt, range(n - 1, mid, -1), bwd, video, "backward")
@@ -220,7 +229,7 @@ def anchor_region(task: RegionKeyframes, composite: Composite, video: VideoGener
         if remaining == 0:
             met = True
             break
-        if gap <= float(P["meet_distance"]):
+        if gap <= float(P["meet_distance"]) and not P.get("forward_only", False):
             met = True
             m = (lf + lb) // 2
             mid = loop.dual(frames[m], gt[m], fwd, bwd, video_id, m)

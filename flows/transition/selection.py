@@ -78,8 +78,9 @@ def choose(scores: list[CandidateScore], key: str, pick) -> int:
     if not accepted:
         detail = ", ".join(f"#{s.index} {s.mae:.2f} m" for s in scores)
         raise InputError(f"every inpainting candidate for keyframe {key} was rejected by depth "
-                         f"alignment (MAE inside the mask: {detail}; threshold "
-                         "transition.selection.max_mae); raise the threshold or ask for more candidates")
+                         f"alignment (MAE inside the mask: {detail}; threshold selection.max_mae); "
+                         "raise it (selection.max_mae=0.35) or ask for more candidates "
+                         "(selection.candidates=6)")
     return min(accepted, key=lambda s: s.mae).index
 
 

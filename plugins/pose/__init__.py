@@ -1,7 +1,7 @@
 """Pose plugins: frame localizers (one query against one anchor) and sequence pose estimators.
 Specs here (light imports only); implementations in submodules."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from engine.registry import PluginSpec
 
@@ -49,6 +49,62 @@ class SiftPnPConfig:
     """Reject keypoints on anchor depth discontinuities: relative depth change to a neighbour."""
 
 
+@dataclass
+class ColmapConfig:
+    """COLMAP incremental SfM (pycolmap) on the frames, one shared PINHOLE camera at the known
+    intrinsics (kept fixed), then a similarity alignment: frame 0 onto the front keyframe's pose,
+    scale from the front -> rear keyframe distance. Unregistered frames are reported as such."""
+
+    matching: str = "sequential"
+    """Pair selection: sequential (each frame with the next `overlap`) or exhaustive (all pairs)."""
+    overlap: int = 10
+    """Sequential matching: how many following frames each frame is matched with."""
+    max_features: int = 4096
+    """SIFT features per image."""
+    num_threads: int = 2
+    """Threads for extraction and mapping (-1: all cores)."""
+    seed: int = 0
+    """COLMAP's random seed (RANSAC, initial pair trials)."""
+    peak_threshold: float = 0.004
+    """SIFT peak (contrast) threshold; COLMAP's default 0.0067 finds few features on smooth
+    generated walls."""
+    min_num_matches: int = 15
+    """Fewest verified matches for an image pair to enter the scene graph."""
+    init_min_num_inliers: int = 100
+    """Fewest inliers of the initial image pair."""
+    init_min_tri_angle: float = 16.0
+    """Smallest triangulation angle (degrees) of the initial pair."""
+    abs_pose_min_num_inliers: int = 30
+    """Fewest 2D-3D inliers to register a further image."""
+
+
+@dataclass
+class SiftChainConfig:
+    """Frame-to-frame SIFT-PnP chaining from the front keyframe on the raw generated frames: each
+    frame against the last localized one, whose depth is the depth plugin's estimate corrected by
+    one global scale/shift fitted on frame 0 against the front keyframe's depth."""
+
+    localizer: str = "sift_pnp"
+    """Localizer plugin used for each link (built through the registry)."""
+    localizer_settings: dict = field(default_factory=lambda: {"min_balance": 0.0})
+    """Settings of that localizer; raw frames carry no A/B space labels, so the balance gate is off."""
+    depth: str = "oracle"
+    """Depth plugin that gives a localized raw frame its depth when it becomes the next anchor."""
+    depth_settings: dict = field(default_factory=dict)
+    """Settings of that depth plugin."""
+    max_consecutive_failures: int = 0
+    """Stop the chain after this many failures in a row (0: keep trying every frame against the
+    last localized one)."""
+
+
+@dataclass
+class PrescribedConfig:
+    """The requested camera path (the prompt's arc) taken as the poses; no settings."""
+
+    note: str = ""
+    """Free text kept with the run (the estimator has nothing to tune)."""
+
+
 SPECS: list = [
     PluginSpec(
         name="sift_pnp",
@@ -57,5 +113,31 @@ SPECS: list = [
         target="plugins.pose.sift_pnp.SiftPnPLocalizer",
         description="SIFT + Lowe ratio + space-balanced PnP-RANSAC/LM with quality gates (TranSpace)",
         test_overrides={"min_inliers": 8, "max_features": 500},
+    ),
+    PluginSpec(
+        name="colmap",
+        stage="pose_estimator",
+        config=ColmapConfig,
+        target="plugins.pose.colmap.ColmapEstimator",
+        description="pycolmap SIFT + sequential/exhaustive matching + incremental mapping, "
+                    "Sim(3)-aligned to the keyframes",
+        test_overrides={"max_features": 1024, "init_min_num_inliers": 30, "init_min_tri_angle": 4.0,
+                        "abs_pose_min_num_inliers": 15},
+    ),
+    PluginSpec(
+        name="sift_chain",
+        stage="pose_estimator",
+        config=SiftChainConfig,
+        target="plugins.pose.sift_chain.SiftChainEstimator",
+        description="Frame-to-frame SIFT-PnP chain on raw generated frames from the front keyframe",
+        test_overrides={"localizer_settings": {"min_balance": 0.0, "min_inliers": 8}},
+    ),
+    PluginSpec(
+        name="prescribed",
+        stage="pose_estimator",
+        config=PrescribedConfig,
+        target="plugins.pose.prescribed.PrescribedPoses",
+        description="The prompt's requested camera trajectory taken as the poses",
+        test_overrides={},
     ),
 ]

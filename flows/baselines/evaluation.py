@@ -1,0 +1,101 @@
+"""Scoring every method the same way: the transition flow's `evaluate_region` (held-out PSNR /
+SSIM / LPIPS inside T, GT pose errors, localized fraction) on the method's poses, plus the
+`pose` metric plugin (registered fraction, ATE) over the shared video's frames, the `end_gap`
+metric plugin at the far keyframe for methods that carry poses from the front keyframe, and the
+method's wall time. Per-frame errors go to `series.json` for `doorway report`."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from engine.artifacts import Metrics
+from engine.stages import Metric, Reconstructor, Renderer
+from flows.baselines.methods import MethodResult
+from flows.transition.composition import Composite
+from flows.transition.evaluation import evaluate_region, summarize
+from flows.transition.selection import SelectedKeyframe
+
+REGION_KEYS = ("psnr", "ssim", "lpips", "rot_err_med_deg", "trans_err_med_m", "localized_fraction",
+               "end_gap_translation_m", "end_gap_rotation_deg")
+
+
+def evaluate_method(result: MethodResult, composite: Composite, base: SelectedKeyframe,
+                    reconstructor: Reconstructor, renderer: Renderer, psnr: Metric, ssim: Metric,
+                    lpips: Metric, pose: Metric, end_gap: Metric, params: dict, ctx=None) -> Metrics:
+    """Step (mapped over regions)."""
+    r = result.region
+    if result.failed:
+        why = f"{result.method} failed on {r}: {result.failed}"
+        return Metrics({f"{r}/failed": 1.0, f"{r}/method_s": result.seconds},
+                       {f"{r}/{k}": why for k in REGION_KEYS})
+    m = evaluate_region(result.result, composite, base, reconstructor, renderer, psnr, ssim, lpips,
+                        dict(params))
+    values, unavailable = dict(m.values), dict(m.unavailable)
+    values[f"{r}/failed"] = 0.0
+    values[f"{r}/method_s"] = float(result.seconds)
+    from engine.artifacts import PoseTrack
+
+    track = PoseTrack([np.where(ok, p, np.eye(4)) for p, ok in zip(result.poses, result.registered)],
+                      list(result.registered), method=result.method)
+    pm = pose.compute(track, result.gt)  # over every frame of the shared video, keyframes included
+    for k in ("registered_fraction", "ate_se3_rmse_m", "ate_sim3_rmse_m"):
+        if k in pm.values:
+            values[f"{r}/{k}"] = pm.values[k]
+        elif k in pm.unavailable:
+            unavailable[f"{r}/{k}"] = pm.unavailable[k]
+    task = result.result
+    if not any(lf.stats.inliers for lf in task.localized):  # no PnP evidence (prescribed, ...)
+        for k in ("inliers", "reproj_px"):
+            values.pop(f"{r}/{k}", None)
+            unavailable[f"{r}/{k}"] = f"{result.method} reports no PnP inliers"
+    if result.own_frame and result.end_estimated:
+        g = end_gap.compute(result.end_pose, task.end.pose)
+        values.update({f"{r}/{k}": v for k, v in g.values.items()})
+        unavailable.update({f"{r}/{k}": v for k, v in g.unavailable.items()})
+    else:
+        why = ("the method ends at the far keyframe by construction (bidirectional anchoring or "
+               "prescribed path)" if not result.own_frame else
+               f"{result.method} never estimated the far keyframe's frame")
+        unavailable.update({f"{r}/end_gap_translation_m": why, f"{r}/end_gap_rotation_deg": why})
+    if ctx is not None and ctx.out_dir:
+        d = os.path.join(ctx.out_dir, "series", r)
+        os.makedirs(d, exist_ok=True)
+        stats = {lf.index: lf.stats for lf in task.localized if lf.video == 0}
+        series = {"rotation_error_deg": [x for x in result.rotation_error_deg if np.isfinite(x)],
+                  "translation_error_m": [x for x in result.translation_error_m if np.isfinite(x)],
+                  "inliers": [float(s.inliers) for s in stats.values() if s.inliers],
+                  "reprojection_error": [float(s.reprojection_error) for s in stats.values() if s.inliers]}
+        with open(os.path.join(d, "series.json"), "w") as f:
+            json.dump(series, f)
+    return Metrics(values, unavailable)
+
+
+def summarize_methods(results: list[MethodResult], regions: list[Metrics]) -> Metrics:
+    """Step: pooled over the regions that did not fail (the transition flow's summary), plus
+    End-Gap means, total method time and the failed-region count with reasons."""
+    ok = [x for x in results if not x.failed]
+    base = summarize([x.result for x in ok], regions)
+    values, unavailable = dict(base.values), dict(base.unavailable)
+    for key in ("end_gap_translation_m", "end_gap_rotation_deg", "registered_fraction"):
+        vals = [v for m in regions for k, v in m.values.items() if k.endswith("/" + key)]
+        if vals:
+            values[key] = float(np.mean(vals))
+        else:
+            reasons = [w for m in regions for k, w in m.unavailable.items() if k.endswith("/" + key)]
+            unavailable[key] = reasons[0] if reasons else "no region produced it"
+    if not values.get("inliers"):  # no PnP evidence in any region (prescribed, ...)
+        for key in ("inliers", "reproj_px"):
+            values.pop(key, None)
+            unavailable[key] = "the method reports no PnP inliers"
+    values["method_s"] = float(sum(x.seconds for x in results))
+    values["failed_regions"] = float(len(results) - len(ok))
+    for x in results:
+        if x.failed:
+            unavailable[f"{x.region}/failure"] = x.failed
+    if not ok:
+        for key in ("psnr", "ssim", "rot_err_med_deg", "trans_err_med_m"):
+            unavailable.setdefault(key, "every region failed")
+    return Metrics(values, unavailable)
