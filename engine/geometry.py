@@ -15,6 +15,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -211,6 +213,17 @@ def equirect_rays(width: int, height: int) -> np.ndarray:
     check_equirect_shape(height, width)
     u, v = pixel_grid(width, height)
     return lonlat_to_dir(*equirect_to_lonlat(u, v, width, height))
+
+
+@functools.lru_cache(maxsize=8)
+def equirect_ray_components(height: int, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The x, y, z components of `equirect_rays` as three flat read-only float32 arrays, cached
+    per resolution (hot paths that back-project many panoramas of one size)."""
+    rays = equirect_rays(width, height).astype(np.float32).reshape(-1, 3)
+    out = tuple(np.ascontiguousarray(rays[:, i]) for i in range(3))
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def dir_to_equirect(d: np.ndarray, width: int, height: int) -> np.ndarray:

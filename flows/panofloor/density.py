@@ -21,23 +21,11 @@ docs/panofloor.md). Both maps are normalised by their maximum.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from engine import geometry
 from engine.artifacts import DensityMap
 from engine.errors import InputError
-
-
-@functools.lru_cache(maxsize=8)
-def _rays(height: int, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Unit ray components per pixel (three flat float32 arrays), cached per resolution."""
-    rays = geometry.equirect_rays(width, height).astype(np.float32).reshape(-1, 3)
-    out = tuple(np.ascontiguousarray(rays[:, i]) for i in range(3))
-    for a in out:
-        a.setflags(write=False)
-    return out
 
 
 def _voxel_indices(range_map: np.ndarray, pose: np.ndarray, min_range: float,
@@ -49,7 +37,7 @@ def _voxel_indices(range_map: np.ndarray, pose: np.ndarray, min_range: float,
     valid = rng > min_range
     n_above = int(np.count_nonzero(valid[: (h // 2) * w]))
     r = rng[valid]
-    rx, ry, rz = (a[valid] for a in _rays(h, w))
+    rx, ry, rz = (a[valid] for a in geometry.equirect_ray_components(h, w))
     R, t = pose[:3, :3].astype(np.float32), pose[:3, 3].astype(np.float32)
     out = []
     for i, step in enumerate(steps):

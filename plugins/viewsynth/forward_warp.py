@@ -7,8 +7,6 @@ boolean buffer: a pixel nothing landed on is a hole whatever colour it has.
 
 from __future__ import annotations
 
-import functools
-
 import cv2
 import numpy as np
 
@@ -17,15 +15,6 @@ from engine.artifacts import Frame, InpaintRequest, Panorama, PinholeCamera
 from engine.errors import ConfigError, InputError
 from engine.stages import ViewSynthesizer
 from plugins.viewsynth import ForwardWarpConfig
-
-@functools.lru_cache(maxsize=8)
-def _rays(height: int, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Unit ray components per pixel (three flat float32 arrays), cached per resolution."""
-    rays = geometry.equirect_rays(width, height).astype(np.float32).reshape(-1, 3)
-    out = tuple(np.ascontiguousarray(rays[:, i]) for i in range(3))
-    for a in out:
-        a.setflags(write=False)
-    return out
 
 
 def project_points(range_map: np.ndarray, T_world_src: np.ndarray, T_world_tgt: np.ndarray,
@@ -39,10 +28,10 @@ def project_points(range_map: np.ndarray, T_world_src: np.ndarray, T_world_tgt: 
     flat = range_map.reshape(-1)
     valid = flat > 0
     if valid.all():
-        idx, r, rays = np.arange(len(flat)), flat, _rays(h, w)
+        idx, r, rays = np.arange(len(flat)), flat, geometry.equirect_ray_components(h, w)
     else:
         idx = np.flatnonzero(valid)
-        r, rays = flat[idx], [a[idx] for a in _rays(h, w)]
+        r, rays = flat[idx], [a[idx] for a in geometry.equirect_ray_components(h, w)]
     # source frame -> target frame: one rotation + translation
     R = (T_world_tgt[:3, :3].T @ T_world_src[:3, :3]).astype(np.float32)
     t = (T_world_tgt[:3, :3].T @ (T_world_src[:3, 3] - T_world_tgt[:3, 3])).astype(np.float32)
