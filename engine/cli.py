@@ -321,7 +321,9 @@ def cmd_inspect(args: list[str]) -> int:
 
     try:
         summary = summarize(path)
-    except Exception as err:  # noqa: BLE001 - not an MCAP file at all
+    except DoorwayError:
+        raise
+    except Exception as err:  # noqa: BLE001 - unreadable in some other way
         raise DoorwayError(f"{path}: not a readable MCAP file ({type(err).__name__}: {err})") from None
     if opts.json:
         print(json.dumps(summary, indent=2, default=str))

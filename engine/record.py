@@ -265,6 +265,11 @@ def summarize(path: str) -> dict[str, Any]:
     start = end = None
     complete, reason = False, ""
     with open(path, "rb") as f:
+        if f.read(8) != b"\x89MCAP0\r\n":
+            from engine.errors import InputError
+
+            raise InputError(f"{path}: not an MCAP file (no MCAP magic at its start)")
+        f.seek(0)
         try:
             for record in StreamReader(f).records:
                 if isinstance(record, Schema):

@@ -117,7 +117,9 @@ def test_inspect(tmp_path, capsys):
     assert "/inpaint/0/image" in out and "mask_mae" in out
     assert main(["inspect", str(tmp_path / "missing.mcap")]) == 2
     (tmp_path / "junk.mcap").write_bytes(b"not an mcap file")
-    assert main(["inspect", str(tmp_path / "junk.mcap")]) in (0, 2)
+    capsys.readouterr()
+    assert main(["inspect", str(tmp_path / "junk.mcap")]) == 2
+    assert "not an MCAP file" in capsys.readouterr().err
 
 
 def test_help_and_unknown_command(capsys):
