@@ -7,18 +7,12 @@ from engine.registry import PluginSpec
 
 
 @dataclass
-class SiftPnPConfig:
-    """Localize a generated frame against an RGB-D anchor (TranSpace section 5.2): SIFT on both,
-    brute-force L2 kNN matching with Lowe's ratio test, matches labelled by the anchor's space map
-    and balanced by capping the dominant anchor space, back-projection with the anchor depth,
-    PnP-RANSAC then Levenberg-Marquardt on the inliers, and three quality gates."""
+class PnPGatesConfig:
+    """Space-balanced PnP-RANSAC + Levenberg-Marquardt with the three TranSpace quality gates
+    (seed section 5.2), shared by every matcher-based localizer: matches labelled by the anchor's
+    space map and balanced by capping the dominant anchor space, back-projected with the anchor
+    depth."""
 
-    ratio: float = 0.75
-    """Lowe's ratio test threshold (nearest / second nearest descriptor distance)."""
-    max_features: int = 1000
-    """SIFT keypoints kept per image (0: no limit)."""
-    contrast_threshold: float = 0.01
-    """SIFT contrast threshold (lower finds more features on smooth generated content)."""
     cap_ratio: float = 2.0
     """Balance: the dominant anchor space (A or B) keeps at most cap_ratio x the minority's matches
     (and at least `cap_floor`)."""
@@ -47,6 +41,20 @@ class SiftPnPConfig:
     """Gate 3: minority / majority ratio of inliers between anchor spaces A and B."""
     depth_edge: float = 0.05
     """Reject keypoints on anchor depth discontinuities: relative depth change to a neighbour."""
+
+
+@dataclass
+class SiftPnPConfig(PnPGatesConfig):
+    """Localize a generated frame against an RGB-D anchor (TranSpace section 5.2): SIFT on both,
+    brute-force L2 kNN matching with Lowe's ratio test, then the space-balanced, gated PnP of
+    PnPGatesConfig."""
+
+    ratio: float = 0.75
+    """Lowe's ratio test threshold (nearest / second nearest descriptor distance)."""
+    max_features: int = 1000
+    """SIFT keypoints kept per image (0: no limit)."""
+    contrast_threshold: float = 0.01
+    """SIFT contrast threshold (lower finds more features on smooth generated content)."""
 
 
 @dataclass

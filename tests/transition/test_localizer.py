@@ -6,7 +6,7 @@ import pytest
 from engine.artifacts import SPACE_A, SPACE_B, SPACE_T
 from engine.geometry import intrinsics_from_fov, look_at, pose_error
 from engine.artifacts import PinholeCamera
-from plugins.pose.sift_pnp import balance_ratio, cap_dominant
+from plugins.pose.gated_pnp import balance_ratio, cap_dominant
 
 
 @pytest.fixture(scope="module")
