@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import json
 import os
 import sys
@@ -276,9 +277,9 @@ def cmd_plugins(args: list[str]) -> int:
         for spec in specs:
             console.print(f"[bold]{spec.stage}/{spec.name}[/]  ({spec.package})  {spec.description}")
             console.print(f"target: {spec.target_path}")
-            doc = (spec.config.__doc__ or "").strip()
+            doc = inspect.cleandoc(spec.config.__doc__ or "")
             if doc and not doc.startswith(spec.config.__name__ + "("):
-                console.print(doc)
+                console.print(" ".join(doc.split()))  # one paragraph, wrapped by the console
             table = Table(show_header=True)
             for col in ("field", "type", "default", "description"):
                 table.add_column(col)
