@@ -65,6 +65,7 @@ panofloor:
       head_radius: 0.10    # metres
       ipd: 0.065           # metres
       slice_deg: 56.0      # slice per eye view covering both eyes -> 19 views
+      blend_deg: 6.0       # neighbouring slices cross-faded over this much longitude (0: hard seams)
       quality: 90          # JPEG
       max_homes: ${..max_homes}
     video:

@@ -9,6 +9,8 @@ longitude turns counter-clockwise seen from above (engine.geometry), so the left
 +dtheta; the seed's tool indexes columns the other way and writes it theta - dtheta. View k thus
 serves a block of 360/views degrees to each eye, centred 2 dtheta apart: the slice it must cover is
 2 dtheta + 360/views, so `slice_deg` (56) fixes views = ceil(360 / (slice_deg - 2 dtheta)) = 19.
+Neighbouring slices are feathered: within `blend_deg` (6 deg) of longitude around the border
+between two blocks the two views are cross-faded linearly, so the seams are ramps, not steps.
 The pair is stored top-bottom, left eye on top. The mono panorama is the node's own panorama
 re-synthesised world-aligned (yaw 0), like every frame of the tour.
 """
@@ -59,21 +61,43 @@ def mcop_views(slice_deg: float, head_radius: float, ipd: float) -> tuple[int, f
     return int(math.ceil(2 * math.pi / block)), dtheta
 
 
+def mcop_weights(width: int, n: int, dtheta: float, sign: float, blend_deg: float):
+    """Per output column of one eye: the two views around its eye angle (k0, k1) and the weight of
+    k1. A column takes the nearest view; within `blend_deg` of the border between two views'
+    blocks the two are cross-faded linearly in longitude (feathering), so the seams between slices
+    are ramps rather than steps (0: hard seams)."""
+    lon, _ = geometry.equirect_to_lonlat(np.arange(width), np.zeros(width), width, width // 2)
+    f = np.mod(lon + sign * dtheta, 2 * np.pi) / (2 * np.pi / n)  # eye angle in view steps
+    base = np.floor(f)
+    frac = f - base
+    k0 = base.astype(int) % n
+    band = math.radians(max(float(blend_deg), 0.0)) / (2 * np.pi / n)  # in view steps
+    if band > 0:
+        w1 = np.clip((frac - 0.5) / min(band, 1.0) + 0.5, 0.0, 1.0)
+    else:
+        w1 = (frac >= 0.5).astype(float)  # nearest view: np.rint's half-to-even aside
+    return k0, (k0 + 1) % n, w1.astype(np.float32)
+
+
 def mcop_pair(source: Panorama, synth: ViewSynthesizer, head_radius: float = 0.10,
-              ipd: float = 0.065, slice_deg: float = 56.0) -> tuple[np.ndarray, np.ndarray]:
-    """(left, right) world-aligned equirect images (float32 HxWx3) at the node."""
+              ipd: float = 0.065, slice_deg: float = 56.0,
+              blend_deg: float = 6.0) -> tuple[np.ndarray, np.ndarray]:
+    """(left, right) world-aligned equirect images (float32 HxWx3) at the node; neighbouring
+    slices cross-faded over `blend_deg` of longitude (see mcop_weights)."""
     n, dtheta = mcop_views(slice_deg, head_radius, ipd)
     centre = np.asarray(source.pose, float)[:3, 3]
     phis = 2 * np.pi * np.arange(n) / n
     views = [synth.synthesize(source, world_pose(centre + head_radius * np.array([np.cos(a), np.sin(a), 0.0])))
              for a in phis]
     h, w = views[0].image.shape[:2]
-    lon, _ = geometry.equirect_to_lonlat(np.arange(w), np.zeros(w), w, h)
+    stack = np.stack([v.image for v in views]).astype(np.float32)  # n x H x W x 3
+    cols = np.arange(w)
     eyes = []
     for sign in (+1.0, -1.0):  # left eye at theta + dtheta, right at theta - dtheta
-        k = np.rint(np.mod(lon + sign * dtheta, 2 * np.pi) / (2 * np.pi / n)).astype(int) % n
-        stack = np.stack([v.image for v in views])  # n x H x W x 3
-        eyes.append(stack[k, :, np.arange(w)].transpose(1, 0, 2).astype(np.float32))
+        k0, k1, w1 = mcop_weights(w, n, dtheta, sign, blend_deg)
+        a, b = stack[k0, :, cols], stack[k1, :, cols]  # W x H x 3
+        eye = a + w1[:, None, None] * (b - a)
+        eyes.append(np.ascontiguousarray(eye.transpose(1, 0, 2)))
     return eyes[0], eyes[1]
 
 
@@ -98,7 +122,8 @@ def stereo_home(scene: SceneData, depths: list[HomeDepth], synth: ViewSynthesize
             src = node_panorama(scene, depth, i)
             mono.append(jpeg(synth.synthesize(src, world_pose(src.pose[:3, 3])).image, params.get("quality", 90)))
             left, right = mcop_pair(src, synth, float(params.get("head_radius", 0.10)),
-                                    float(params.get("ipd", 0.065)), float(params.get("slice_deg", 56.0)))
+                                    float(params.get("ipd", 0.065)), float(params.get("slice_deg", 56.0)),
+                                    float(params.get("blend_deg", 6.0)))
             stereo.append(jpeg(np.concatenate([left, right], axis=0), params.get("quality", 90)))
     except DoorwayError as err:
         return HomeStereo(name, error=str(err))

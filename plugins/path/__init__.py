@@ -52,11 +52,13 @@ class HermiteAnnealingConfig(PathScoringConfig):
     maxfun: int = 200
     """Cost evaluations at most (the budget that keeps runs deterministic; ~1 s here)."""
     retry_maxfun: int = 800
-    """When the best path still has a clutter or wall hit after `maxfun`, a second annealing run
-    (next seed, from that path) with this many more evaluations (0: none)."""
+    """When the best path still has a clutter or wall hit after `maxfun` and the corridor repair
+    (plugins/path/corridor.py) did not clear it, a second annealing run (next seed, from that
+    path) with this many more evaluations (0: none)."""
     time_budget_s: float = 2.0
-    """Safety net per arc: past it the annealing stops and the best path so far is kept (reported
-    as cost["out_of_time"]; results then depend on machine speed)."""
+    """Safety net per arc: past 95 % of it the annealing stops and the best path so far is kept
+    (reported as cost["out_of_time"]; results then depend on machine speed); the rest is for the
+    corridor repair and measure."""
     seed: int = 0
     """dual_annealing seed."""
 

@@ -7,6 +7,16 @@ minimises Eq. 9 over them, seeded, within `maxfun` evaluations and a wall-clock 
 segments are optimised jointly (the seed optimises one after the other; jointly costs the same and
 lets the door tangent serve both halves). Local search is off: the clutter and wall terms count
 samples, so the cost is piecewise constant and gradients say nothing.
+
+Feasibility (plugins/path/corridor.py): the search also starts from the two Hermite segments
+fitted (least squares) to the shortest corridor through free space (inside the rooms, clear of
+the wall and clutter margins), not only from the straight chords; most arcs that used to graze
+furniture were ones where the straight start lies on the wrong side of it. A path that still
+touches an obstacle after the budget is repaired by following the corridor with a C1 chain of
+Hermite segments through its corners (Catmull-Rom tangents, the door point and tangent shared);
+when even the corridor is blocked (`no_corridor` = 1), the cost reports by how much its widest
+corridor misses the margins (`corridor_slack`, metres) and the free-space width at its narrowest
+point (`corridor_width`), and the flow lists the arc.
 """
 
 from __future__ import annotations
@@ -14,11 +24,15 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.optimize import dual_annealing
+import shapely
+from scipy.optimize import dual_annealing, least_squares
+
+from shapely.geometry import LineString
 
 from engine.artifacts import CameraPath, Floorplan, GraphNode, Opening
 from engine.stages import PathPlanner
 from plugins.path import HermiteAnnealingConfig
+from plugins.path.corridor import FreeSpace, waypoints
 from plugins.path.scoring import PathScorer, door_centre, door_normal, finish, node_xyz, sample_count
 
 GAUSS_T, GAUSS_W = np.polynomial.legendre.leggauss(8)
@@ -43,6 +57,29 @@ def hermite_speed(p0, p1, m0, m1, t: np.ndarray) -> np.ndarray:
 def hermite_length(p0, p1, m0, m1) -> float:
     """Arc length by 8-point Gauss-Legendre quadrature of |H'(t)|."""
     return float(np.dot(GAUSS_W, hermite_speed(p0, p1, m0, m1, GAUSS_T)))
+
+
+def chain(points: np.ndarray, m_first: np.ndarray | None = None,
+          m_last: np.ndarray | None = None) -> list[tuple]:
+    """C1 chain of Hermite segments through `points` (Catmull-Rom tangents; the end tangents may
+    be given): a list of (p0, p1, m0, m1)."""
+    p = np.asarray(points, float)
+    m = np.zeros_like(p)
+    m[1:-1] = 0.5 * (p[2:] - p[:-2])
+    m[0] = p[1] - p[0] if m_first is None else m_first
+    m[-1] = p[-1] - p[-2] if m_last is None else m_last
+    return [(p[i], p[i + 1], m[i], m[i + 1]) for i in range(len(p) - 1)]
+
+
+def sample_chain(segments: list[tuple], per_metre: float) -> np.ndarray:
+    """Samples of a chain, about `per_metre` per metre of each segment's chord (16 at least overall)."""
+    total = sum(float(np.linalg.norm(s[1] - s[0])) for s in segments)
+    n_total = sample_count(total, per_metre)
+    out = [segments[0][0][None]]
+    for s in segments:
+        k = max(2, int(np.ceil(n_total * float(np.linalg.norm(s[1] - s[0])) / max(total, 1e-9))) + 1)
+        out.append(hermite(*s, np.linspace(0, 1, k))[1:])
+    return np.concatenate(out)
 
 
 class _OutOfTime(Exception):
@@ -90,11 +127,13 @@ class HermiteAnnealingPlanner(PathPlanner):
             return lift(hermite(*s1, t1), a[2], z_door), lift(hermite(*s2, t2), z_door, b[2])
 
         evals = [0]
+        search_budget = 0.95 * c.time_budget_s  # the rest: repair, corridor measure, report
+        searching = [False]  # the starting candidates are always scored, whatever the time
         best = {"f": np.inf, "x": None}
         start = time.perf_counter()
 
         def cost(x) -> float:
-            if best["x"] is not None and time.perf_counter() - start > c.time_budget_s:
+            if searching[0] and best["x"] is not None and time.perf_counter() - start > search_budget:
                 raise _OutOfTime
             evals[0] += 1
             s1, s2 = curves(x)
@@ -113,19 +152,124 @@ class HermiteAnnealingPlanner(PathPlanner):
         x0 = np.array([dir1, 1.0, 0.0, 1.0, dir2, 1.0])
         bounds = [(dir1 - np.pi, dir1 + np.pi), (0.05, c.max_tangent), (-cone, cone),
                   (0.05, c.max_tangent), (dir2 - np.pi, dir2 + np.pi), (0.05, c.max_tangent)]
-        cost(x0)  # the initial path is always a candidate
-        out_of_time = False
         hit = min(c.w_clutter, c.w_wall)
+        free = self._free_space(scorer, floorplan, np.stack([a[:2], d2, b[:2]]))
+        room1, room2 = free.room(source.room_id), free.room(target.room_id)
+        route1, cross1 = free.shortest(a[:2], d2, room1)
+        route2, cross2 = free.shortest(d2, b[:2], room2)
+        x_fit = fit_to_route(curves, route1, route2, t1, t2, x0, bounds)
+        cost(x0)  # the straight start and the corridor's fit are always candidates
+        f_fit = cost(x_fit)
+        start_x = x_fit if f_fit <= best["f"] else x0
+        out_of_time, repaired = False, 0
+        searching[0] = True
         try:
-            dual_annealing(cost, bounds, x0=x0, seed=int(c.seed), maxiter=int(c.maxiter),
+            dual_annealing(cost, bounds, x0=start_x, seed=int(c.seed), maxiter=int(c.maxiter),
                            maxfun=int(c.maxfun), no_local_search=True)
-            if best["f"] >= hit and c.retry_maxfun > 0:
-                # still touching clutter or a wall: a second, longer search from the best so far
-                dual_annealing(cost, bounds, x0=best["x"], seed=int(c.seed) + 1, maxiter=int(c.maxiter),
-                               maxfun=int(c.retry_maxfun), no_local_search=True)
         except _OutOfTime:
             out_of_time = True
         first, second = halves(best["x"])
-        return finish(c, scorer, door, context, first, second,
-                      {"total": float(best["f"]), "evaluations": float(evals[0]),
-                       "time_s": float(time.perf_counter() - start), "out_of_time": float(out_of_time)})
+        f_best = best["f"]
+        if f_best >= hit:
+            # still touching clutter or a wall: follow the corridor with more Hermite segments
+            rep = self._repair(route1, route2, a, b, z_door, scorer, lift)
+            if rep is not None and rep[2] < f_best:
+                first, second, f_best = rep
+                repaired = 1
+        if f_best >= hit and c.retry_maxfun > 0 and not out_of_time:
+            # a second, longer search from the best two-segment path so far
+            try:
+                dual_annealing(cost, bounds, x0=best["x"], seed=int(c.seed) + 1, maxiter=int(c.maxiter),
+                               maxfun=int(c.retry_maxfun), no_local_search=True)
+            except _OutOfTime:
+                out_of_time = True
+            if best["f"] < f_best:
+                first, second = halves(best["x"])
+                f_best, repaired = best["f"], 0
+        extra = {"total": float(f_best), "evaluations": float(evals[0]),
+                 "out_of_time": float(out_of_time), "repaired": float(repaired),
+                 "corridor_blocked_cells": float(cross1 + cross2)}
+        if f_best >= hit:
+            # no clean path: say how far the widest corridor is from clearing the margins
+            extra["no_corridor"] = 1.0
+            extra["corridor_slack"] = float(min(free.best_slack(a[:2], d2, room1),
+                                                free.best_slack(d2, b[:2], room2)))
+            extra["corridor_width"] = float(min(free.narrowest_width(a[:2], d2, room1),
+                                                free.narrowest_width(d2, b[:2], room2)))
+        extra["time_s"] = float(time.perf_counter() - start)
+        return finish(c, scorer, door, context, first, second, extra)
+
+    def _free_space(self, scorer, floorplan, points_xy) -> FreeSpace:
+        """The floorplan's free-space grid, built once for all arcs of one floorplan object (the
+        same config: a planner's config does not change)."""
+        cache = self.__dict__.setdefault("_free_cache", [])  # [(floorplan, FreeSpace)], newest last
+        for fp, free in cache:
+            if fp is floorplan and np.all((points_xy >= free.origin) & (points_xy <= free.far)):
+                return free
+        free = FreeSpace(scorer, floorplan, points_xy)
+        cache[:] = cache[-3:] + [(floorplan, free)]  # a few homes (the flow may plan two at once)
+        return free
+
+    def _repair(self, route1, route2, a, b, z_door, scorer, lift):
+        """(first, second, cost) of a C1 Hermite chain along the corridor's corners (both halves
+        share the door point and tangent), the first that clears every obstacle as the corner
+        tolerance shrinks, else the best; None without corners to follow."""
+        c = self.config
+        best = None
+        for tol in (0.1, 0.05, 0.025):
+            w1, w2 = waypoints(route1, tol), waypoints(route2, tol)
+            if len(w1) + len(w2) <= 4:  # both straight: nothing beyond the two-segment model
+                continue
+            door_tangent = 0.5 * ((w1[-1] - w1[-2]) + (w2[1] - w2[0]))
+            seg1 = chain(w1, m_last=door_tangent)
+            seg2 = chain(w2, m_first=door_tangent)
+            first = lift(sample_chain(seg1, c.samples_per_metre), a[2], z_door)
+            second = lift(sample_chain(seg2, c.samples_per_metre), z_door, b[2])
+            xy = np.concatenate([first[:, :2], second[1:, :2]])
+            length = sum(hermite_length(*s) for s in seg1 + seg2)
+            walls = np.count_nonzero(scorer.wall_distances(xy[1:-1]) < c.wall_safety)
+            f = (c.w_length * length + c.w_disocclusion * scorer.disocclusion(first, second)
+                 + c.w_clutter * scorer.clutter_hits(xy[1:-1]) + c.w_wall * walls)
+            if best is None or f < best[2]:
+                best = (first, second, f)
+            if f < min(c.w_clutter, c.w_wall):
+                break
+        return best
+
+
+def fit_to_route(curves, route1, route2, t1, t2, x0, bounds) -> np.ndarray:
+    """The six tangent parameters whose two Hermite segments lie closest (least squares of the
+    samples' distances, both ways) to the corridor's two halves."""
+    lines = [LineString(route1), LineString(route2)]
+    probes = [shapely.points(route1[:: max(1, len(route1) // 12)]), shapely.points(route2[:: max(1, len(route2) // 12)])]
+    lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
+    # a start whose directions follow each route's first and last steps (a quarter of the way)
+    x_start = np.array(x0, float)
+    for k, (route, i_dir) in enumerate(((route1, 0), (route2, 4))):
+        j = max(1, len(route) // 4)
+        v = route[j] - route[0]
+        if np.linalg.norm(v) > 1e-6:
+            x_start[i_dir] = _wrap_into(float(np.arctan2(v[1], v[0])), bounds[i_dir])
+    x_start = np.clip(x_start, lo, hi)
+
+    def residual(x):
+        out = []
+        for seg, t, line, probe in zip(curves(x), (t1, t2), lines, probes):
+            pts = hermite(*seg, t)
+            out.append(shapely.distance(line, shapely.points(pts)))
+            out.append(shapely.distance(LineString(pts), probe))
+        return np.concatenate(out)
+
+    try:
+        return least_squares(residual, x_start, bounds=(lo, hi), max_nfev=40, diff_step=1e-3).x
+    except ValueError:
+        return x_start
+
+
+def _wrap_into(angle: float, bound: tuple[float, float]) -> float:
+    lo, hi = bound
+    while angle < lo:
+        angle += 2 * np.pi
+    while angle > hi:
+        angle -= 2 * np.pi
+    return angle

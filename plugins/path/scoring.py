@@ -61,22 +61,32 @@ class CoarseView:
         sub = np.ascontiguousarray(range_map[::step, ::step][: (w // step) // 2])
         points, _ = geometry.backproject_equirect(sub, pose)
         self.points = points.astype(np.float32)
+        self._xyz = [np.ascontiguousarray(self.points[:, i]) for i in range(3)]  # hot loop: no strides
         self.width, self.height = width, width // 2
         band = np.radians(BAND_DEG)
         lat = np.pi / 2 - (np.arange(self.height) + 0.5) / self.height * np.pi
         self.rows = np.flatnonzero(np.abs(lat) <= band)
+        self._band = slice(self.rows[0] * width, (self.rows[-1] + 1) * width) if len(self.rows) else slice(0, 0)
 
     def disocclusion(self, position: np.ndarray) -> float:
-        p = self.points
         c = np.asarray(position, np.float32)
-        dx, dy, dz = p[:, 0] - c[0], p[:, 1] - c[1], p[:, 2] - c[2]
+        px, py, pz = self._xyz
+        dx, dy, dz = px - c[0], py - c[1], pz - c[2]
         u = ((np.arctan2(dy, dx) + np.float32(np.pi)) * np.float32(self.width / (2 * np.pi))).astype(np.int32)
-        lat = np.arctan2(dz, np.sqrt(dx * dx + dy * dy))
+        dx *= dx
+        dy *= dy
+        dx += dy
+        lat = np.arctan2(dz, np.sqrt(dx, out=dx))
         v = ((np.float32(np.pi / 2) - lat) * np.float32(self.height / np.pi)).astype(np.int32)
+        # u in [0, width], v in [0, height]: the wrap and the clip touch the extreme values only
+        u[u >= self.width] -= self.width
+        np.clip(v, 0, self.height - 1, out=v)
+        v *= self.width
+        v += u
         hit = np.zeros(self.height * self.width, bool)
-        hit[np.clip(v, 0, self.height - 1) * self.width + u % self.width] = True
-        hit = hit.reshape(self.height, self.width)
-        return float(1.0 - hit[self.rows].mean())
+        hit[v] = True
+        band = hit[self._band]
+        return float(1.0 - np.count_nonzero(band) / band.size) if band.size else 1.0
 
 
 def door_visible(door: Opening, range_map: np.ndarray, pose: np.ndarray, need: float,

@@ -3,9 +3,22 @@
 The z-buffer needs no sort: each point's key packs its range in millimetres above its index and
 `np.minimum.at` keeps the smallest key per target pixel (nearest wins, deterministic ties). The written flag is its own
 boolean buffer: a pixel nothing landed on is a hole whatever colour it has.
+
+Speed (1024x512 in a few tens of ms on one core): per-resolution ray tables are cached, every
+per-point array is computed in place into a few float32 buffers (fresh 2 MB temporaries cost page
+faults), rotation terms with an exactly zero coefficient are skipped (world-aligned and yaw-only
+poses), only magnified points get footprints, pixel indices are computed in float32 (exact below
+2**24) with one cast, an empty target pixel decodes to a sentinel index, and the elementwise
+projection and the final gathers run in two halves on two threads (numpy releases the GIL). The
+result is the same as the straightforward formulation, bit for bit (tests/tour/legacy_warp.py is
+the frozen original, tests/tour/speed_vs_legacy.py times both side by side).
 """
 
 from __future__ import annotations
+
+import functools
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -16,82 +29,218 @@ from engine.errors import ConfigError, InputError
 from engine.stages import ViewSynthesizer
 from plugins.viewsynth import ForwardWarpConfig
 
+_LOW32 = np.int64(0xFFFFFFFF)
+
+
+@functools.lru_cache(maxsize=8)
+def _ray_tables(h: int, w: int) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """Source ray components and the cosine of their latitude, per resolution (read-only)."""
+    rays = geometry.equirect_ray_components(h, w)
+    cos_s = np.sqrt(np.maximum(1 - rays[2] * rays[2], 0))
+    cos_s.setflags(write=False)
+    return rays, cos_s
+
+
+@functools.lru_cache(maxsize=8)
+def _point_index(n: int) -> np.ndarray:
+    idx = np.arange(n, dtype=np.int64)
+    idx.setflags(write=False)
+    return idx
+
+
+def _rotate_ray(R_row: np.ndarray, rays, r: np.ndarray, t: np.float32, out: np.ndarray, tmp: np.ndarray):
+    """out = (R_row . ray) * r + t, summed left to right like the plain expression; exact zero
+    coefficients (and t) are skipped: adding a zero product does not change a float."""
+    first = True
+    for c, comp in zip(R_row, rays):
+        if c == 0:
+            continue
+        if first:
+            np.multiply(comp, c, out=out)
+            first = False
+        else:
+            np.multiply(comp, c, out=tmp)
+            out += tmp
+    if first:
+        out[:] = 0
+    out *= r
+    if t != 0:
+        out += t
+    return out
+
 
 def project_points(range_map: np.ndarray, T_world_src: np.ndarray, T_world_tgt: np.ndarray,
-                   width: int) -> dict[str, np.ndarray]:
-    """Per valid source pixel: its flat index `idx`, continuous target pixel `u`, `v`, range from
-    the target `dist` and footprint `mag_u`, `mag_v` (target pixels one source pixel spans:
-    distance ratio, times the ratio of latitude cosines along rows, which is what blows up near
-    the poles). Flat float32 arrays per axis: no Nx3 copies in the hot loop."""
+                   width: int, max_footprint: int = 12) -> dict[str, np.ndarray]:
+    """Per valid source pixel: continuous target pixel `u`, `v`, range from the target `dist`
+    (these three arrays have one extra trailing element, the empty-pixel sentinel: u = v = dist = 0),
+    the source pixel `idx` (None when every pixel is valid: the point index is the pixel), and for
+    the magnified points only (`big`, indices) their footprint in target pixels `su`, `sv`
+    (distance ratio, times the ratio of latitude cosines along rows, which is what blows up near
+    the poles; clipped to `max_footprint`)."""
     h, w = range_map.shape
-    height = width // 2
+    rays, cos_s = _ray_tables(h, w)
     flat = range_map.reshape(-1)
-    valid = flat > 0
-    if valid.all():
-        idx, r, rays = np.arange(len(flat)), flat, geometry.equirect_ray_components(h, w)
+    idx = None
+    if (flat > 0).all():
+        r = flat
     else:
-        idx = np.flatnonzero(valid)
-        r, rays = flat[idx], [a[idx] for a in geometry.equirect_ray_components(h, w)]
+        idx = np.flatnonzero(flat > 0)
+        r, rays, cos_s = flat[idx], [a[idx] for a in rays], cos_s[idx]
+    n = len(r)
     # source frame -> target frame: one rotation + translation
     R = (T_world_tgt[:3, :3].T @ T_world_src[:3, :3]).astype(np.float32)
     t = (T_world_tgt[:3, :3].T @ (T_world_src[:3, 3] - T_world_tgt[:3, 3])).astype(np.float32)
-    x, y, z = ((R[i, 0] * rays[0] + R[i, 1] * rays[1] + R[i, 2] * rays[2]) * r + t[i] for i in range(3))
-    dist = np.sqrt(x * x + y * y + z * z)
-    sin_t = np.clip(z / np.maximum(dist, np.float32(1e-9)), -1.0, 1.0)
-    u = (np.arctan2(y, x) + np.float32(np.pi)) * np.float32(width / (2 * np.pi)) - np.float32(0.5)
-    v = (np.float32(np.pi / 2) - np.arcsin(sin_t)) * np.float32(height / np.pi) - np.float32(0.5)
-    mag_v = r / np.maximum(dist, np.float32(1e-6)) * np.float32(width / w)
-    cos_s = np.sqrt(np.maximum(1 - rays[2] * rays[2], 0))
-    cos_t = np.sqrt(np.maximum(1 - sin_t * sin_t, np.float32(1e-4)))
-    return {"idx": idx, "u": u, "v": v, "dist": dist, "mag_u": mag_v * cos_s / cos_t, "mag_v": mag_v}
+    bufs = np.empty((3, n + 1), np.float32)  # x -> u, y -> v, dist; last column: the sentinel
+    bufs[:, n] = 0
+    out = {"idx": idx, "u": bufs[0], "v": bufs[1], "dist": bufs[2]}
+    # elementwise work in two halves on two threads (numpy releases the GIL in its loops); a
+    # pool per call, since a cached one would not survive a fork into a worker process
+    cuts = [0, n // 2, n] if n >= 2**16 else [0, n]
+    args = [(slice(i0, i1), R, t, rays, r, cos_s, bufs, width, w, max_footprint)
+            for i0, i1 in zip(cuts[:-1], cuts[1:])]
+    if len(args) > 1 and (os.cpu_count() or 1) > 1:
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            parts = list(pool.map(lambda a: _project_chunk(*a), args))
+    else:
+        parts = [_project_chunk(*a) for a in args]
+    if max_footprint > 1:
+        out["big"] = np.concatenate([p[0] + i0 for p, i0 in zip(parts, cuts)])
+        out["su"] = np.concatenate([p[1] for p in parts])
+        out["sv"] = np.concatenate([p[2] for p in parts])
+    return out
 
 
-def zbuffer(pix: list[np.ndarray], keys: list[np.ndarray], size: int) -> np.ndarray:
-    """Per target pixel the index of the nearest point landing there, -1 if none. Keys pack
-    millimetre range above the point index, so np.minimum.at keeps the nearest point (ties: the
-    lower index) in one unbuffered pass per footprint offset, no sort."""
-    empty = np.iinfo(np.int64).max
-    buf = np.full(size, empty, np.int64)
+def _project_chunk(sel: slice, R, t, rays, r, cos_s, bufs, width: int, w: int, max_footprint: int):
+    """project_points on the points `sel` (writes u, v, dist into `bufs`); the chunk's magnified
+    points (local indices) and their footprints."""
+    height = width // 2
+    rays, r, cos_s = [a[sel] for a in rays], r[sel], cos_s[sel]
+    x, y, dist = bufs[0, sel], bufs[1, sel], bufs[2, sel]
+    n = len(r)
+    z, tmp = np.empty(n, np.float32), np.empty(n, np.float32)
+    _rotate_ray(R[0], rays, r, t[0], x, tmp)
+    _rotate_ray(R[1], rays, r, t[1], y, tmp)
+    _rotate_ray(R[2], rays, r, t[2], z, tmp)
+    np.multiply(x, x, out=dist)
+    np.multiply(y, y, out=tmp)
+    dist += tmp
+    np.multiply(z, z, out=tmp)
+    dist += tmp
+    np.sqrt(dist, out=dist)
+    sin_t = tmp
+    np.maximum(dist, np.float32(1e-9), out=sin_t)
+    np.divide(z, sin_t, out=sin_t)
+    np.clip(sin_t, -1.0, 1.0, out=sin_t)
+    u = np.arctan2(y, x, out=x)
+    u += np.float32(np.pi)
+    u *= np.float32(width / (2 * np.pi))
+    u -= np.float32(0.5)
+    v = np.arcsin(sin_t, out=y)
+    np.subtract(np.float32(np.pi / 2), v, out=v)
+    v *= np.float32(height / np.pi)
+    v -= np.float32(0.5)
+    if max_footprint <= 1:
+        return None
+    mag_v = z  # z is no longer needed
+    np.maximum(dist, np.float32(1e-6), out=mag_v)
+    np.divide(r, mag_v, out=mag_v)
+    mag_v *= np.float32(width / w)
+    cos_t = sin_t
+    np.multiply(sin_t, sin_t, out=cos_t)
+    np.subtract(1, cos_t, out=cos_t)
+    np.maximum(cos_t, np.float32(1e-4), out=cos_t)
+    np.sqrt(cos_t, out=cos_t)
+    mag_u = np.multiply(mag_v, cos_s)
+    mag_u /= cos_t
+    # a footprint floor(mag + 0.6) > 1 is the same test as mag + 0.6 >= 2
+    mag_u += np.float32(0.6)
+    mag_v += np.float32(0.6)
+    big = np.flatnonzero((mag_u >= 2) | (mag_v >= 2))
+    return (big, np.clip(np.floor(mag_u[big]), 1, max_footprint).astype(np.int64),
+            np.clip(np.floor(mag_v[big]), 1, max_footprint).astype(np.int64))
+
+
+def zbuffer(pix: list[np.ndarray], keys: list[np.ndarray], size: int, empty: int | None = None) -> np.ndarray:
+    """Per target pixel the index of the nearest point landing there (`empty`'s low 32 bits, -1 by
+    default, if none). Keys pack millimetre range above the point index, so np.minimum.at keeps the
+    nearest point (ties: the lower index) in one unbuffered pass per list entry, no sort."""
+    sentinel = np.iinfo(np.int64).max if empty is None else int(empty)
+    buf = np.full(size, sentinel, np.int64)
     for p, k in zip(pix, keys):
         np.minimum.at(buf, p, k)
-    return np.where(buf == empty, -1, buf & 0xFFFFFFFF)
+    if empty is None:
+        return np.where(buf == sentinel, -1, buf & _LOW32)
+    buf &= _LOW32
+    return buf
+
+
+def _footprints(col, row, su, sv, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat target pixels of every su x sv footprint (centred on col, row, wrapping in longitude)
+    and the point each belongs to; the footprint's first cell (its top-left corner) is left out,
+    as the warp always did (the point's own pixel is written by the main pass)."""
+    count = su * sv
+    owner = np.repeat(np.arange(len(su)), count)
+    start = np.cumsum(count) - count
+    k = np.arange(int(count.sum())) - start[owner]
+    keep = k > 0
+    owner, k = owner[keep], k[keep]
+    s = sv[owner]
+    du, dv = k // s, k % s
+    c = col[owner] - (su[owner] - 1) // 2 + du
+    r = row[owner] - (s - 1) // 2 + dv
+    np.clip(r, 0, height - 1, out=r)
+    return r * width + c % width, owner
 
 
 def warp(image: np.ndarray, range_map: np.ndarray, T_world_src: np.ndarray, T_world_tgt: np.ndarray,
          width: int | None = None, max_footprint: int = 12) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(image HxWx3, range HxW, written HxW bool) of the source seen from the target pose. Each
-    point writes a footprint of up to `max_footprint` x 3 target pixels sized by its
+    point writes a footprint of up to `max_footprint` x `max_footprint` target pixels sized by its
     magnification (1 = nearest pixel only)."""
     width = int(width or range_map.shape[1])
     height = width // 2
-    pts = project_points(range_map, T_world_src, T_world_tgt, width)
-    dist = pts["dist"]
-    mm = np.minimum(dist * np.float32(1000.0), np.float32(2**30)).astype(np.int64)
-    key = (mm << 32) | np.arange(len(dist), dtype=np.int64)
-    col = np.rint(pts["u"]).astype(np.int64)
-    row = np.rint(pts["v"]).astype(np.int64)
-    pix, keys = [np.clip(row, 0, height - 1) * width + col % width], [key]
-    if max_footprint > 1:
-        # magnified points (near the poles, close surfaces) also cover their neighbours
-        su = np.clip(np.floor(pts["mag_u"] + 0.6), 1, max_footprint).astype(np.int64)
-        sv = np.clip(np.floor(pts["mag_v"] + 0.6), 1, max_footprint).astype(np.int64)
-        big = np.flatnonzero((su > 1) | (sv > 1))
-        su, sv = su[big], sv[big]
-        c0, r0 = col[big] - (su - 1) // 2, row[big] - (sv - 1) // 2
-        for du in range(int(su.max(initial=1))):
-            for dv in range(int(sv.max(initial=1))):
-                sel = np.flatnonzero((su > du) & (sv > dv) & ((du > 0) | (dv > 0)))
-                if len(sel):
-                    pix.append(np.clip(r0[sel] + dv, 0, height - 1) * width + (c0[sel] + du) % width)
-                    keys.append(key[big[sel]])
-    winner = zbuffer(pix, keys, height * width)
-    written = winner >= 0
-    holes = ~written
-    safe = np.maximum(winner, 0)  # full-size gathers, then blank the holes (faster than masking)
-    out_img = np.take(image.reshape(-1, 3), pts["idx"][safe], axis=0)
-    out_img[holes] = 0.0
-    out_rng = dist[safe]
-    out_rng[holes] = 0.0
+    pts = project_points(range_map, T_world_src, T_world_tgt, width, max_footprint)
+    n = len(pts["dist"]) - 1
+    dist = pts["dist"][:n]
+    mm = np.multiply(dist, np.float32(1000.0))
+    np.minimum(mm, np.float32(2**30), out=mm)
+    key = mm.astype(np.int64)
+    key <<= 32
+    key |= _point_index(n)
+    # pixel arithmetic in float32 (exact integers below 2**24), one cast at the end
+    colf = np.rint(pts["u"][:n])
+    colf[colf >= width] -= width  # u lies in [-0.5, width - 0.5] up to rounding: col % width
+    colf[colf < 0] += width
+    rowf = np.rint(pts["v"][:n])
+    big = pts.get("big")
+    if big is not None and len(big):  # footprints wrap and clip their own rows and columns
+        fp_pix, owner = _footprints(colf[big].astype(np.int64), rowf[big].astype(np.int64),
+                                    pts["su"], pts["sv"], width, height)
+    if height * width >= 2**24:
+        rowf, colf = rowf.astype(np.float64), colf.astype(np.float64)
+    np.clip(rowf, 0, height - 1, out=rowf)
+    rowf *= width
+    rowf += colf
+    pix, keys = [rowf.astype(np.int64)], [key]
+    if big is not None and len(big):
+        pix.append(fp_pix)
+        keys.append(key[big[owner]])
+    # an empty pixel decodes to point n: the sentinel with range 0 (larger than any real key)
+    winner = zbuffer(pix, keys, height * width, empty=(np.int64(2**31 - 1) << 32) | n)
+    written = winner != n
+    src = winner if pts["idx"] is None else np.append(pts["idx"], 0)[winner]
+    out_img = np.empty((height * width, 3), image.dtype)
+    out_rng = np.empty(height * width, np.float32)
+    flat_img = image.reshape(-1, 3)
+
+    def gather(part: slice) -> None:  # np.take releases the GIL: two halves on two threads
+        np.take(pts["dist"], winner[part], mode="clip", out=out_rng[part])
+        np.take(flat_img, src[part], axis=0, mode="clip", out=out_img[part])  # holes: blanked next
+        out_img[part][np.flatnonzero(~written[part])] = 0.0
+
+    half = (height * width) // 2
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(gather, [slice(0, half), slice(half, height * width)]))
     return out_img.reshape(height, width, 3), out_rng.reshape(height, width), written.reshape(height, width)
 
 
@@ -176,8 +325,8 @@ class ForwardWarp(ViewSynthesizer):
             image, rng, written = area_downsample(image, rng, written, width)
         holes = ~written
         image = self._fill(image, holes, pose, source.name)
-        return Panorama(np.clip(image, 0, 1).astype(np.float32), np.asarray(pose, float).copy(),
-                        depth=rng.astype(np.float32), mask=holes, name=f"{source.name}/warped",
+        return Panorama(np.clip(image, 0, 1).astype(np.float32, copy=False), np.asarray(pose, float).copy(),
+                        depth=rng.astype(np.float32, copy=False), mask=holes, name=f"{source.name}/warped",
                         room_id=source.room_id)
 
     def _fill(self, image, holes, pose, name):

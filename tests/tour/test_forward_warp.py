@@ -91,3 +91,29 @@ def test_missing_depth_is_one_clear_error():
     p.depth = None
     with pytest.raises(InputError, match="has no range depth"):
         ForwardWarp().synthesize(p, p.pose)
+
+
+@pytest.mark.parametrize("move, yaw, width, footprint, holes", [
+    ((0.4, 0.0, 0.0), 0.0, None, 12, False),     # world-aligned poses (the tour's case)
+    ((-0.3, 0.5, 0.2), 1.1, None, 12, True),      # yawed, climbing, invalid source pixels
+    ((0.2, -0.1, -0.3), -2.0, 256, 4, False),     # supersampled target, small footprints
+    ((0.5, 0.5, 0.0), 0.3, 64, 1, True),          # nearest pixel only, smaller target
+])
+def test_the_optimised_warp_matches_the_original_bit_for_bit(move, yaw, width, footprint, holes):
+    import legacy_warp
+
+    src, _ = _pillar_scene(64)
+    depth = src.depth.copy()
+    if holes:
+        depth[5:20, 30:60] = 0.0
+    # a source panorama that is not world-aligned (its own yaw) and a tilted target
+    src_pose = geometry.yaw_pose(src.pose[:3, 3], 0.4)
+    target = geometry.yaw_pose(src.pose[:3, 3] + np.array(move), yaw)
+    target[:3, :3] = target[:3, :3] @ geometry.look_at(np.zeros(3), np.array([1.0, 0.0, 0.05]))[:3, :3] \
+        if holes else target[:3, :3]
+    new = warp(src.image, depth, src_pose, target, width, footprint)
+    old = legacy_warp.warp(src.image, depth, src_pose, target, width, footprint)
+    for a, b in zip(new, old):
+        assert a.shape == b.shape and a.dtype == b.dtype
+        np.testing.assert_array_equal(a, b)
+    assert (~new[2]).any()  # the move uncovers something: the hole flags are compared too
