@@ -260,6 +260,7 @@ def _print_metrics(result: dict, out_dir: str) -> None:
 
 def cmd_plugins(args: list[str]) -> int:
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     from engine.registry import field_docs, registry
@@ -279,12 +280,12 @@ def cmd_plugins(args: list[str]) -> int:
             console.print(f"target: {spec.target_path}")
             doc = inspect.cleandoc(spec.config.__doc__ or "")
             if doc and not doc.startswith(spec.config.__name__ + "("):
-                console.print(" ".join(doc.split()))  # one paragraph, wrapped by the console
+                console.print(escape(" ".join(doc.split())))  # one paragraph; [extras] are not markup
             table = Table(show_header=True)
             for col in ("field", "type", "default", "description"):
                 table.add_column(col)
             for fd in field_docs(spec.config):
-                table.add_row(fd.name, fd.type, fd.default, fd.doc)
+                table.add_row(fd.name, fd.type, escape(fd.default), escape(fd.doc))
             console.print(table)
             console.print(f"select it with: doorway run {spec.stage}={spec.name} "
                           f"{spec.stage}.FIELD=VALUE")

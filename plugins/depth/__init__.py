@@ -4,6 +4,7 @@ model-adapter work; `oracle` is the offline default."""
 
 from dataclasses import dataclass
 
+from engine.models import ModelLoadConfig
 from engine.registry import PluginSpec
 
 
@@ -37,3 +38,37 @@ SPECS: list = [
         test_overrides={},
     ),
 ]
+
+
+@dataclass
+class DepthAnythingConfig(ModelLoadConfig):
+    """transformers depth-estimation models (AutoModelForDepthEstimation + AutoImageProcessor:
+    Depth Anything V1/V2, DPT, ZoeDepth, ...); Depth Anything V2 metric indoor is the seed's
+    choice. Returns z-depth in metres at the frame's resolution. Needs `pip install
+    'doorway[transformers]'`."""
+
+    model: str = "depth-anything/Depth-Anything-V2-Metric-Indoor-Small-hf"
+    """Local folder (save_pretrained layout: config.json, weights, preprocessor_config.json) or a
+    hub id (from the local hub cache unless local_files_only=false)."""
+    kind: str = "auto"
+    """What the model predicts: metric (metres) | relative (affine-invariant disparity, inverted
+    and scaled to relative_median_m: the flows' scale/shift alignment must follow) | auto (the
+    model config's depth_estimation_type)."""
+    max_depth: float = 0.0
+    """Metric models: the range their head spans (Depth Anything: 20 indoor, 80 outdoor); a value
+    other than the model's own rescales the prediction. Relative models: depth beyond it is set
+    invalid (0). 0 keeps the model's own."""
+    relative_median_m: float = 2.5
+    """Relative models only: median depth (metres) given to each frame."""
+
+
+SPECS.append(PluginSpec(
+    name="depth_anything",
+    stage="depth",
+    config=DepthAnythingConfig,
+    target="plugins.depth.depth_anything.DepthAnythingDepth",
+    description="transformers depth estimation (Depth Anything V2 metric indoor, DPT, ZoeDepth): "
+                "metric z-depth",
+    test_overrides={"device": "cpu"},
+    fixture="plugins.depth.depth_anything.write_tiny_model",
+))

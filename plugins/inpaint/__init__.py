@@ -2,6 +2,7 @@
 
 from dataclasses import dataclass, field
 
+from engine.models import ModelLoadConfig
 from engine.registry import PluginSpec
 
 
@@ -65,3 +66,52 @@ SPECS: list = [
         test_overrides={},
     ),
 ]
+
+
+@dataclass
+class DiffusersInpaintConfig(ModelLoadConfig):
+    """Stable-Diffusion-family inpainting pipelines from diffusers (AutoPipelineForInpainting:
+    SD 1.5/2 inpainting, SDXL inpainting, Kandinsky, ...). Each candidate is seeded on its own;
+    pixels outside the mask keep the request's RGB exactly. Candidates carry no depth: pair it with
+    a monocular depth plugin (depth=depth_anything). Needs `pip install 'doorway[diffusers]'`."""
+
+    model: str = "stabilityai/stable-diffusion-2-inpainting"
+    """Local pipeline folder (save_pretrained layout with model_index.json), a single .safetensors
+    /.ckpt file, or a hub id (from the local hub cache unless local_files_only=false)."""
+    prompt: str = ""
+    """Text added after the request's prompt (style words, e.g. "photorealistic interior")."""
+    negative_prompt: str = "blurry, distorted, text, watermark, people"
+    """Used when the request has no negative prompt."""
+    steps: int = 30
+    """Denoising steps."""
+    guidance: float = 7.5
+    """Classifier-free guidance scale (1: no guidance)."""
+    strength: float = 1.0
+    """How much of the masked content is re-noised (1: generate from pure noise)."""
+    mask_dilation_px: int = 4
+    """Dilation (working-resolution pixels) of the mask the model sees, so it does not copy the
+    hole's edge; only the request's own mask is replaced in the output."""
+    resolution: int = 512
+    """Working resolution: long side in pixels (rounded to the VAE's multiple, 8 for SD); the result
+    is resized back to the request's size. 0: the request's size (rounded)."""
+    per_call: int = 0
+    """Candidates per pipeline call (num_images_per_prompt, one seeded generator per candidate);
+    0: all in one call. 1: one call per candidate, so candidate k is the same however many are
+    asked for (a batched call is reproducible for the same request and settings). Smaller saves
+    GPU memory."""
+    scheduler: str = ""
+    """diffusers scheduler class to swap in (e.g. DPMSolverMultistepScheduler); empty: the
+    pipeline's own."""
+    seed: int = 0
+    """Mixed into the request's seed (candidate k uses SeedSequence(request seed, seed, k))."""
+
+
+SPECS.append(PluginSpec(
+    name="diffusers_inpaint",
+    stage="inpainter",
+    config=DiffusersInpaintConfig,
+    target="plugins.inpaint.diffusers_inpaint.DiffusersInpainter",
+    description="diffusers Stable-Diffusion-family inpainting (prompt, seeds, several candidates)",
+    test_overrides={"device": "cpu", "steps": 2, "resolution": 0},
+    fixture="plugins.inpaint.diffusers_inpaint.write_tiny_model",
+))

@@ -149,3 +149,48 @@ SPECS: list = [
         test_overrides={},
     ),
 ]
+
+
+@dataclass
+class LearnedPnPConfig(PnPGatesConfig):
+    """Localize a generated frame against an RGB-D anchor with a learned matcher through kornia
+    (LoFTR, or DISK features + LightGlue) instead of SIFT, then the same space-balanced, gated PnP
+    as sift_pnp (PnPGatesConfig). Needs `pip install 'doorway[kornia]'`."""
+
+    matcher: str = "loftr"
+    """loftr (detector-free, dense) | disk_lightglue (DISK keypoints matched by LightGlue)."""
+    weights: str = "indoor"
+    """Matcher checkpoint: a local file (.ckpt/.pth state dict), or a kornia name downloaded on
+    first use when local_files_only=false (loftr: indoor | indoor_new | outdoor; disk_lightglue:
+    disk)."""
+    feature_weights: str = "depth"
+    """disk_lightglue only: DISK checkpoint, a local file or a kornia name (depth | epipolar)."""
+    model_config: dict = field(default_factory=dict)
+    """Architecture overrides for checkpoints trained with another configuration (merged into
+    kornia's LoFTR config; LightGlue keyword arguments). Empty for the published weights."""
+    resolution: int = 640
+    """Matching resolution: long side in pixels (rounded to the matcher's multiple); matches are
+    scaled back to the frames' pixels. 0: the frames' size."""
+    max_keypoints: int = 2048
+    """disk_lightglue only: DISK keypoints per image."""
+    min_confidence: float = 0.0
+    """Drop matches below this matcher confidence (on top of the matcher's own threshold)."""
+    device: str = "auto"
+    """auto (CUDA when torch sees one, else CPU) | cpu | cuda | cuda:N."""
+    dtype: str = "float32"
+    """auto (float16 on CUDA, float32 on CPU) | float32 | float16 | bfloat16."""
+    local_files_only: bool = True
+    """Never reach the network: named kornia checkpoints are refused; set false to let kornia
+    download (or read its cache)."""
+
+
+SPECS.append(PluginSpec(
+    name="learned_pnp",
+    stage="localizer",
+    config=LearnedPnPConfig,
+    target="plugins.pose.learned_pnp.LearnedPnPLocalizer",
+    description="kornia LoFTR or DISK+LightGlue matches + space-balanced PnP-RANSAC/LM with the "
+                "TranSpace gates",
+    test_overrides={"min_inliers": 8, "device": "cpu"},
+    fixture="plugins.pose.learned_pnp.write_tiny_model",
+))

@@ -3,8 +3,9 @@ Generated frames carry the pose they were really produced at and the depth of wh
 (the offline generators know both); `poses_known` is False: flows keep those poses for
 evaluation only and read the depth only through the `oracle` depth plugin."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from engine.models import ModelLoadConfig
 from engine.registry import PluginSpec
 
 
@@ -72,3 +73,51 @@ SPECS: list = [
         test_overrides={},
     ),
 ]
+
+
+@dataclass
+class DiffusersKeyframesConfig(ModelLoadConfig):
+    """First-last-frame video diffusion from diffusers: image-to-video pipelines that take a
+    `last_image` (WanImageToVideoPipeline with Wan2.1-FLF2V). Frames come back at the keyframes'
+    resolution; their poses are placeholders (the requested trajectory) and they carry no depth:
+    pair it with a monocular depth plugin (depth=depth_anything). Needs
+    `pip install 'doorway[diffusers]'`."""
+
+    model: str = "Wan-AI/Wan2.1-FLF2V-14B-720P-diffusers"
+    """Local pipeline folder (save_pretrained layout with model_index.json) or a hub id (from the
+    local hub cache unless local_files_only=false)."""
+    prompt: str = ""
+    """Text added after the request's prompt."""
+    negative_prompt: str = ""
+    """Negative prompt (empty: none)."""
+    steps: int = 30
+    """Denoising steps."""
+    guidance: float = 5.0
+    """Classifier-free guidance scale."""
+    max_area: int = 0
+    """Working resolution as a pixel count (e.g. 1280*720 for the 720P model), keyframes' aspect,
+    sides rounded to the model's multiple (Wan: 16); 0: the keyframes' size (rounded)."""
+    max_sequence_length: int = 512
+    """Text tokens given to the text encoder."""
+    keep_keyframes: bool = True
+    """Return the given keyframes as the first and last frames (the model only approximates them)."""
+    cpu_offload: bool = False
+    """On CUDA: diffusers enable_model_cpu_offload (needs accelerate), so a 14B model fits one GPU."""
+    float32_components: list = field(default_factory=lambda: ["vae", "image_encoder"])
+    """Pipeline components kept in float32 whatever `dtype` is (the Wan model cards load the VAE
+    and the CLIP image encoder in float32); components a pipeline lacks are skipped."""
+    fps: float = 16.0
+    """Frame rate recorded with the sequence (Wan generates 16 fps)."""
+    seed: int = 0
+    """Mixed into the request's seed."""
+
+
+SPECS.append(PluginSpec(
+    name="diffusers_keyframes",
+    stage="video",
+    config=DiffusersKeyframesConfig,
+    target="plugins.video.diffusers_keyframes.DiffusersKeyframesVideo",
+    description="diffusers first-last-frame video diffusion (Wan2.1-FLF2V): keyframe to keyframe",
+    test_overrides={"device": "cpu", "steps": 2, "max_sequence_length": 16},
+    fixture="plugins.video.diffusers_keyframes.write_tiny_model",
+))
