@@ -8,7 +8,8 @@ from engine.registry import PluginSpec
 
 @dataclass
 class ClassicalSegmenterConfig:
-    """Walls as dense ridges, rooms by a marker watershed of free space, openings as weak wall runs."""
+    """Walls as dense ridges, rooms by a marker watershed of free space, corners from fitted wall
+    lines, doors as weak wall runs between rooms, windows as ridges widened behind the wall face."""
 
     wall_contrast: float = 3.0
     """A pixel is wall where its density exceeds this multiple of the local floor level (the
@@ -24,8 +25,10 @@ class ClassicalSegmenterConfig:
     merge_wall_fraction: float = 0.6
     """Neighbouring regions are merged when less than this fraction of their shared boundary is
     wall (a split through open floor or along furniture, not a wall with a door in it)."""
-    min_room_area: float = 1.5
-    """Rooms smaller than this (square metres) are merged away."""
+    min_room_area: float = 3.0
+    """Rooms smaller than this (square metres) are merged away (pieces cut off by furniture; the
+    smallest of the 60 synthetic homes' rooms has 4.3 m^2; 1.5 -> 3.0 raised room F1 on the
+    training homes from 0.928 to 0.945)."""
     simplify_px: float = 3.0
     """Douglas-Peucker tolerance (pixels) of the room outlines."""
     min_edge_px: float = 9.0
@@ -33,17 +36,39 @@ class ClassicalSegmenterConfig:
     intersection of the neighbouring walls (door notches, jagged corners)."""
     collinear_deg: float = 12.0
     """Vertices whose outline turns by less than this are dropped (straight walls)."""
+    line_fit: bool = True
+    """Move outline vertices to the intersections of wall lines fitted (weighted least squares)
+    to the density ridge along each edge, instead of keeping the simplified contour's vertices."""
+    ridge_inward_px: float = 4.0
+    """How far inside the outline (pixels) the ridge search reaches."""
+    ridge_outward_px: float = 1.5
+    """How far outside the outline (pixels) the ridge search reaches."""
+    line_fit_min_iou: float = 0.85
+    """A room keeps its fitted outline only when it overlaps the contour outline by at least this
+    IoU (a jagged outline whose edges are not walls would be reshaped, not refined)."""
+    line_band_px: float = 3.0
+    """The ridge is sampled along an edge except this many pixels at either end (the corners
+    belong to two walls)."""
+    line_max_shift_px: float = 6.0
+    """A corner moves to its wall-line intersection only when that is within this many pixels."""
+    corner_min_turn_deg: float = 30.0
+    """After the line fit, vertices whose fitted walls turn by less than this are dropped and the
+    walls refitted (bumps along a straight wall; the synthetic homes' corners turn >= 45 deg)."""
     wall_window_px: int = 2
     """Half size (pixels) of the window that measures wall evidence across a boundary."""
     wall_reach: float = 1.5
     """Radius (metres) along the boundary over which the typical wall level is the median."""
     max_opening_width_px: float = 4.0
     """Runs wider than this across the wall (pixels) are blobs, not openings."""
-    door_ratio: float = 0.9
+    door_ratio: float = 0.8
     """Boundary pixels between two rooms whose wall evidence is below this fraction of the typical
     wall level are door candidates."""
-    window_ratio: float = 0.45
-    """Outer-boundary pixels below this fraction of the typical wall level are window candidates."""
+    window_shift_px: float = 0.35
+    """Windows are runs along outer walls where the density ridge's centre of mass lies this many
+    pixels behind its median along that wall (the pane stands behind the wall face)..."""
+    window_widening_px: float = 0.2
+    """...and where the ridge is on average this many pixels wider (at half its peak) than its
+    median along that wall."""
     door_min: float = 0.6
     """Shortest accepted door, metres."""
     door_max: float = 2.2
@@ -84,7 +109,8 @@ class FloorplanMetricConfig:
 SPECS = [
     PluginSpec(name="classical", stage="segmenter", config=ClassicalSegmenterConfig,
                target="plugins.floorplan.classical.ClassicalSegmenter",
-               description="wall ridges + watershed rooms, doors/windows as weak wall runs"),
+               description="wall ridges + watershed rooms, corners from fitted wall lines, doors as "
+                           "weak wall runs, windows from the wall ridge's shape"),
     PluginSpec(name="floorplan", stage="metric", config=FloorplanMetricConfig,
                target="plugins.floorplan.evaluate.FloorplanMetric",
                description="RoomFormer/HEAT room, corner, angle and opening P/R/F1"),

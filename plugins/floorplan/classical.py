@@ -3,12 +3,15 @@
 Walls are where points stack up (dense ridges); rooms are the free space between them. Rooms are
 split where free space narrows (doors): a marker watershed on the distance-to-wall map whose markers
 are the clearance peaks that rise `room_dynamic` metres above their neck (h-maxima). Room masks
-become polygons by Douglas-Peucker simplification, so any wall direction is allowed.
+become polygons by Douglas-Peucker simplification, so any wall direction is allowed; their
+corners are then moved onto the intersections of wall lines fitted to the density ridge along
+each edge, and vertices between walls that turn little are dropped (classical_lines).
 
-Openings are runs of weak wall evidence (maximum density across the boundary, relative to the
-nearby wall level) on room boundaries: between two rooms a run is a door (an empty gap or only a
-lintel above it), on the outer boundary of the home a window (sill and lintel remain, or nothing
-is seen through it). See docs/panofloor.md for the heuristics and their limits.
+Doors are runs of weak wall evidence (maximum density across the boundary, relative to the
+nearby wall level) on the boundary between two rooms (an empty gap or only a lintel above it).
+Windows, closed by panes, leave no gap: they are stretches of an outer wall whose density ridge
+lies behind the wall face and is wider there (classical_openings). See docs/panofloor.md for the
+heuristics and their limits.
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ from engine.artifacts import DensityMap, Floorplan, Opening, Room
 from engine.errors import InputError
 from engine.stages import FloorplanSegmenter
 from plugins.floorplan import ClassicalSegmenterConfig
+from plugins.floorplan.classical_openings import window_segments
+from plugins.floorplan.classical_lines import drop_small_turns, refine_polygon_ridges
 
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
@@ -41,8 +46,9 @@ class ClassicalSegmenter(FloorplanSegmenter):
             raise InputError(f"density map '{density.name}' is empty; nothing to segment "
                              "(check the depth maps of that home)")
         labels = self.room_labels(d, density)
-        rooms = self.room_polygons(labels, density)
-        openings = self.openings(d, labels, density) if rooms else []
+        rooms = self.room_polygons(labels, density, d)
+        openings = self.doors(d, labels, density) + self.windows(d, labels, rooms, density) \
+            if rooms else []
         # walls are found as density ridges, one pixel or so wide: that is all we know of them
         return Floorplan(rooms, openings, [], wall_thickness=float(np.mean(density.scale)))
 
@@ -89,9 +95,10 @@ class ClassicalSegmenter(FloorplanSegmenter):
         remap[ids] = np.arange(1, len(ids) + 1)
         return remap[labels]
 
-    def room_polygons(self, labels: np.ndarray, density: DensityMap) -> list[Room]:
+    def room_polygons(self, labels: np.ndarray, density: DensityMap,
+                      d: np.ndarray | None = None) -> list[Room]:
         cfg = self.config
-        rooms = []
+        outlines = []
         for rid in range(1, int(labels.max()) + 1):
             mask = (labels == rid).astype(np.uint8)
             contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
@@ -102,10 +109,13 @@ class ClassicalSegmenter(FloorplanSegmenter):
             approx = drop_collinear(approx, np.radians(cfg.collinear_deg))
             approx = drop_short_edges(approx, cfg.min_edge_px)
             approx = drop_collinear(approx, np.radians(cfg.collinear_deg))
-            if len(approx) < 3:
-                continue
-            world = density.to_world(approx)
-            poly = Polygon(world)
+            if len(approx) >= 3:
+                outlines.append(approx)
+        if d is not None and cfg.line_fit:
+            outlines = self.fit_walls(outlines, d)
+        rooms = []
+        for approx in outlines:
+            poly = Polygon(density.to_world(approx))
             if not poly.is_valid or poly.area <= 0:
                 poly = poly.buffer(0)
                 if poly.geom_type != "Polygon" or poly.area <= 0:
@@ -114,8 +124,44 @@ class ClassicalSegmenter(FloorplanSegmenter):
             rooms.append(Room(np.asarray(poly.exterior.coords)[:-1], room_id=len(rooms)))
         return rooms
 
+    def fit_walls(self, outlines: list[np.ndarray], d: np.ndarray) -> list[np.ndarray]:
+        """Outline vertices moved onto the intersections of wall lines fitted to the density
+        ridge along each edge (see classical_lines). A room whose fitted outline reaches into a
+        neighbour's (more than the evaluator's 5x5 erosion tolerates) keeps its contour outline."""
+        cfg = self.config
+        def fit(o):
+            return refine_polygon_ridges(o, d, band_px=cfg.line_band_px,
+                                         max_shift_px=cfg.line_max_shift_px,
+                                         inward_px=cfg.ridge_inward_px,
+                                         outward_px=cfg.ridge_outward_px)
+
+        # fit, drop the vertices between walls that turn little, fit the remaining walls again
+        fitted = [fit(drop_small_turns(fit(o), cfg.corner_min_turn_deg)) for o in outlines]
+        fitted = [repair_outline(f, o) for f, o in zip(fitted, outlines)]
+        # a fit that reshapes a room (a jagged outline whose walls are not its edges) is not trusted
+        fitted = [f if outline_iou(f, o) >= cfg.line_fit_min_iou else o for f, o in zip(fitted, outlines)]
+        shapes = [Polygon(f).buffer(0) for f in fitted]
+        cores = [s.buffer(-2.0) for s in shapes]
+        clash = set()
+        for i in range(len(fitted)):
+            for j in range(i + 1, len(fitted)):
+                if cores[i].intersects(cores[j]):
+                    clash |= {i, j}
+        return [outlines[i] if i in clash else fitted[i] for i in range(len(fitted))]
+
     # openings --------------------------------------------------------------------------------
-    def openings(self, d: np.ndarray, labels: np.ndarray, density: DensityMap) -> list[Opening]:
+    def windows(self, d: np.ndarray, labels: np.ndarray, rooms: list[Room],
+                density: DensityMap) -> list[Opening]:
+        """Windows as runs of a widened ridge along outer walls (see classical_openings)."""
+        cfg = self.config
+        polys = [density.to_pixels(r.polygon) for r in rooms]
+        found = window_segments(polys, labels, d, float(np.mean(density.scale)),
+                                shift_px=cfg.window_shift_px, widening_px=cfg.window_widening_px,
+                                min_len=cfg.window_min, max_len=cfg.window_max)
+        return [Opening(density.to_world(seg), "window", [rooms[k].room_id]) for seg, k in found]
+
+    def doors(self, d: np.ndarray, labels: np.ndarray, density: DensityMap) -> list[Opening]:
+        """Doors: runs of weak wall evidence on the boundary between two rooms."""
         cfg = self.config
         w = 2 * cfg.wall_window_px + 1
         evidence = ndimage.maximum_filter(d, size=w)
@@ -140,28 +186,43 @@ class ClassicalSegmenter(FloorplanSegmenter):
             local_median(np.stack([cols * density.scale[0], rows * density.scale[1]], axis=1),
                          evidence[rows, cols], cfg.wall_reach), 1e-6)
         door_px = shared & (ratio < cfg.door_ratio)
-        window_px = outer & ~shared & (ratio < cfg.window_ratio)
         grow = cfg.wall_window_px * float(np.mean(density.scale))  # the evidence window eats the ends
         found = []
-        for mask, kind, lo, hi in ((door_px, "door", cfg.door_min, cfg.door_max),
-                                   (window_px, "window", cfg.window_min, cfg.window_max)):
-            comps, n = ndimage.label(mask, structure=np.ones((3, 3)))
-            for c in range(1, n + 1):
-                rr, cc = np.nonzero(comps == c)
-                pts = density.to_world(np.stack([cc, rr], axis=1).astype(float))
-                seg, width = principal_segment(pts)
-                if width > cfg.max_opening_width_px * float(np.mean(density.scale)):
-                    continue  # a blob (a corner, clutter), not a run along a wall
-                axis = (seg[1] - seg[0]) / max(np.linalg.norm(seg[1] - seg[0]), 1e-9)
-                seg = np.stack([seg[0] - grow * axis, seg[1] + grow * axis])
-                length = float(np.linalg.norm(seg[1] - seg[0]))
-                if not lo <= length <= hi:
-                    continue
-                ids = {int(labels[r, q]) - 1 for r, q in zip(rr, cc)}
-                if kind == "door":
-                    ids |= {int(v) - 1 for v in other[rr, cc] if v > 0}
-                found.append(Opening(seg, kind, sorted(ids)))
+        comps, n = ndimage.label(door_px, structure=np.ones((3, 3)))
+        for c in range(1, n + 1):
+            rr, cc = np.nonzero(comps == c)
+            pts = density.to_world(np.stack([cc, rr], axis=1).astype(float))
+            seg, width = principal_segment(pts)
+            if width > cfg.max_opening_width_px * float(np.mean(density.scale)):
+                continue  # a blob (a corner, clutter), not a run along a wall
+            axis = (seg[1] - seg[0]) / max(np.linalg.norm(seg[1] - seg[0]), 1e-9)
+            seg = np.stack([seg[0] - grow * axis, seg[1] + grow * axis])
+            if not cfg.door_min <= float(np.linalg.norm(seg[1] - seg[0])) <= cfg.door_max:
+                continue
+            ids = {int(labels[r, q]) - 1 for r, q in zip(rr, cc)}
+            ids |= {int(v) - 1 for v in other[rr, cc] if v > 0}
+            found.append(Opening(seg, "door", sorted(ids)))
         return found
+
+
+def outline_iou(a: np.ndarray, b: np.ndarray) -> float:
+    pa, pb = Polygon(a).buffer(0), Polygon(b).buffer(0)
+    union = pa.union(pb).area
+    return float(pa.intersection(pb).area / union) if union > 0 else 0.0
+
+
+def repair_outline(fitted: np.ndarray, contour: np.ndarray) -> np.ndarray:
+    """A fitted outline that crosses itself, untangled (its largest piece) when that keeps 90 % of
+    the contour outline's area, else the contour outline."""
+    poly = Polygon(fitted) if len(fitted) >= 3 else Polygon()
+    if poly.is_valid and not poly.is_empty:
+        return fitted
+    fixed = poly.buffer(0)
+    if fixed.geom_type == "MultiPolygon":
+        fixed = max(fixed.geoms, key=lambda g: g.area)
+    if fixed.geom_type == "Polygon" and fixed.area >= 0.9 * Polygon(contour).buffer(0).area:
+        return np.asarray(fixed.exterior.coords)[:-1]
+    return contour
 
 
 def local_median(points: np.ndarray, values: np.ndarray, radius: float, stride: int = 4) -> np.ndarray:
