@@ -84,6 +84,7 @@ anchoring:
   levels: 5
   seed: 0
   require_localized: true  # false: a region whose video never localizes reports 0 frames instead of failing
+  concurrent_passes: true # forward and backward passes on two threads (same results as sequential)
 
 evaluation: {}
 

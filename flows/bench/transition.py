@@ -1,9 +1,18 @@
 """`doorway bench transition`: Progressive Anchoring speed at 320x240 on the built-in pair.
 
-Measured: localization + volumetric blending per generated frame (SIFT on anchor and target, BF
-matching, balanced PnP-RANSAC + LM, render at the estimated pose, depth estimate, eq. 4
-alignment, 3D filter, Laplacian blending), video generation per frame, and the wall time of the
-whole anchoring loop per sub-region (videos, passes, densification, closing)."""
+Measured: video generation per frame; localization (SIFT on anchor and target, BF matching,
+balanced PnP-RANSAC + LM) and volumetric blending (render at the estimated pose, depth estimate,
+eq. 4 alignment, 3D filter, Laplacian blending) per generated frame, in three patterns:
+
+* one anchor for several frames (frames 1-4 against the front keyframe; the anchor's SIFT comes
+  from the localizer's feature cache after the first frame);
+* one pass as the loop runs it on one thread: each localized frame is blended and becomes the
+  next anchor, so every localization extracts SIFT on two new images;
+* both passes of the first video as the loop runs them (forward and backward on two threads):
+  the loop's localization + blending throughput, which the >= 10 frames/s target applies to;
+
+and the wall time of the whole anchoring loop per sub-region (videos, passes, densification,
+closing)."""
 
 from __future__ import annotations
 
@@ -47,6 +56,29 @@ def _setup(overrides: list[str]):
     return cfg, comp, tasks, renderer, depth, plugin("video"), plugin("localizer"), section("anchoring")
 
 
+def fresh(localizer):
+    """The same localizer with nothing cached (each timed repeat starts cold)."""
+    return type(localizer)(localizer.config)
+
+
+def chained_pass(loop, localizer, frames, gt, anchor, order):
+    """One pass on this thread, timing localization and blending apart. Returns (seconds
+    localizing, seconds blending, frames attempted)."""
+    t_loc = t_blend = 0.0
+    n = 0
+    for i in order:
+        t0 = time.perf_counter()
+        loc = localizer.localize(frames[i], anchor)
+        t1 = time.perf_counter()
+        t_loc += t1 - t0
+        n += 1
+        if not loc.success:
+            break
+        anchor = loop.make_anchor(frames[i], loc.pose)
+        t_blend += time.perf_counter() - t1
+    return t_loc, t_blend, n
+
+
 def run(args: list[str], quick: bool = False) -> BenchResult:
     from flows.transition.anchoring import _Loop, anchor_region
 
@@ -64,27 +96,49 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     out.add(f"video generation (blueprint), {w}x{h}", (time.perf_counter() - t0) / (n - 2) * 1e3,
             "ms/frame", note=f"{n - 2} inner frames")
     loop.make_anchor(frames[1], gt[1])  # warm caches (scene preparation) before timing
-    anchor = task.front.blended
-    pairs = [(frames[i], anchor) for i in range(1, min(n - 1, 5))]
+    front, rear = task.front.blended, task.rear.blended
+    pairs = [(frames[i], front) for i in range(1, min(n - 1, 5))]
     repeats = 1 if quick else 3
 
-    def localize_all():
+    def one_anchor():
+        loc = fresh(localizer)
         for q, a in pairs:
-            localizer.localize(q, a)
+            loc.localize(q, a)
 
     def blend_all():
         for i, (q, _) in enumerate(pairs, start=1):
             loop.make_anchor(q, gt[i])
 
-    t_loc = median_time(localize_all, repeats=repeats, warmup=0) / len(pairs)
+    t_one = median_time(one_anchor, repeats=repeats, warmup=0) / len(pairs)
     t_blend = median_time(blend_all, repeats=repeats, warmup=0) / len(pairs)
-    fps = 1.0 / (t_loc + t_blend)
-    out.add(f"localization (sift_pnp), {w}x{h}", t_loc * 1e3, "ms/frame")
-    out.add(f"volumetric blending (render + depth + align + filter + pyramid), {w}x{h}", t_blend * 1e3, "ms/frame")
-    out.add(f"localization + blending, {w}x{h}", fps, "frames/s", ">= 10", fps >= 10)
+    out.add(f"localization (sift_pnp), {len(pairs)} frames against one anchor, {w}x{h}", t_one * 1e3,
+            "ms/frame", note="the anchor's SIFT is cached after the first frame")
+    out.add(f"volumetric blending (render + depth + align + filter + pyramid), {w}x{h}", t_blend * 1e3,
+            "ms/frame")
+    out.add(f"localization + blending, one anchor for {len(pairs)} frames, {w}x{h}", 1.0 / (t_one + t_blend),
+            "frames/s", note="not the loop's pattern: there each anchor is a new blended frame")
+
+    mid = (n - 1) // 2
+    runs = [chained_pass(loop, fresh(localizer), frames, gt, front, range(1, mid + 1))
+            for _ in range(repeats)]
+    t_loc, t_bl, count = sorted(runs, key=lambda r: (r[0] + r[1]) / r[2])[len(runs) // 2]
+    out.add(f"localization (sift_pnp), one pass, chained anchors, {w}x{h}", t_loc / count * 1e3, "ms/frame",
+            note=f"{count} frames; two SIFT extractions per frame")
+    out.add(f"localization + blending, one pass on one thread, {w}x{h}", count / (t_loc + t_bl), "frames/s")
+
+    def both_passes():
+        lp = _Loop(task, comp, video, fresh(localizer), depth, renderer, params, None)
+        t0 = time.perf_counter()
+        lp.bidirectional(frames, gt, front, rear, 0)
+        return lp.attempted / (time.perf_counter() - t0)
+
+    fps = sorted(both_passes() for _ in range(repeats))[repeats // 2]
+    threads = "two threads" if params.get("concurrent_passes", True) else "one thread"
+    out.add(f"localization + blending, forward + backward passes ({threads}), {w}x{h}", fps, "frames/s",
+            ">= 10", fps >= 10, note=f"{n - 2} frames of the first video")
     for t in tasks[: 1 if quick else len(tasks)]:
         t0 = time.perf_counter()
-        res = anchor_region(t, comp, video, localizer, depth, renderer, params)
+        res = anchor_region(t, comp, video, fresh(localizer), depth, renderer, params)
         out.add(f"anchoring loop, sub-region {t.region}", time.perf_counter() - t0, "s",
                 note=f"{len(res.localized)} frames localized, {res.videos} video(s)")
     return out

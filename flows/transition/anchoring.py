@@ -13,11 +13,16 @@ Ground-truth poses of generated frames are split off as soon as a video arrives;
 ever sees images (and, through the depth slot, the oracle's depth).
 
 `forward_only: true` (a hook for the baselines flow's `forward_only` method; absent = false) runs
-one forward pass over every frame instead of the two passes, and never the closing iteration."""
+one forward pass over every frame instead of the two passes, and never the closing iteration.
+
+The forward and backward passes of one video are independent until they meet, so they run on two
+threads (`concurrent_passes`, absent = true); each pass keeps its own decisions and anchors, merged
+in the sequential order (forward, then backward), so the result does not depend on the setting."""
 
 from __future__ import annotations
 
 import weakref
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import field
 
 import numpy as np
@@ -108,7 +113,6 @@ class _Loop:
         self.localized: list[LocalizedFrame] = []
         self.decisions: list[dict] = []
         self.videos = 0
-        self.attempted = 0
 
     # -- pieces -------------------------------------------------------------------------------
     def generate(self, start: Frame, end: Frame, n: int):
@@ -142,8 +146,12 @@ class _Loop:
         out.name = frame.name
         return out
 
+    @property
+    def attempted(self) -> int:
+        return len(self.decisions)
+
     def decide(self, loc: Localization, frame: Frame, video: int, index: int, direction: str,
-               anchor: Frame, gt: np.ndarray) -> dict:
+               anchor: Frame, gt: np.ndarray, into: list | None = None) -> dict:
         from engine.geometry import pose_error
 
         d = {"region": self.task.region, "video": video, "index": index, "direction": direction,
@@ -154,41 +162,57 @@ class _Loop:
         if loc.pose is not None:  # error against GT: recorded for evaluation, never fed back
             rot, trans = pose_error(loc.pose, gt)
             d.update(rot_err_deg=rot, trans_err_m=trans)
-        self.decisions.append(d)
-        if self.ctx is not None and self.ctx.recorder is not None:
+        (self.decisions if into is None else into).append(d)
+        if self.ctx is not None and self.ctx.recorder is not None:  # live (thread-safe recorder)
             self.ctx.recorder.log_json(f"/anchoring/{self.task.region}/decisions", d)
-        self.attempted += 1
         return d
 
-    def accept(self, loc, frame, gt, video, index, direction) -> Frame:
+    def accept(self, loc, frame, gt, video, index, direction, into: list | None = None) -> Frame:
         anchor = self.make_anchor(frame, loc.pose)
-        self.localized.append(LocalizedFrame(anchor, gt, loc, video, index, direction))
+        (self.localized if into is None else into).append(
+            LocalizedFrame(anchor, gt, loc, video, index, direction))
         return anchor
 
     def run_pass(self, frames, gt, order, anchor, video, direction):
         """Localize frames in `order` against the evolving anchor; stop at the first failure.
-        Returns (last anchor, index of the last localized frame or None)."""
-        last = None
+        Returns (last anchor, index of the last localized frame or None, the pass's decisions,
+        its localized frames); the caller merges the last two into the loop's record."""
+        last, decisions, localized = None, [], []
         for i in order:
             loc = self.localizer.localize(frames[i], anchor)
-            self.decide(loc, frames[i], video, i, direction, anchor, gt[i])
+            self.decide(loc, frames[i], video, i, direction, anchor, gt[i], into=decisions)
             if not loc.success:
                 break
-            anchor = self.accept(loc, frames[i], gt[i], video, i, direction)
+            anchor = self.accept(loc, frames[i], gt[i], video, i, direction, into=localized)
             last = i
-        return anchor, last
+        return anchor, last, decisions, localized
+
+    def run_passes(self, frames, gt, passes, video):
+        """Run (order, start anchor, direction) passes, on parallel threads when allowed; merge
+        their records in the given order. Returns [(last anchor, last index)] per pass."""
+        jobs = [(frames, gt, order, anchor, video, direction) for order, anchor, direction in passes]
+        if len(jobs) > 1 and self.params.get("concurrent_passes", True):
+            with ThreadPoolExecutor(max_workers=len(jobs), thread_name_prefix="anchoring-pass") as pool:
+                outs = [f.result() for f in [pool.submit(self.run_pass, *j) for j in jobs]]
+        else:
+            outs = [self.run_pass(*j) for j in jobs]
+        for _, _, decisions, localized in outs:
+            self.decisions.extend(decisions)
+            self.localized.extend(localized)
+        return [(anchor, last) for anchor, last, _, _ in outs]
 
     def bidirectional(self, frames, gt, fwd, bwd, video):
         n = len(frames) - 1
         if self.params.get("forward_only", False):
             # baseline hook (flows/baselines): one forward pass over every frame, the last one
             # (the rear keyframe's image) included, so its estimated pose gives the End-Gap
-            fwd, lf = self.run_pass(frames, gt, range(1, n + 1), fwd, video, "forward")
+            [(fwd, lf)] = self.run_passes(frames, gt, [(range(1, n + 1), fwd, "forward")], video)
             lf = 0 if lf is None else lf
             return fwd, bwd, lf, (n + 1 if lf == n else n)
         mid = n // 2
-        fwd, lf = self.run_pass(frames, gt, range(1, mid + 1), fwd, video, "forward")
-        bwd, lb = self.run_pass(frames, gt, range(n - 1, mid, -1), bwd, video, "backward")
+        (fwd, lf), (bwd, lb) = self.run_passes(frames, gt, [(range(1, mid + 1), fwd, "forward"),
+                                                            (range(n - 1, mid, -1), bwd, "backward")],
+                                               video)
         return fwd, bwd, (0 if lf is None else lf), (n if lb is None else lb)
 
     def dual(self, frame, gt, fwd, bwd, video, index):

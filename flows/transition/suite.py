@@ -2,7 +2,9 @@
 
     python -m flows.transition.suite [--pairs N] [--out DIR] [--no-write]
 
-Pairs come from conf/suite/transition_pairs.yaml (6 same-style, 6 cross-style); structures are
+Pairs come from conf/suite/transition_pairs.yaml, read through importlib.resources
+(flows.scenes.suite_entries), so the suite runs from an installed wheel too (6 same-style,
+6 cross-style); structures are
 assigned as in the seed (8 wing walls, 2 pony walls, 2 internal windows, by pair index). Every
 variant of a pair shares the cache, so the ablations recompute only anchoring and below. Results
 are pooled over all regions (2 per pair) and written to the `## Transition (Table 2 analogue)`
@@ -22,17 +24,20 @@ import numpy as np
 STRUCTURES = ["wing_wall"] * 8 + ["pony_wall"] * 2 + ["internal_window"] * 2
 VARIANTS = {"full": [], "w/o iterative": ["anchoring.iterative=false"],
             "w/o blending": ["anchoring.blending=false"]}
-DOCS = os.path.join(os.path.dirname(__file__), "..", "..", "docs", "results.md")
+SUITE = "transition_pairs"
+_REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+# In a checkout the table goes to the repo's docs/; from an installed wheel, to ./docs/.
+DOCS = os.path.join(_REPO if os.path.exists(os.path.join(_REPO, "pyproject.toml")) else os.getcwd(),
+                    "docs", "results.md")
 HEADING = "## Transition (Table 2 analogue)"
 
 
 def load_pairs() -> list[dict]:
-    from omegaconf import OmegaConf
+    """[{name, a, b}] in suite order: each side the suite's base settings with the pair's own."""
+    from flows.scenes import suite_entries
 
-    path = os.path.join(os.path.dirname(__file__), "..", "..", "conf", "suite", "transition_pairs.yaml")
-    suite = OmegaConf.to_container(OmegaConf.load(path))
-    base = suite.get("base", {})
-    return [{"name": p["name"], "a": {**base, **p["a"]}, "b": {**base, **p["b"]}} for p in suite["pairs"]]
+    return [{"name": name, "a": entry["scenes"]["a"], "b": entry["scenes"]["b"]}
+            for name, entry in suite_entries(SUITE).items()]
 
 
 def overrides_for(pair: dict, structure: str) -> list[str]:

@@ -26,6 +26,43 @@ def test_alignment_recovers_known_scale_and_shift_ignoring_masked_pixels():
     assert masked_mae(al.apply(est), rendered, mask) > 10
 
 
+def flat_floor_view(h=60, w=80):
+    """A straight-down view from 2.2 m: the empty floor (one constant z-depth) everywhere but a
+    band M where a 0.9 m-high structure rises (depth 1.3 m)."""
+    depth = np.full((h, w), 2.2, np.float32)
+    mask = np.zeros((h, w), bool)
+    mask[:, 30:50] = True
+    depth[:, 36:44] = 1.3
+    return depth, mask
+
+
+def test_alignment_of_a_flat_floor_view_keeps_the_structure_depth():
+    """Regression (suite pair 0): outside M the rendered depth is constant, so eq. 4's scale is
+    not identifiable; the least-squares slope used to collapse to ~0 (a flat 'aligned' depth,
+    MAE 0.28 m inside M for every candidate). The scale-only fit undoes the estimator's bias."""
+    import cv2
+
+    depth, mask = flat_floor_view()
+    noise = cv2.resize(np.random.default_rng(3).standard_normal((6, 8)).astype(np.float32),
+                       depth.shape[::-1], interpolation=cv2.INTER_CUBIC)
+    est = (1.08 * depth + 0.05) * (1.0 + 0.01 * noise / noise.std())  # the oracle's error model
+    al = align_depth(est, depth, mask)
+    assert al.scale_only and al.shift == 0.0
+    assert al.scale == pytest.approx(2.2 / (1.08 * 2.2 + 0.05), rel=0.01)
+    assert masked_mae(al.apply(est), depth, mask) < 0.05
+    # the structure is still told apart from the floor: a candidate that leaves it out fails
+    flat = (1.08 * np.full_like(depth, 2.2) + 0.05).astype(np.float32)
+    assert masked_mae(align_depth(flat, depth, mask).apply(flat), depth, mask) > 0.25
+
+
+def test_alignment_with_depth_spread_keeps_the_shift():
+    depth, mask = flat_floor_view()
+    depth = depth + np.linspace(0.0, 0.6, depth.shape[1], dtype=np.float32)[None, :]  # a tilted view
+    al = align_depth(1.08 * depth + 0.05, depth, mask)
+    assert not al.scale_only
+    assert al.scale == pytest.approx(1 / 1.08, rel=1e-4) and al.shift == pytest.approx(-0.05 / 1.08, abs=1e-4)
+
+
 def test_alignment_needs_anchor_pixels():
     d = np.ones((8, 8), np.float32)
     with pytest.raises(InputError, match="unmasked pixels"):

@@ -42,6 +42,29 @@ def test_anchoring_meets_in_the_middle_on_a_consistent_video(region_task, compos
     assert [h.index for h in res.heldout] == [2, 6, 10]
 
 
+def test_concurrent_passes_record_what_sequential_passes_record(region_task, composite, renderer,
+                                                                make_plugin):
+    """The forward and backward passes run on two threads; the loop's record (decisions, anchors,
+    poses, their order) is the one the sequential loop writes."""
+    from flows.transition.anchoring import _Loop
+
+    video, depth = make_plugin("video", "blueprint"), make_plugin("depth", "oracle")
+    frames, gt = _Loop(region_task, composite, video, None, depth, renderer, ANCHORING, None).generate(
+        region_task.front.blended, region_task.rear.blended, 8)
+    records = []
+    for concurrent in (False, True):
+        loop = _Loop(region_task, composite, video, make_plugin("localizer", "sift_pnp"), depth, renderer,
+                     {**ANCHORING, "concurrent_passes": concurrent}, None)
+        ends = loop.bidirectional(frames, gt, region_task.front.blended, region_task.rear.blended, 0)
+        records.append((ends[2:], loop.decisions, [(lf.index, lf.direction, lf.anchor.pose) for lf in loop.localized]))
+    (ends_s, dec_s, loc_s), (ends_c, dec_c, loc_c) = records
+    assert ends_s == ends_c and dec_s == dec_c and len(dec_s) >= 2
+    assert {d["direction"] for d in dec_s} == {"forward", "backward"}
+    assert [x[:2] for x in loc_s] == [x[:2] for x in loc_c]
+    for (_, _, a), (_, _, b) in zip(loc_s, loc_c):
+        np.testing.assert_array_equal(a, b)
+
+
 class NoiseVideo(VideoGenerator):
     """A 'video' of pure noise between the keyframes: nothing can localize."""
 

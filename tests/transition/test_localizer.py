@@ -61,3 +61,21 @@ def test_cap_dominant_space():
     assert (labels[keep] == SPACE_A).sum() == 60
     assert balance_ratio(np.array([SPACE_A] * 10 + [SPACE_B] * 2)) == pytest.approx(0.2)
     assert balance_ratio(np.array([SPACE_A] * 10)) == 0.0
+
+
+def test_feature_cache_is_exact_and_skips_repeated_extractions(room_views, make_plugin):
+    _, _, anchor, query = room_views
+    q = type(query)(query.image, query.camera, np.eye(4))
+    settings = dict(min_balance=0.0, cap_ratio=100.0)
+    cached = make_plugin("localizer", "sift_pnp", **settings)
+    first = cached.localize(q, anchor)
+    assert (cached.cache.hits, cached.cache.misses) == (0, 2)
+    again = cached.localize(q, anchor)  # both images seen before: nothing extracted
+    assert (cached.cache.hits, cached.cache.misses) == (2, 2)
+    plain = make_plugin("localizer", "sift_pnp", feature_cache=0, **settings).localize(q, anchor)
+    for res in (again, plain):
+        assert res.success and res.inliers == first.inliers
+        np.testing.assert_array_equal(res.pose, first.pose)
+    changed = type(query)(np.ascontiguousarray(query.image[:, ::-1]), query.camera, np.eye(4))
+    cached.localize(changed, anchor)  # new content is a miss, the anchor a hit
+    assert (cached.cache.hits, cached.cache.misses) == (3, 3)

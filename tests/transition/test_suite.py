@@ -1,0 +1,33 @@
+"""The transition suite runner reads its pairs as package data (works from an installed wheel)."""
+
+import importlib.util
+import sys
+
+from flows.transition.suite import STRUCTURES, load_pairs, overrides_for
+
+
+def test_pairs_are_the_suite_entries_with_the_base_settings():
+    pairs = load_pairs()
+    assert len(pairs) == 12 == len(STRUCTURES)
+    assert pairs[0]["name"] == "same-apartment-0"
+    assert pairs[0]["a"]["seed"] == 1101 and pairs[0]["b"]["seed"] == 1102
+    assert pairs[1]["a"]["room_size"] == [4.0, 6.0] and pairs[1]["b"]["room_size"] == [3.5, 5.5]
+    assert all(p["a"]["kind"] == "room" and p["b"]["clutter"] == 6 for p in pairs)
+    ov = overrides_for(pairs[1], "wing_wall")
+    assert "scene_a.room_size=[4.0,6.0]" in ov and "scene_b.seed=1104" in ov
+
+
+def test_pairs_come_from_the_conf_package_not_the_checkout(tmp_path, monkeypatch):
+    """An installed `conf` package elsewhere (as from a wheel) is what the runner reads."""
+    pkg = tmp_path / "conf"
+    (pkg / "suite").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "suite" / "transition_pairs.yaml").write_text(
+        "base: {kind: room}\npairs:\n  - {name: only-pair, a: {seed: 5}, b: {seed: 6, kind: home}}\n")
+    spec = importlib.util.spec_from_file_location("conf", pkg / "__init__.py",
+                                                  submodule_search_locations=[str(pkg)])
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    monkeypatch.setitem(sys.modules, "conf", module)
+    assert load_pairs() == [{"name": "only-pair", "a": {"kind": "room", "seed": 5},
+                             "b": {"kind": "home", "seed": 6}}]
