@@ -1,8 +1,10 @@
 """Panoramic (equirectangular) depth estimators: specs here (light imports only), implementations
 in submodules."""
 
+import hashlib
+import os
 from dataclasses import dataclass, field
-from typing import Any, Dict
+from typing import Any, Dict, Optional
 
 from engine.registry import PluginSpec
 
@@ -42,6 +44,40 @@ class CubemapConfig:
     """Cube face size in pixels; 0 = panorama height / 2 (about the panorama's resolution)."""
 
 
+@dataclass
+class NetConfig:
+    """The project's own gravity-aware depth network (asymmetric k x 1 / 1 x k convolutions,
+    circular in longitude), trained by `doorway train depth` on the synthetic homes."""
+
+    weights: Optional[str] = None
+    """Weights file written by `doorway train depth` (DIR/net.pt); None = the file shipped in the
+    package (plugins/panodepth/weights/net.pt, with its card net.json)."""
+    device: str = "auto"
+    """auto (cuda when available, else cpu) | cpu | cuda."""
+    width: int = 0
+    """Working width the panorama is resized to (height = width / 2); 0 = the width the weights
+    were trained at. The range is upsampled back to the panorama's size."""
+    threads: int = 1
+    """CPU threads torch uses while this plugin infers (0: torch's setting as it is). One is the
+    fastest for this small network: with two, OpenMP's thread hand-offs cost more than they save
+    and, on busy cores, turn tens of milliseconds into seconds (docs/panofloor.md)."""
+
+
+def _net_version() -> str:
+    """Hash of the network code and the shipped weights: the step cache keys a plugin by its
+    config and its implementation file (net.py) only, so retrained default weights or a changed
+    architecture must show up in the spec's version to invalidate cached depth."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    h = hashlib.sha256()
+    for name in ("net_model.py", os.path.join("weights", "net.pt")):
+        try:
+            with open(os.path.join(here, name), "rb") as f:
+                h.update(f.read())
+        except OSError:
+            h.update(b"missing:" + name.encode())
+    return h.hexdigest()[:16]
+
+
 SPECS = [
     PluginSpec(
         name="oracle", stage="pano_depth", config=OracleConfig,
@@ -54,5 +90,12 @@ SPECS = [
         target="plugins.panodepth.cubemap.CubemapPanoramaDepth",
         description="runs a pinhole depth plugin on 6 cube faces and stitches range to equirect",
         test_overrides={"depth_settings": {"edge_blur_px": 0.0, "noise": 0.0}},
+    ),
+    PluginSpec(
+        name="net", stage="pano_depth", config=NetConfig,
+        target="plugins.panodepth.net.NetPanoramaDepth",
+        description="small gravity-aware U-Net (asymmetric convs), trained by `doorway train depth`",
+        version=_net_version(),
+        test_overrides={"device": "cpu"},
     ),
 ]

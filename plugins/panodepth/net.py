@@ -1,0 +1,165 @@
+"""The `net` panoramic depth plugin: the project's gravity-aware U-Net (plugins/panodepth/
+net_model.py) with weights from `doorway train depth`.
+
+The panorama is resized (area) to the working resolution the weights were trained at, the network
+predicts metric range there, and the range is upsampled (bilinear, wrapping in longitude) back to
+the panorama's size. A weights file is a torch checkpoint holding only tensors and plain values
+({"format", "arch", "width", "state_dict"}), read with `weights_only=True`; its JSON card sits
+next to it (same name, .json). torch is imported when the plugin is built, never at package
+import: the core install has no torch.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.resources
+import os
+import threading
+
+import cv2
+import numpy as np
+
+from engine import geometry
+from engine.artifacts import Panorama
+from engine.errors import ConfigError, InputError
+from engine.stages import PanoramaDepthEstimator
+from plugins.panodepth import NetConfig
+
+FORMAT = "doorway.panodepth.net/1"
+TRAIN_HINT = "run `doorway train depth --out DIR` and set pano_depth.weights=DIR/net.pt"
+
+
+def import_torch():
+    """torch, or one ConfigError line saying how to install it."""
+    try:
+        import torch
+    except ImportError as err:
+        raise ConfigError(f"pano_depth 'net' needs torch, which is not installed ({err}); "
+                          "install it with pip install 'doorway[torch]'") from None
+    return torch
+
+
+def default_weights() -> str:
+    """Path of the weights shipped in the package."""
+    return str(importlib.resources.files("plugins.panodepth") / "weights" / "net.pt")
+
+
+def new_model(arch: dict | None = None):
+    """A freshly initialised network (what `doorway train depth` trains)."""
+    import_torch()
+    from plugins.panodepth.net_model import DEFAULT_ARCH, GravityUNet
+
+    return GravityUNet(**{**DEFAULT_ARCH, **(arch or {})})
+
+
+def save_weights(model, path: str, width: int) -> None:
+    """Write `model` (its architecture and float32 tensors) for `weights: path`."""
+    torch = import_torch()
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    torch.save({"format": FORMAT, "arch": model.arch, "width": int(width), "state_dict": state}, path)
+
+
+def load_weights(path: str, device: str = "cpu"):
+    """(model in eval mode on `device`, trained working width); one InputError line for a missing
+    or unreadable file."""
+    torch = import_torch()
+    if not os.path.isfile(path):
+        raise InputError(f"pano_depth 'net': weights file '{path}' does not exist; {TRAIN_HINT}")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
+            raise ValueError(f"not a {FORMAT} checkpoint")
+        model = new_model(ckpt["arch"])
+        model.load_state_dict(ckpt["state_dict"])
+        width = int(ckpt["width"])
+    except Exception as err:  # noqa: BLE001 - any unreadable file is the same one-line error
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise InputError(f"pano_depth 'net': weights file '{path}' is unreadable ({reason[:120]}); "
+                         f"{TRAIN_HINT}") from None
+    return model.to(device).eval(), width
+
+
+def resolve_device(name: str) -> str:
+    torch = import_torch()
+    if name == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if name not in ("cpu", "cuda"):
+        raise ConfigError(f"pano_depth.device={name!r}: use auto, cpu or cuda")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("pano_depth.device=cuda but torch sees no CUDA device; use auto or cpu")
+    return name
+
+
+_INFERENCE = threading.Lock()
+
+
+@contextlib.contextmanager
+def torch_threads(torch, threads: int):
+    """torch's intra-op thread count set to `threads` (0: unchanged) while inside, then restored
+    (the setting is process-wide: other torch plugins of the run keep theirs). One inference at a
+    time: the flow's workers would otherwise restore each other's setting mid-run, and a result
+    computed with another thread count differs in the last bits (runs must repeat exactly)."""
+    with _INFERENCE:
+        before = torch.get_num_threads()
+        if threads > 0 and threads != before:
+            torch.set_num_threads(threads)
+        try:
+            yield
+        finally:
+            if threads > 0 and threads != before:
+                torch.set_num_threads(before)
+
+
+def working_image(image: np.ndarray, width: int) -> np.ndarray:
+    """float32 RGB resized to width x width/2 (area averaging when shrinking)."""
+    image = np.clip(np.asarray(image, np.float32), 0.0, 1.0)
+    h, w = image.shape[:2]
+    if (w, h) == (width, width // 2):
+        return np.ascontiguousarray(image)
+    interp = cv2.INTER_AREA if w > width else cv2.INTER_LINEAR
+    return cv2.resize(image, (width, width // 2), interpolation=interp)
+
+
+class NetPanoramaDepth(PanoramaDepthEstimator):
+    Config = NetConfig
+    # what `doorway train depth` uses, reached through the registry (flows import no plugin)
+    new_model = staticmethod(new_model)
+    save_weights = staticmethod(save_weights)
+    load_weights = staticmethod(load_weights)
+    working_image = staticmethod(working_image)
+
+    def __init__(self, config=None, **fields):
+        super().__init__(config, **fields)
+        import_torch()
+        cfg = self.config
+        self.device = resolve_device(cfg.device)
+        self.model, trained_width = load_weights(cfg.weights or default_weights(), self.device)
+        self.width = int(cfg.width or trained_width)
+        if self.width % (2 * self.model.multiple):
+            raise ConfigError(f"pano_depth.width={self.width}: must be a multiple of "
+                              f"{2 * self.model.multiple} (the network halves it {self.model.levels} times)")
+
+    def estimate(self, panorama: Panorama) -> np.ndarray:
+        name = panorama.name or "panorama"
+        image = np.asarray(panorama.image)
+        if image.ndim != 3 or image.shape[2] != 3:
+            raise InputError(f"{name}: expected an HxWx3 RGB image, got shape {image.shape}")
+        h, w = image.shape[:2]
+        geometry.check_equirect_shape(h, w, name)
+        return self.predict([image])[0]
+
+    def predict(self, images: list[np.ndarray]) -> list[np.ndarray]:
+        """Range (HxW float32 metres) of each HxWx3 float32 RGB equirect image (any sizes)."""
+        from plugins.panodepth.net_model import upsample_range
+
+        torch = import_torch()
+        out = []
+        with torch.inference_mode(), torch_threads(torch, int(self.config.threads)):
+            for image in images:
+                h, w = image.shape[:2]
+                x = working_image(image, self.width)
+                t = torch.from_numpy(x).permute(2, 0, 1)[None].to(self.device)
+                r = upsample_range(self.model(t), h, w)[0]
+                out.append(r.float().cpu().numpy().astype(np.float32))
+        return out

@@ -1,0 +1,43 @@
+"""`doorway train depth` end to end at toy size: weights and card that the plugin loads."""
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+from engine.cli import main  # noqa: E402
+from engine.registry import registry  # noqa: E402
+
+TINY_HOME = ["panofloor.homes.set.panoramas.width=64", "+panofloor.homes.set.rooms=2",
+             "+panofloor.homes.set.clutter=1", "+panofloor.homes.set.posters=0"]
+
+
+def test_train_depth_writes_weights_and_card_the_plugin_loads(tmp_path):
+    out = tmp_path / "run"
+    argv = ["train", "depth", "--out", str(out), "--cache-dir", str(tmp_path / "cache"),
+            "--steps", "2", "--batch", "2", "--width", "32", "--limit", "1",
+            "--val-homes", "train", "--val-limit", "1", "--views-per-room", "1", "--seed", "3",
+            "--threads", "1"]
+    for ov in TINY_HOME:
+        argv += ["--set", ov]
+    assert main(argv) == 0
+    card = json.loads((out / "net.json").read_text())
+    assert card["command"] == "doorway train depth " + " ".join(argv[2:])
+    assert card["seed"] == 3 and card["steps_done"] == 2
+    assert card["data"]["homes"] == ["home3000"] and card["data"]["captured_panoramas"] == 2
+    assert card["data"]["random_panoramas"] >= 1 and card["data"]["working_size"] == [32, 16]
+    assert set(card["loss"]["final"]) == {"berhu", "ssim", "density", "loss"}
+    assert 0 <= card["val"]["delta1"] <= 1 and card["val"]["mae"] > 0 and card["val"]["homes"] == 1
+    assert card["model"]["weights_bytes"] == (out / "net.pt").stat().st_size <= 20e6
+    est = registry().build("pano_depth", "net", {"weights": str(out / "net.pt"), "device": "cpu"})
+    assert est.width == 32
+    image = np.random.default_rng(0).random((64, 128, 3)).astype(np.float32)
+    (d,) = est.predict([image])
+    assert d.shape == (64, 128) and (d > 0).all()
+
+
+def test_train_depth_rejects_a_bad_width(capsys):
+    assert main(["train", "depth", "--width", "48"]) == 2
+    assert "multiple of 32" in capsys.readouterr().err
