@@ -22,8 +22,6 @@ slots against the stage the parameter is annotated with.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import importlib.util
 import inspect
 import typing
 from collections.abc import Callable
@@ -203,31 +201,22 @@ def element_key(step_key: str, index: int, item_key: str) -> str:
     return digest(step_key, index, item_key)
 
 
-_SOURCE_HASHES: dict[str, str] = {}
-
-
-def _file_hash(module: str) -> str:
-    if module not in _SOURCE_HASHES:
-        try:
-            with open(importlib.util.find_spec(module).origin, "rb") as f:
-                _SOURCE_HASHES[module] = hashlib.sha256(f.read()).hexdigest()[:16]
-        except Exception:  # noqa: BLE001 - notebooks and builtins have no file
-            _SOURCE_HASHES[module] = ""
-    return _SOURCE_HASHES[module]
-
-
 def _fn_version(fn: Callable) -> list[str]:
-    return [fn.__module__, fn.__qualname__, _file_hash(fn.__module__)]
+    from engine.versioning import source_closure_hash
+
+    return [fn.__module__, fn.__qualname__, source_closure_hash(fn.__module__)]
 
 
 def _plugin_version(node) -> str:
     from engine.registry import registry
+    from engine.versioning import source_closure_hash
 
     target = node.get("_target_") if hasattr(node, "get") else None
     spec = registry().by_target(target) if target else None
     if spec is not None:
-        return spec.code_version()
-    return _file_hash(target.rsplit(".", 1)[0]) if target else ""
+        files = spec.settings_fingerprint(node)
+        return spec.code_version() + (f"|{files}" if files else "")
+    return source_closure_hash(target.replace(":", ".").rsplit(".", 1)[0]) if target else ""
 
 
 def _plain(value: Any) -> Any:

@@ -16,6 +16,7 @@ import importlib
 import importlib.metadata
 import importlib.util
 import inspect
+import os
 import textwrap
 import threading
 from dataclasses import dataclass, field
@@ -42,6 +43,12 @@ class PluginSpec:
     fixture: str = ""
     """Dotted path of `fn(tmp_dir) -> dict` that writes test data (e.g. a dataset folder for a
     loader) and returns config overrides pointing at it; used by the contract suite."""
+    data_files: tuple = field(default=(), compare=False)
+    """Files shipped with the plugin that shape its results (default weights), relative to the
+    implementation module's folder; their content is part of the cache key."""
+    path_settings: tuple = field(default=(), compare=False)
+    """Config fields that name files or folders the plugin reads (weights, model folders); their
+    size and modification time are part of the cache key (engine.versioning.path_fingerprint)."""
     package: str = field(default="", compare=False)  # distribution, filled in by discovery
 
     def __str__(self) -> str:
@@ -67,16 +74,32 @@ class PluginSpec:
             ) from err
 
     def code_version(self) -> str:
-        """Spec version + package version + a hash of the implementation's source file, so a code
-        change invalidates cached results. Found without importing the module."""
+        """Spec version + package version + a hash of the implementation's source and the sources
+        it imports from its own package (engine.versioning), + the shipped data files, so a code
+        or weights change invalidates cached results. Found without importing the module."""
+        from engine.versioning import source_closure_hash
+
         h = hashlib.sha256(f"{self.version}|{_dist_version(self.package)}".encode())
-        try:
-            origin = importlib.util.find_spec(self.module).origin
-            with open(origin, "rb") as f:
-                h.update(f.read())
-        except Exception:  # noqa: BLE001 - missing source: fall back to the versions alone
-            pass
+        h.update(source_closure_hash(self.module).encode())
+        origin = _module_origin(self.module)
+        for rel in self.data_files:
+            try:
+                with open(os.path.join(os.path.dirname(origin or ""), rel), "rb") as f:
+                    h.update(hashlib.sha256(f.read()).digest())
+            except OSError:
+                h.update(b"missing:" + str(rel).encode())
         return h.hexdigest()[:16]
+
+    def settings_fingerprint(self, settings) -> str:
+        """Fingerprint of the files named by `path_settings` in a config node ("" if none)."""
+        from engine.versioning import path_fingerprint
+
+        parts = []
+        for key in self.path_settings:
+            value = settings.get(key) if hasattr(settings, "get") else None
+            if value:
+                parts.append(f"{key}={path_fingerprint(str(value))}")
+        return "|".join(parts)
 
 
 @dataclass(frozen=True)
@@ -163,6 +186,17 @@ class Registry:
         return [spec for stage in self.specs.values() for spec in stage.values()]
 
     # Hydra ---------------------------------------------------------------------------------
+    def remove(self, stage: str, name: str) -> None:
+        """Forget a plugin and its ConfigStore option (tests that register a temporary plugin:
+        a stale option would be pickled into later launcher jobs that cannot import it)."""
+        self.specs.get(stage, {}).pop(name, None)
+        try:
+            from hydra.core.config_store import ConfigStore
+
+            ConfigStore.instance().repo.get(stage, {}).pop(f"{name}.yaml", None)
+        except ImportError:  # pragma: no cover - hydra is a core dependency
+            pass
+
     def register_configs(self) -> None:
         """Store every plugin as a ConfigStore option in its stage's group."""
         from hydra.core.config_store import ConfigStore
@@ -281,6 +315,14 @@ def registry(refresh: bool = False) -> Registry:
             importlib.invalidate_caches()
             _REGISTRY = Registry().discover()
         return _REGISTRY
+
+
+def _module_origin(module: str) -> str | None:
+    try:
+        spec = importlib.util.find_spec(module)
+        return spec.origin if spec is not None else None
+    except (ImportError, ValueError):
+        return None
 
 
 def _dist_version(package: str) -> str:

@@ -3,7 +3,7 @@
 # Part 2 (Secs. 5-6): door graph -> optimised paths -> MCOP stereo + 360 videos -> tour export.
 #   doorway run flow=panofloor                                   # 1 synthetic home -> tour (docs/tour.md)
 #   doorway run flow=panofloor panofloor.homes.suite=homes panofloor.homes.split=test
-#   doorway run -m flow=panofloor denoiser=none,classical        # the denoising ablation
+#   doorway run -m flow=panofloor denoiser=none,classical,ldm    # the denoising ablation (ldm: torch)
 defaults:
   - /scene_source: synthetic
   - /pano_depth: oracle

@@ -2,7 +2,8 @@
 
 One synthetic home (suite `homes` style, 6 rooms, one 1024x512 panorama per room) is generated,
 then each stage is timed on it: the density map from the 6 panoramas (target <= 100 ms), the
-`oracle` depth per panorama, the `classical` denoiser and the `classical` segmenter (target <= 1 s
+`oracle` depth per panorama, the `classical` denoiser, the trained `net` depth per panorama
+(target <= 300 ms) and a 100-step `ldm` denoising, and the `classical` segmenter (target <= 1 s
 per home); then the tour half: a `forward_warp` of one panorama to a pose 0.25 m away (z-buffer
 only, target <= 30 ms at 1024x512, and with crack filling + inpainting), `hermite_annealing` per
 arc on the ground-truth doors (target <= 2 s), an MCOP stereo pair per node and transition-video
@@ -51,12 +52,34 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     denoiser = _plugin("denoiser", "classical")
     t = median_time(lambda: denoiser.denoise(full), repeats)
     res.add("classical denoiser", t * 1e3, "ms", "", None, "256x256")
+    learned_rows(res, panos, full, repeats, width)
     segmenter = _plugin("segmenter", "classical")
     clean = denoiser.denoise(full)
     t = median_time(lambda: segmenter.segment(clean), repeats)
     res.add("classical segmentation per home", t, "s", "<= 1 s", t <= 1.0, f"{rooms} rooms, oracle depth")
     tour_rows(res, home, width, repeats, quick)
     return res
+
+
+def learned_rows(res: BenchResult, panos, density, repeats: int, width: int) -> None:
+    """The trained defaults on one CPU thread each: `net` depth per panorama (resize, network,
+    upsample; target <= 300 ms at 1024x512) and one `ldm` denoising of the 256x256 map at the
+    seed's 100 steps. Without torch (the core install) the rows say so."""
+    import importlib.util
+
+    if importlib.util.find_spec("torch") is None:
+        res.add("net depth per panorama / ldm denoising", float("nan"), "ms", "", None,
+                "torch not installed: pip install 'doorway[torch]'")
+        return
+    net = _plugin("pano_depth", "net", device="cpu")
+    net.estimate(panos[0])  # load the weights outside the timing
+    t = median_time(lambda: net.estimate(panos[0]), repeats)
+    res.add("net depth per panorama", t * 1e3, "ms", "<= 300 ms" if width == 1024 else "",
+            t <= 0.3 if width == 1024 else None, f"{width}x{width // 2}, 1 thread")
+    ldm = _plugin("denoiser", "ldm", device="cpu", steps=100, threads=1)
+    ldm.denoise(density)
+    t = median_time(lambda: ldm.denoise(density), max(1, min(repeats, 3)))
+    res.add("ldm denoising, 100 steps", t * 1e3, "ms", "", None, "256x256 map, CPU")
 
 
 def tour_rows(res: BenchResult, home, width: int, repeats: int, quick: bool) -> None:

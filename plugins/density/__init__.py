@@ -1,6 +1,7 @@
 """Density-map denoisers: specs here (light imports only), implementations in submodules."""
 
 from dataclasses import dataclass
+from typing import Optional
 
 from engine.registry import PluginSpec
 
@@ -26,6 +27,34 @@ class ClassicalConfig:
     """Bilateral spatial sigma, pixels."""
 
 
+
+@dataclass
+class LdmConfig:
+    """Gated autoencoder + latent diffusion on delta = d_in - d_gt (seed 002, Sec. 4.2); needs torch."""
+
+    steps: int = 100
+    """Denoising (DDIM) steps of the latent diffusion; the seed uses 100."""
+    seed: int = 0
+    """Seed of the initial Gaussian noise of the sampler (same seed, same map)."""
+    device: str = "auto"
+    """auto (CUDA when torch sees one, else CPU) | cpu | cuda."""
+    threads: int = 0
+    """torch CPU threads (process-wide) while denoising; 0 keeps torch's default. On a loaded
+    shared machine 1 thread was much faster than 2."""
+    weights: Optional[str] = None
+    """Weights file from `doorway train density`; null = the committed plugins/density/weights/ldm.pt."""
+    output: str = "decoded"
+    """decoded: D(z_in - z_hat_d), the seed's map | residual: d_in + D(z_in - z_hat_d) - D(z_in), the
+    decoded correction applied to the input (the autoencoder's own reconstruction error cancels)."""
+    fill_above: float = 0.1
+    """A pixel empty in the input stays empty unless its denoised value reaches this fraction of
+    the maximum: the decoder's faint background would otherwise mark the whole map as seen (the
+    segmenter's footprint); 0 lets every value through."""
+    zero_below: float = 0.004
+    """Denoised values below this fraction of the maximum become empty (the decoder's sigmoid is
+    never exactly 0, and the segmenter reads non-zero pixels as seen)."""
+
+
 SPECS = [
     PluginSpec(name="none", stage="denoiser", config=IdentityConfig,
                target="plugins.density.identity.IdentityDenoiser",
@@ -33,4 +62,9 @@ SPECS = [
     PluginSpec(name="classical", stage="denoiser", config=ClassicalConfig,
                target="plugins.density.classical.ClassicalDenoiser",
                description="speckle removal + grey closing + bilateral filter baseline"),
+    PluginSpec(name="ldm", stage="denoiser", config=LdmConfig,
+               target="plugins.density.ldm.LdmDenoiser",
+               description="gated dilated autoencoder + latent diffusion on delta (seed 002; torch)",
+               test_overrides={"steps": 2},
+               data_files=("weights/ldm.pt",), path_settings=("weights",)),
 ]

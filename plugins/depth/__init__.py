@@ -71,4 +71,5 @@ SPECS.append(PluginSpec(
                 "metric z-depth",
     test_overrides={"device": "cpu"},
     fixture="plugins.depth.depth_anything.write_tiny_model",
+    path_settings=("model",),
 ))

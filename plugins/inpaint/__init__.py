@@ -114,4 +114,5 @@ SPECS.append(PluginSpec(
     description="diffusers Stable-Diffusion-family inpainting (prompt, seeds, several candidates)",
     test_overrides={"device": "cpu", "steps": 2, "resolution": 0},
     fixture="plugins.inpaint.diffusers_inpaint.write_tiny_model",
+    path_settings=("model",),
 ))

@@ -1,8 +1,6 @@
 """Panoramic (equirectangular) depth estimators: specs here (light imports only), implementations
 in submodules."""
 
-import hashlib
-import os
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional
 
@@ -63,21 +61,6 @@ class NetConfig:
     and, on busy cores, turn tens of milliseconds into seconds (docs/panofloor.md)."""
 
 
-def _net_version() -> str:
-    """Hash of the network code and the shipped weights: the step cache keys a plugin by its
-    config and its implementation file (net.py) only, so retrained default weights or a changed
-    architecture must show up in the spec's version to invalidate cached depth."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    h = hashlib.sha256()
-    for name in ("net_model.py", os.path.join("weights", "net.pt")):
-        try:
-            with open(os.path.join(here, name), "rb") as f:
-                h.update(f.read())
-        except OSError:
-            h.update(b"missing:" + name.encode())
-    return h.hexdigest()[:16]
-
-
 SPECS = [
     PluginSpec(
         name="oracle", stage="pano_depth", config=OracleConfig,
@@ -95,7 +78,7 @@ SPECS = [
         name="net", stage="pano_depth", config=NetConfig,
         target="plugins.panodepth.net.NetPanoramaDepth",
         description="small gravity-aware U-Net (asymmetric convs), trained by `doorway train depth`",
-        version=_net_version(),
+        data_files=("weights/net.pt",), path_settings=("weights",),
         test_overrides={"device": "cpu"},
     ),
 ]

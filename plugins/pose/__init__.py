@@ -197,4 +197,5 @@ SPECS.append(PluginSpec(
                 "TranSpace gates",
     test_overrides={"min_inliers": 8, "device": "cpu"},
     fixture="plugins.pose.learned_pnp.write_tiny_model",
+    path_settings=("weights", "feature_weights"),
 ))

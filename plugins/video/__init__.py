@@ -120,4 +120,5 @@ SPECS.append(PluginSpec(
     description="diffusers first-last-frame video diffusion (Wan2.1-FLF2V): keyframe to keyframe",
     test_overrides={"device": "cpu", "steps": 2, "max_sequence_length": 16},
     fixture="plugins.video.diffusers_keyframes.write_tiny_model",
+    path_settings=("model",),
 ))

@@ -22,7 +22,7 @@ SPEC = PluginSpec("testgrid", "scene_source", GridHomeConfig, "synthhome.GridHom
 def grid_source():
     registry().add(SPEC)
     yield
-    registry().specs["scene_source"].pop("testgrid", None)
+    registry().remove("scene_source", "testgrid")
 
 
 def compose(overrides):

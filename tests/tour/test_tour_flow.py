@@ -19,7 +19,7 @@ SPEC = PluginSpec("testgrid_tour", "scene_source", GridHomeConfig, "synthhome.Gr
 def grid_source():
     registry().add(SPEC)
     yield
-    registry().specs["scene_source"].pop("testgrid_tour", None)
+    registry().remove("scene_source", "testgrid_tour")
 
 
 def compose(overrides):

@@ -1,0 +1,491 @@
+"""`doorway train density`: the `ldm` denoiser's gated autoencoder, then its latent diffusion.
+
+Data: (noisy, GT) density-map pairs from the synthetic homes of a scene suite (conf/suite/homes.yaml:
+train split for training, val split for the validation figures; the test split is never read).
+The homes come from the panofloor flow's own `scene` step, so a warm DOORWAY_CACHE is reused.
+- noisy: the density map (flows.panofloor.density, the flow's exact preprocessing) of depth
+  predicted by a pano_depth plugin, `oracle` by default, with its error model drawn per sample
+  (scale bias/jitter, smooth noise, edge blur, missing far range): one variant per home keeps the
+  flow's default settings, the others are random;
+- GT: the density of the exact range on the noisy map's grid (its bounds and metres per pixel), so
+  the pair is pixel-aligned and the target is what the evaluation compares against.
+Augmentation: the 8 flips/90-degree rotations. Training: the GAE on GT and noisy maps (seed Eq. 3:
+BerHu + 0.05 (1 - SSIM)), frozen; then the UNet on its latents (seed Eq. 7:
+|z_hat_d - z_d|_1 + 0.1 |D(z_in - z_hat_d) - D(z_gt)|_1, z_d = E(d_in) - E(d_gt)).
+Writes OUT/ldm.pt (weights) and OUT/ldm.json (card: command, seed, data, steps, losses, val
+metrics, wall time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+from engine.artifacts import DensityMap, SceneData
+from engine.errors import ConfigError, DoorwayError
+
+DEFAULT_OUT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                           "plugins", "density", "weights")
+DENSITY_KEYS = ("size", "min_range", "xy_step", "z_step", "pad", "floor_band")
+
+
+def parse(argv: list[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="doorway train density", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default=DEFAULT_OUT, help="folder for ldm.pt and ldm.json")
+    ap.add_argument("--seed", type=int, default=0, help="seed of everything random")
+    ap.add_argument("--ae-steps", type=int, default=1000, help="autoencoder optimiser steps")
+    ap.add_argument("--diffusion-steps", type=int, default=1000, help="diffusion optimiser steps")
+    ap.add_argument("--batch", type=int, default=8, help="maps per optimiser step")
+    ap.add_argument("--ae-crop", type=int, default=64, help="AE training crop (px; the AE is local)")
+    ap.add_argument("--diffusion-crop", type=int, default=96,
+                    help="diffusion training crop (px, a multiple of 32; the UNet is local)")
+    ap.add_argument("--ae-lr", type=float, default=2e-3)
+    ap.add_argument("--diffusion-lr", type=float, default=1e-3)
+    ap.add_argument("--ae-width", type=int, default=32, help="GAE width: channels at 1/2 and 1/4 resolution (full resolution: half, decoder a quarter)")
+    ap.add_argument("--unet-width", type=int, default=32, help="UNet channels at its first level")
+    ap.add_argument("--unet-patch", type=int, default=2,
+                    help="UNet input patch size: 2 (first level at 1/2 of the latent) or 1 (full)")
+    ap.add_argument("--ae-from", default="",
+                    help="ldm weights file whose autoencoder is reused (frozen; --ae-steps ignored)")
+    ap.add_argument("--timesteps", type=int, default=1000, help="diffusion schedule length T")
+    ap.add_argument("--variants", type=int, default=6, help="noisy maps per training home")
+    ap.add_argument("--depth", default="oracle",
+                    help="comma-separated pano_depth plugins for the noisy maps (oracle, net, ...)")
+    ap.add_argument("--suite", default="homes", help="scene suite (conf/suite/NAME.yaml)")
+    ap.add_argument("--train-split", default="train")
+    ap.add_argument("--val-split", default="val")
+    ap.add_argument("--train-seeds", default="",
+                    help="comma-separated scene-source seeds instead of the suite's train split")
+    ap.add_argument("--val-seeds", default="", help="likewise for validation ('' with seeds: none)")
+    ap.add_argument("--limit", type=int, default=0, help="first N homes of each split (0: all)")
+    ap.add_argument("--map-size", type=int, default=256, help="density map size (the flow: 256)")
+    ap.add_argument("--val-steps", type=int, default=100, help="sampler steps for the val figures")
+    ap.add_argument("--override", action="append", default=[],
+                    help="extra Hydra override for the panofloor config the homes come from")
+    ap.add_argument("--time-limit", type=float, default=0.0,
+                    help="minutes for the whole run (0: none): after 10 timed steps each phase caps "
+                         "its step count to its share; the card records the steps actually run, "
+                         "and those step counts without --time-limit reproduce the weights")
+    ap.add_argument("--pairs-cache", default="",
+                    help="npz file keeping the (noisy, GT) pairs between runs with the same data options")
+    ap.add_argument("--threads", type=int, default=1,
+                    help="torch CPU threads (1: on a shared, loaded machine 2 threads ran 10x slower)")
+    ap.add_argument("--device", default="cpu", help="cpu | cuda")
+    return ap.parse_args(argv)
+
+
+# -- data ------------------------------------------------------------------------------------------
+
+
+def compose_panofloor(overrides: list[str]):
+    from hydra import compose, initialize_config_module
+
+    from engine.registry import registry
+
+    registry().register_configs()
+    with initialize_config_module(config_module="conf", version_base="1.3"):
+        return compose("config", overrides=["flow=panofloor", "panofloor.tour.enabled=false",
+                                            "denoiser=none", *overrides])
+
+
+def load_scenes(opts, split: str, seeds: str) -> tuple[list[SceneData], dict]:
+    """The homes of one split (flows.train.data: the panofloor flow's cached `scene` step), or of
+    explicit scene-source seeds, and the flow's density-map settings."""
+    from omegaconf import OmegaConf
+
+    if seeds:
+        scenes, cfg = _seed_scenes(opts, seeds)
+    else:
+        from flows.train import data
+
+        cfg = data.panofloor_config(split, suite=opts.suite, overrides=opts.override)
+        scenes = [h.data for h in data.load_split(split, suite=opts.suite, limit=opts.limit or None,
+                                                  overrides=opts.override)]
+    density = {k: v for k, v in OmegaConf.to_container(cfg.panofloor.density).items()
+               if k in DENSITY_KEYS}
+    density["size"] = int(opts.map_size)
+    return scenes, density
+
+
+def _seed_scenes(opts, seeds: str):
+    """Homes `scene_source.seed=<s>` for each seed, through the same flow step (tests, studies)."""
+    from engine.cache import Cache
+    from engine.execute import LocalExecutor, RunState
+    from engine.runner import build_flow
+
+    homes = ["panofloor.homes.suite=null", f"panofloor.homes.seeds=[{seeds}]"]
+    if opts.limit:
+        homes.append(f"panofloor.homes.limit={opts.limit}")
+    cfg = compose_panofloor(homes + list(opts.override))
+    flow = build_flow(cfg)
+    state = RunState(flow, Cache(cfg.cache_dir, "on"), None, opts.out, seed=int(cfg.seed))
+    LocalExecutor(workers=1).run(state, ["scene"])
+    if state.reports["scene"].status == "failed":
+        raise DoorwayError(f"train density: loading homes {seeds} failed: "
+                           f"{state.reports['scene'].error}")
+    return [s for s in state.value("scene") if not s.meta.get("error")], cfg
+
+
+def oracle_settings(rng: np.random.Generator, default: bool) -> dict:
+    """The `oracle` error model: the flow's defaults, or a random draw around them."""
+    if default:
+        return {"seed": int(rng.integers(1 << 30))}
+    return {"seed": int(rng.integers(1 << 30)),
+            "scale_bias": float(rng.uniform(-0.04, 0.08)),
+            "scale_jitter": float(rng.uniform(0.0, 0.04)),
+            "noise": float(rng.uniform(0.0, 0.02)),
+            "noise_cells": int(rng.choice([8, 16, 32])),
+            "edge_blur_px": float(rng.uniform(0.0, 4.0)),
+            "max_range": float(rng.choice([0.0, rng.uniform(5.0, 10.0)]))}
+
+
+def gt_on_grid(ranges, poses, grid: DensityMap, params: dict) -> np.ndarray:
+    """Density of the exact range counted on another map's grid (same preprocessing: 10 mm / 100
+    mm voxels, one count per voxel, pixel = round((p - min)/(max - min) * size)); points outside
+    the grid are dropped rather than piled on its border."""
+    from flows.panofloor.density import _unique_voxels, _voxel_indices
+
+    size = grid.density.shape[0]
+    steps = (params["xy_step"], params["xy_step"], params["z_step"])
+    per = [_voxel_indices(r, p, params["min_range"], steps)[0] for r, p in zip(ranges, poses)]
+    cols = [np.concatenate([c[i] for c in per]).astype(np.int64) for i in range(3)]
+    out = np.zeros((size, size), np.float32)
+    if len(cols[0]) == 0:
+        return out
+    vox = _unique_voxels(cols)
+    xy = vox[:, :2] * params["xy_step"]
+    lo = np.asarray(grid.origin, float)
+    span = np.asarray(grid.scale, float) * size
+    px = np.rint((xy - lo) / span * size).astype(np.int64)
+    keep = ((px >= 0) & (px < size)).all(1)
+    counts = np.bincount(px[keep, 1] * size + px[keep, 0], minlength=size * size)
+    counts = counts.reshape(size, size).astype(np.float32)
+    return counts / max(float(counts.max()), 1.0)
+
+
+def make_pairs(scenes: list[SceneData], params: dict, variants: int, depth_names: list[str],
+               rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+    """(noisy N x S x S, GT N x S x S, per-pair info) for every home x variant x depth plugin."""
+    from engine.registry import registry
+    from flows.panofloor.density import density_maps
+
+    noisy, gt, info = [], [], []
+    for scene in scenes:
+        panos = [p for p in scene.panoramas if p.depth is not None and p.pose is not None]
+        if not panos:
+            continue
+        ranges = [np.asarray(p.depth, np.float32) for p in panos]
+        poses = [np.asarray(p.pose, float) for p in panos]
+        for name in depth_names:
+            cls = registry().get("pano_depth", name).load_class()
+            count = variants if name == "oracle" else 1
+            for v in range(count):
+                settings = oracle_settings(rng, default=(v == 0)) if name == "oracle" else {}
+                est = cls(cls.Config(**settings))
+                try:
+                    pred = [est.estimate(p) for p in panos]
+                    full, _ = density_maps(pred, poses, name=scene.name, **params)
+                except DoorwayError as err:
+                    print(f"  skip {scene.name} ({name} {v}): {err}", file=sys.stderr)
+                    continue
+                noisy.append(full.density.astype(np.float32))
+                gt.append(gt_on_grid(ranges, poses, full, params))
+                info.append({"home": scene.meta.get("home", scene.name), "depth": name, **settings})
+    if not noisy:
+        raise ConfigError("train density: no usable (noisy, GT) pairs; check the homes' depth")
+    return np.stack(noisy), np.stack(gt), info
+
+
+def dihedral(x, k: int):
+    """One of the 8 flips/90-degree rotations of (..., H, W) torch tensors."""
+    import torch
+
+    if k & 4:
+        x = torch.flip(x, dims=(-1,))
+    return torch.rot90(x, k & 3, dims=(-2, -1))
+
+
+def batch(torch, noisy, gt, idx, crop: int, gen: np.random.Generator):
+    """Augmented (noisy, GT) batch (B,1,crop,crop); crop = map size: whole maps."""
+    size = noisy.shape[-1]
+    xs, ys = [], []
+    for i in idx:
+        r, c = 0, 0
+        for _ in range(10):  # crops that show some wall: mostly-empty crops teach nothing
+            if crop >= size:
+                break
+            r, c = gen.integers(0, size - crop + 1, 2) // 4 * 4
+            if noisy[i, r:r + crop, c:c + crop].max() > 0.3:
+                break
+        k = int(gen.integers(8))
+        xs.append(dihedral(torch.from_numpy(noisy[i, r:r + crop, c:c + crop]), k))
+        ys.append(dihedral(torch.from_numpy(gt[i, r:r + crop, c:c + crop]), k))
+    return torch.stack(xs)[:, None].contiguous(), torch.stack(ys)[:, None].contiguous()
+
+
+# -- training ----------------------------------------------------------------------------------------
+
+
+def cosine_lr(opt, base: float, step: int, total: int) -> None:
+    import math
+
+    for g in opt.param_groups:
+        g["lr"] = base * 0.5 * (1 + math.cos(math.pi * min(step, total) / max(total, 1)))
+
+
+class StepBudget:
+    """The step count of a phase: `requested`, or fewer when `seconds` is set and the first 10
+    steps show that `requested` would not fit (fixed from then on, so the LR schedule is exact)."""
+
+    def __init__(self, requested: int, seconds: float):
+        self.total, self.seconds = int(requested), float(seconds)
+        self.t0 = time.perf_counter()
+
+    def after(self, step: int) -> None:
+        if self.seconds > 0 and step == 10 and self.total > 10:
+            per_step = (time.perf_counter() - self.t0) / 10
+            self.total = max(11, min(self.total, int(self.seconds / per_step)))
+
+
+def train_ae(torch, nets, opts, noisy, gt, gen, log, seconds: float = 0.0):
+    ae = nets.GatedAutoencoder(width=opts.ae_width).to(opts.device)
+    opt = torch.optim.Adam(ae.parameters(), lr=opts.ae_lr, betas=(0.9, 0.999))
+    both = np.concatenate([gt, noisy])  # E must encode noisy maps too: z_in = E(d_in)
+    losses = []
+    crop = min(opts.ae_crop, both.shape[-1])
+    budget = StepBudget(opts.ae_steps, seconds)
+    step = 0
+    while step < budget.total:
+        cosine_lr(opt, opts.ae_lr, step, budget.total)
+        idx = gen.integers(0, len(both), opts.batch)
+        x, _ = batch(torch, both, both, idx, crop, gen)
+        x = x.to(opts.device)
+        loss = nets.gae_loss(ae(x), x)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+        step += 1
+        budget.after(step)
+        if step % 50 == 1 or step == budget.total:
+            log(f"ae {step}/{budget.total} loss {np.mean(losses[-50:]):.4f}")
+    ae.eval()
+    for p in ae.parameters():
+        p.requires_grad_(False)
+    return ae, losses
+
+
+def latent_scales(torch, ae, opts, noisy, gt) -> tuple[float, float]:
+    """1/std of z_in and of z_d over (up to) 32 training pairs: unit-variance diffusion inputs."""
+    n = min(len(noisy), 32)
+    with torch.no_grad():
+        zi, zg = [], []
+        for s in range(0, n, 8):
+            zi.append(ae.encode(torch.from_numpy(noisy[s:min(s + 8, n)])[:, None].to(opts.device)))
+            zg.append(ae.encode(torch.from_numpy(gt[s:min(s + 8, n)])[:, None].to(opts.device)))
+        zi, zg = torch.cat(zi), torch.cat(zg)
+    return 1.0 / float(zi.std().clamp_min(1e-6)), 1.0 / float((zi - zg).std().clamp_min(1e-6))
+
+
+def train_diffusion(torch, nets, opts, ae, noisy, gt, scales, gen, log, seconds: float = 0.0):
+    unet = nets.LatentUNet(width=opts.unet_width, patch=opts.unet_patch).to(opts.device)
+    schedule = nets.NoiseSchedule(opts.timesteps)
+    opt = torch.optim.Adam(unet.parameters(), lr=opts.diffusion_lr, betas=(0.9, 0.999))
+    cond_scale, diff_scale = scales
+    tgen = torch.Generator().manual_seed(opts.seed + 1)
+    losses = []
+    crop = min(opts.diffusion_crop // 32 * 32 or 32, noisy.shape[-1])
+    budget = StepBudget(opts.diffusion_steps, seconds)
+    step = 0
+    while step < budget.total:
+        cosine_lr(opt, opts.diffusion_lr, step, budget.total)
+        idx = gen.integers(0, len(noisy), opts.batch)
+        x, y = batch(torch, noisy, gt, idx, crop, gen)
+        x, y = x.to(opts.device), y.to(opts.device)
+        with torch.no_grad():
+            z_in, z_gt = ae.encode(x), ae.encode(y)
+            target = z_in - z_gt  # z_d: z_in = z_gt + E(delta) (seed Eq. 4)
+            d_gt = ae.decode(z_gt)
+        t = torch.randint(0, schedule.timesteps, (len(idx),), generator=tgen).to(opts.device)
+        eps = torch.randn(target.shape, generator=tgen).to(opts.device)
+        z_t = schedule.add_noise(target * diff_scale, eps, t)
+        z_hat = unet(z_t, z_in * cond_scale, t) / diff_scale
+        latent = (z_hat - target).abs().mean() * diff_scale
+        image = (ae.decode(z_in - z_hat) - d_gt).abs().mean()
+        loss = latent + 0.1 * image
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+        step += 1
+        budget.after(step)
+        if step % 50 == 1 or step == budget.total:
+            log(f"diffusion {step}/{budget.total} loss {np.mean(losses[-50:]):.4f} "
+                f"(latent {latent.item():.4f}, map {image.item():.4f})")
+    unet.eval()
+    return unet, schedule, losses
+
+
+def val_metrics(torch, nets, ae, unet, schedule, scales, noisy, gt, steps: int, seed: int,
+                device: str) -> dict:
+    """Mean L1 / SSIM to GT of the plain map, the AE reconstruction and the denoised map."""
+    if len(noisy) == 0:
+        return {}
+    cond_scale, diff_scale = scales
+    out = {"plain_l1": [], "ae_l1": [], "denoised_l1": [], "residual_l1": [], "plain_ssim": [],
+           "denoised_ssim": [], "residual_ssim": []}
+    with torch.no_grad():
+        for d, g in zip(noisy, gt):
+            x = torch.from_numpy(d)[None, None].to(device)
+            y = torch.from_numpy(g)[None, None].to(device)
+            z_in = ae.encode(x)
+            gen = torch.Generator().manual_seed(seed)
+            z_d = nets.sample_difference(unet, schedule, z_in * cond_scale, steps, gen) / diff_scale
+            den = ae.decode(z_in - z_d)
+            res = (x + den - ae.decode(z_in)).clamp_min(0)
+            den = den / den.max().clamp_min(1e-6)
+            res = res / res.max().clamp_min(1e-6)
+            out["plain_l1"].append(float((x - y).abs().mean()))
+            out["ae_l1"].append(float((ae.decode(z_in) - y).abs().mean()))
+            out["denoised_l1"].append(float((den - y).abs().mean()))
+            out["plain_ssim"].append(float(nets.ssim(x, y)))
+            out["denoised_ssim"].append(float(nets.ssim(den, y)))
+            out["residual_l1"].append(float((res - y).abs().mean()))
+            out["residual_ssim"].append(float(nets.ssim(res, y)))
+    return {k: round(float(np.mean(v)), 5) for k, v in out.items()} | {"maps": len(noisy),
+                                                                        "sampler_steps": steps}
+
+
+def pairs(opts, gen: np.random.Generator, log):
+    """Train and val pairs (from --pairs-cache when it holds the same data options)."""
+    depth_names = [d for d in opts.depth.split(",") if d]
+    key = json.dumps({k: getattr(opts, k) for k in ("seed", "variants", "depth", "suite", "train_split",
+                      "val_split", "train_seeds", "val_seeds", "limit", "map_size", "override")})
+    if opts.pairs_cache and os.path.isfile(opts.pairs_cache):
+        with np.load(opts.pairs_cache, allow_pickle=False) as f:
+            meta = json.loads(str(f["meta"]))
+            if meta["key"] == key:
+                log(f"pairs from {opts.pairs_cache}")
+                gen.bit_generator.state = meta["rng"]  # continue as if they had been made here
+                return (f["noisy"], f["gt"], meta["info"], f["vnoisy"], f["vgt"], meta["vinfo"],
+                        meta["params"])
+    train_scenes, params = load_scenes(opts, opts.train_split, opts.train_seeds)
+    log(f"train homes: {len(train_scenes)}")
+    noisy, gt, info = make_pairs(train_scenes, params, opts.variants, depth_names, gen)
+    log(f"train pairs: {len(noisy)} of {noisy.shape[-1]}x{noisy.shape[-1]}")
+    if opts.val_seeds or not opts.train_seeds:
+        val_scenes, _ = load_scenes(opts, opts.val_split, opts.val_seeds)
+        vnoisy, vgt, vinfo = make_pairs(val_scenes, params, 1, depth_names, gen)
+    else:
+        vnoisy, vgt, vinfo = noisy[:0], gt[:0], []
+    log(f"val pairs: {len(vnoisy)}")
+    if opts.pairs_cache:
+        meta = {"key": key, "rng": gen.bit_generator.state, "info": info, "vinfo": vinfo,
+                "params": params}
+        np.savez(opts.pairs_cache, noisy=noisy, gt=gt, vnoisy=vnoisy, vgt=vgt,
+                 meta=np.array(json.dumps(meta, default=int)))
+    return noisy, gt, info, vnoisy, vgt, vinfo, params
+
+
+def reproduce_command(argv: list[str], ae_steps: int, diffusion_steps: int) -> str:
+    """The command that gives the same weights without a time limit."""
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+            continue
+        if a in ("--time-limit", "--ae-steps", "--diffusion-steps", "--pairs-cache"):
+            skip = True
+            continue
+        if a.split("=")[0] in ("--time-limit", "--ae-steps", "--diffusion-steps", "--pairs-cache"):
+            continue
+        out.append(a)
+    return " ".join(["doorway train density", *out, "--ae-steps", str(ae_steps),
+                     "--diffusion-steps", str(diffusion_steps)])
+
+
+def main(argv: list[str]) -> int:
+    opts = parse(argv)
+    command = "doorway train density " + " ".join(argv)
+    t0 = time.perf_counter()
+    from engine.registry import registry
+
+    # the networks and the weights format belong to the plugin; reach them through the registry
+    # (by name, as a flow reaches any plugin), never by importing the plugin package
+    ldm = registry().get("denoiser", "ldm").load_class()
+    torch = ldm.torch()
+    nets = ldm.networks()
+    torch.manual_seed(opts.seed)
+    torch.set_num_threads(max(1, opts.threads))
+    gen = np.random.default_rng(opts.seed)
+    os.makedirs(opts.out, exist_ok=True)
+    log_lines: list[str] = []
+
+    def log(msg: str) -> None:
+        line = f"[{time.perf_counter() - t0:7.1f}s] {msg}"
+        log_lines.append(line)
+        print(line, flush=True)
+
+    noisy, gt, info, vnoisy, vgt, vinfo, params = pairs(opts, gen, log)
+    t_data = time.perf_counter() - t0
+    # time limit: 5 % + the val pass kept back, then 45 % / 55 % of the rest for AE / diffusion
+    left = opts.time_limit * 60.0 - t_data - 0.05 * opts.time_limit * 60.0 \
+        - 0.5 * len(vnoisy) * opts.val_steps / 10.0
+    if opts.time_limit > 0 and left <= 0:
+        raise ConfigError(f"train density: --time-limit {opts.time_limit} min is used up by the data "
+                          f"({t_data:.0f} s); raise it or use --pairs-cache")
+    share = (0.45 * left, 0.55 * left) if opts.time_limit > 0 else (0.0, 0.0)
+
+    if opts.ae_from:
+        ae, ae_card = ldm.load_autoencoder(opts.ae_from, opts.device)
+        ae_losses = []
+        share = (0.0, sum(share))
+        log(f"autoencoder from {opts.ae_from}")
+    else:
+        ae, ae_losses = train_ae(torch, nets, opts, noisy, gt, gen, log, share[0])
+    scales = latent_scales(torch, ae, opts, noisy, gt)
+    log(f"latent scales: cond {scales[0]:.3f}, difference {scales[1]:.3f}")
+    ae_source = {"file": opts.ae_from, "reproduce": ae_card.get("reproduce", "")} if opts.ae_from else None
+    unet, schedule, diff_losses = train_diffusion(torch, nets, opts, ae, noisy, gt, scales, gen, log,
+                                                  share[1])
+    t_train = time.perf_counter() - t0 - t_data
+    val = val_metrics(torch, nets, ae, unet, schedule, scales, vnoisy, vgt, opts.val_steps,
+                      opts.seed, opts.device)
+    log(f"val: {val}")
+    card = {
+        "command": command,
+        "seed": opts.seed,
+        "options": vars(opts),
+        "data": {"suite": opts.suite if not opts.train_seeds else None,
+                 "train": sorted({i["home"] for i in info}), "val": sorted({i["home"] for i in vinfo}),
+                 "train_pairs": len(noisy), "val_pairs": len(vnoisy), "depth": opts.depth.split(","),
+                 "density": params, "augmentation": "8 flips / 90-degree rotations",
+                 "noisy_settings": info},
+        "steps": {"autoencoder": len(ae_losses), "diffusion": len(diff_losses),
+                  "batch": opts.batch},
+        "reproduce": reproduce_command(argv, len(ae_losses), len(diff_losses)),
+        "autoencoder_from": ae_source,
+        "losses": {"autoencoder_first50": float(np.mean(ae_losses[:50])) if ae_losses else None,
+                   "autoencoder_last50": float(np.mean(ae_losses[-50:])) if ae_losses else None,
+                   "diffusion_first50": float(np.mean(diff_losses[:50])),
+                   "diffusion_last50": float(np.mean(diff_losses[-50:]))},
+        "val": val,
+        "wall_s": {"data": round(t_data, 1), "train": round(t_train, 1),
+                   "total": round(time.perf_counter() - t0, 1)},
+        "machine": f"{platform.machine()}, {os.cpu_count()} cpus, torch {torch.__version__}, "
+                   f"{opts.threads} threads, device {opts.device}",
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+    }
+    path = os.path.join(opts.out, "ldm.pt")
+    ldm.save_weights(path, ae, unet, schedule, scales, card)
+    with open(os.path.join(opts.out, "ldm.json"), "w") as f:
+        json.dump(card, f, indent=1, default=float)
+    log(f"wrote {path} ({os.path.getsize(path) / 1e6:.2f} MB) and ldm.json")
+    return 0

@@ -1,0 +1,171 @@
+"""The `ldm` denoiser (seed 002, Sec. 4.2): a gated autoencoder plus latent diffusion on delta.
+
+The noisy map d_in is encoded, z_in = E(d_in); the diffusion UNet, conditioned on z_in, samples
+the latent of the noise z_hat_d (the seed models z_in = z_gt + E(delta), delta = d_in - d_gt) in
+`steps` deterministic DDIM steps from seeded Gaussian noise; the denoised map is D(z_in - z_hat_d).
+The decoder's sigmoid never reaches 0 and the segmenter takes every non-zero pixel as seen, so
+values below `zero_below` (of the maximum) become empty again, and so do pixels empty in the input
+whose value stays below `fill_above`. Only values change: the grid (origin, metres per pixel) is
+the input's.
+
+Weights: one torch file (state dicts + shapes, loaded with weights_only=True: no code runs) written
+by `doorway train density`; the default is the file committed in plugins/density/weights/.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.resources
+import json
+import os
+import threading
+
+import numpy as np
+
+from engine.artifacts import DensityMap
+from engine.errors import ConfigError, InputError
+from engine.stages import DensityDenoiser
+from plugins.density import LdmConfig
+
+WEIGHTS_FILE = "ldm.pt"
+TRAIN_HINT = "run `doorway train density` (it writes plugins/density/weights/ldm.pt) or set denoiser.weights"
+MULTIPLE = 32  # the AE halves twice, the UNet three times: maps are padded to a multiple of 32
+
+
+def default_weights() -> str:
+    return str(importlib.resources.files("plugins.density") / "weights" / WEIGHTS_FILE)
+
+
+def import_torch():
+    try:
+        import torch
+    except ImportError as err:
+        raise ConfigError("denoiser=ldm needs PyTorch: pip install 'doorway[torch]' "
+                          f"(or pip install torch) ({err})") from err
+    return torch
+
+
+def load_models(path: str, device: str = "cpu"):
+    """(autoencoder, unet, schedule, metadata) from a weights file; one InputError line if the
+    file is missing or not an ldm weights file."""
+    torch = import_torch()
+    from plugins.density import ldm_nets
+
+    if not os.path.isfile(path):
+        raise InputError(f"ldm weights '{path}' not found; {TRAIN_HINT}")
+    try:
+        blob = torch.load(path, map_location=device, weights_only=True)
+        if not isinstance(blob, dict) or blob.get("format") != "doorway-ldm-1":
+            raise ValueError("not a doorway-ldm-1 weights file")
+        ae = ldm_nets.GatedAutoencoder(width=int(blob["ae_width"]),
+                                       dilations=tuple(int(d) for d in blob["dilations"]))
+        ae.load_state_dict(blob["ae"])
+        unet = ldm_nets.LatentUNet(width=int(blob["unet_width"]), patch=int(blob.get("unet_patch", 2)))
+        unet.load_state_dict(blob["unet"])
+    except Exception as err:  # noqa: BLE001 - any unreadable file is the same user problem
+        raise InputError(f"ldm weights '{path}' cannot be loaded ({type(err).__name__}: "
+                         f"{str(err).splitlines()[0] if str(err) else ''}); {TRAIN_HINT}") from err
+    schedule = ldm_nets.NoiseSchedule(int(blob["timesteps"]))
+    meta = {"scales": (float(blob["cond_scale"]), float(blob["diff_scale"])),
+            "card": blob.get("card", {})}
+    return ae.to(device).eval(), unet.to(device).eval(), schedule, meta
+
+
+_CACHE: dict[tuple[str, str, float], tuple] = {}
+_LOCK = threading.Lock()
+
+
+def cached_models(path: str, device: str):
+    """Models per (file, device, mtime): a batch of homes loads the weights once."""
+    key = (os.path.abspath(path), device, os.path.getmtime(path) if os.path.isfile(path) else 0.0)
+    with _LOCK:
+        if key not in _CACHE:
+            _CACHE[key] = load_models(path, device)
+        return _CACHE[key]
+
+
+def save_weights(path: str, ae, unet, schedule, scales: tuple[float, float], card: dict) -> None:
+    """The weights file `load_models` reads (state dicts, shapes, latent scales, the card)."""
+    torch = import_torch()
+    blob = {"format": "doorway-ldm-1", "ae_width": int(ae.dec1.features.out_channels),
+            "dilations": [int(m.features.dilation[0]) for m in ae.dilated],
+            "unet_width": int(unet.inp.out_channels), "unet_patch": int(unet.patch),
+            "timesteps": int(schedule.timesteps),
+            "cond_scale": float(scales[0]), "diff_scale": float(scales[1]),
+            "ae": {k: v.detach().cpu() for k, v in ae.state_dict().items()},
+            "unet": {k: v.detach().cpu() for k, v in unet.state_dict().items()},
+            "card": json.loads(json.dumps(card, default=float))}
+    tmp = path + ".tmp"
+    torch.save(blob, tmp)
+    os.replace(tmp, path)
+
+
+class LdmDenoiser(DensityDenoiser):
+    Config = LdmConfig
+
+    # for `doorway train density`, which reaches them through the registry
+    torch = staticmethod(import_torch)
+    save_weights = staticmethod(save_weights)
+
+    @staticmethod
+    def load_autoencoder(path: str, device: str = "cpu"):
+        """The frozen autoencoder of a weights file, and that file's card."""
+        ae, _, _, meta = load_models(path, device)
+        for p in ae.parameters():
+            p.requires_grad_(False)
+        return ae, meta["card"]
+
+    @staticmethod
+    def networks():
+        import_torch()
+        from plugins.density import ldm_nets
+
+        return ldm_nets
+
+    def _device(self, torch) -> str:
+        want = self.config.device
+        if want not in ("auto", "cpu", "cuda"):
+            raise ConfigError(f"denoiser.device={want!r}: use auto, cpu or cuda")
+        if want == "cuda" and not torch.cuda.is_available():
+            raise ConfigError("denoiser.device=cuda but torch sees no CUDA device; use auto or cpu")
+        if want == "auto":
+            return "cuda" if torch.cuda.is_available() else "cpu"
+        return want
+
+    def denoise(self, density: DensityMap) -> DensityMap:
+        cfg = self.config
+        d = np.asarray(density.density, np.float32)
+        if d.ndim != 2 or not np.isfinite(d).all() or d.size == 0:
+            raise InputError(f"density map '{density.name}': expected a finite HxW array")
+        if cfg.output not in ("decoded", "residual"):
+            raise ConfigError(f"denoiser.output={cfg.output!r}: use decoded or residual")
+        torch = import_torch()
+        from plugins.density import ldm_nets
+
+        if cfg.threads > 0:
+            torch.set_num_threads(int(cfg.threads))
+        device = self._device(torch)
+        ae, unet, schedule, meta = cached_models(cfg.weights or default_weights(), device)
+        peak = float(d.max())
+        if peak <= 0:
+            raise InputError(f"density map '{density.name}' is empty; nothing to denoise")
+        h, w = d.shape
+        ph, pw = -h % MULTIPLE, -w % MULTIPLE
+        x = np.pad(d / peak, ((0, ph), (0, pw)))
+        with torch.no_grad():
+            t = torch.from_numpy(np.ascontiguousarray(x))[None, None].to(device)
+            z_in = ae.encode(t)
+            cond_scale, diff_scale = meta["scales"]
+            gen = torch.Generator().manual_seed(int(cfg.seed))
+            z_d = ldm_nets.sample_difference(unet, schedule, z_in * cond_scale, cfg.steps,
+                                             gen) / diff_scale
+            out = ae.decode(z_in - z_d)
+            if cfg.output == "residual":
+                out = t + out - ae.decode(z_in)
+            out = out[0, 0, :h, :w].float().cpu().numpy().clip(0.0, None)
+        top = float(out.max())
+        out = out / top if top > 0 else out
+        out[out < cfg.zero_below] = 0.0
+        out[(d <= 0) & (out < cfg.fill_above)] = 0.0
+        return dataclasses.replace(density, density=out.astype(np.float32),
+                                   origin=list(density.origin), scale=list(density.scale))

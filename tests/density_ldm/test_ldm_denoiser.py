@@ -1,0 +1,117 @@
+"""The `ldm` denoiser plugin: grid untouched, seeded, weights loading and its error lines."""
+
+import os
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from engine.artifacts import DensityMap  # noqa: E402
+from engine.errors import InputError  # noqa: E402
+from engine.registry import registry  # noqa: E402
+
+
+def make(**cfg):
+    cls = registry().get("denoiser", "ldm").load_class()
+    return cls(cls.Config(**cfg))
+
+
+def room_map(size=64, name="home"):
+    d = np.zeros((size, size), np.float32)
+    d[8:-8, 8:-8] = 0.1                      # floor
+    d[8, 8:-8] = d[-9, 8:-8] = 1.0           # walls
+    d[8:-8, 8] = d[8:-8, -9] = 1.0
+    d[20:24, 30:34] = 0.6                    # speckle
+    return DensityMap(d, origin=[-1.5, 2.0], scale=[0.04, 0.05], name=name)
+
+
+def test_denoiser_keeps_shape_grid_and_range(tiny_weights):
+    dm = room_map()
+    out = make(weights=tiny_weights, steps=3).denoise(dm)
+    assert out.density.shape == dm.density.shape and out.density.dtype == np.float32
+    assert out.origin == dm.origin and out.scale == dm.scale and out.name == dm.name
+    assert float(out.density.max()) == pytest.approx(1.0) and float(out.density.min()) >= 0.0
+    assert np.array_equal(dm.density, room_map().density)  # input untouched
+
+
+def test_empty_input_pixels_stay_empty_unless_confidently_filled(tiny_weights):
+    dm = room_map()
+    empty = dm.density == 0
+    free = make(weights=tiny_weights, steps=2, fill_above=0.0, zero_below=0.0).denoise(dm).density
+    assert (free[empty] > 0).any()  # the sigmoid background is never exactly 0
+    out = make(weights=tiny_weights, steps=2, fill_above=0.5).denoise(dm).density
+    kept = out[empty]
+    assert ((kept == 0) | (kept >= 0.5)).all()
+
+
+def test_maps_not_a_multiple_of_32_are_padded_and_cropped_back(tiny_weights):
+    d = np.random.default_rng(0).random((70, 50)).astype(np.float32)
+    out = make(weights=tiny_weights, steps=2).denoise(DensityMap(d, [0.0, 0.0], [0.1, 0.1]))
+    assert out.density.shape == (70, 50)
+
+
+def test_same_seed_same_map_other_seed_other_map(tiny_weights):
+    dm = room_map()
+    a = make(weights=tiny_weights, steps=4, seed=3).denoise(dm).density
+    b = make(weights=tiny_weights, steps=4, seed=3).denoise(dm).density
+    c = make(weights=tiny_weights, steps=4, seed=4).denoise(dm).density
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_residual_output_with_zero_correction_returns_the_input(tiny_weights):
+    from plugins.density import ldm, ldm_nets
+
+    ae, unet, _, _ = ldm.load_models(tiny_weights)
+    with torch.no_grad():  # a UNet that predicts no difference: the residual map is the input
+        unet.out.weight.zero_()
+        unet.out.bias.zero_()
+    path = tiny_weights.replace(".pt", "_zero.pt")
+    ldm.save_weights(path, ae, unet, ldm_nets.NoiseSchedule(50), (1.0, 1.0), {})
+    dm = room_map()
+    out = make(weights=path, steps=2, output="residual", zero_below=0.0).denoise(dm)
+    assert np.allclose(out.density, dm.density, atol=1e-5)
+
+
+def test_missing_weights_is_one_line_naming_the_trainer(tmp_path):
+    with pytest.raises(InputError) as err:
+        make(weights=str(tmp_path / "nope.pt")).denoise(room_map())
+    msg = str(err.value)
+    assert "\n" not in msg and "nope.pt" in msg and "doorway train density" in msg
+
+
+def test_corrupt_weights_is_one_line_naming_the_trainer(tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a torch file")
+    with pytest.raises(InputError) as err:
+        make(weights=str(bad)).denoise(room_map())
+    assert "\n" not in str(err.value) and "doorway train density" in str(err.value)
+
+
+def test_empty_map_is_an_input_error(tiny_weights):
+    with pytest.raises(InputError, match="empty"):
+        make(weights=tiny_weights).denoise(DensityMap(np.zeros((32, 32), np.float32), [0, 0], [1, 1]))
+
+
+def test_committed_weights_load_and_denoise_a_map():
+    from plugins.density import ldm
+
+    path = ldm.default_weights()
+    assert os.path.isfile(path), f"{path} missing: run `doorway train density`"
+    ae, unet, schedule, meta = ldm.load_models(path)
+    assert meta["card"]["command"].startswith("doorway train density")
+    assert os.path.getsize(path) <= 20e6
+    out = make(steps=2).denoise(room_map(256))
+    assert out.density.shape == (256, 256) and float(out.density.max()) == pytest.approx(1.0)
+
+
+def test_without_torch_the_plugin_says_which_extra_to_install(monkeypatch):
+    import sys
+
+    from engine.errors import ConfigError
+
+    monkeypatch.setitem(sys.modules, "torch", None)  # `import torch` now raises ImportError
+    with pytest.raises(ConfigError) as err:
+        make().denoise(room_map())
+    assert "\n" not in str(err.value) and "doorway[torch]" in str(err.value)
