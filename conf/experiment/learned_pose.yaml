@@ -21,7 +21,8 @@ estimators:
   learned_chain:
     localizer: learned_pnp
     localizer_settings:
-      min_balance: 0.0    # raw frames carry no A/B labels (as sift_chain)
+      min_balance: 0.0    # raw frames carry no A/B labels (as sift_chain): no balance gate
+      cap_floor: 1000000  # ... and no cap on the dominant space
       matcher: ${localizer.matcher}
       weights: ${localizer.weights}
       feature_weights: ${localizer.feature_weights}

@@ -98,8 +98,10 @@ class SiftChainConfig:
 
     localizer: str = "sift_pnp"
     """Localizer plugin used for each link (built through the registry)."""
-    localizer_settings: dict = field(default_factory=lambda: {"min_balance": 0.0})
-    """Settings of that localizer; raw frames carry no A/B space labels, so the balance gate is off."""
+    localizer_settings: dict = field(default_factory=lambda: {"min_balance": 0.0, "cap_floor": 1000000})
+    """Settings of that localizer; raw frames carry no A/B space labels, so the balance gate is off
+    and so is the cap on the dominant space (every pixel counts as A: with the cap the chain kept
+    only `cap_floor` = 30 matches per link, a handicap the anchoring loop does not have)."""
     depth: str = "oracle"
     """Depth plugin that gives a localized raw frame its depth when it becomes the next anchor."""
     depth_settings: dict = field(default_factory=dict)
@@ -142,7 +144,7 @@ SPECS: list = [
         config=SiftChainConfig,
         target="plugins.pose.sift_chain.SiftChainEstimator",
         description="Frame-to-frame SIFT-PnP chain on raw generated frames from the front keyframe",
-        test_overrides={"localizer_settings": {"min_balance": 0.0, "min_inliers": 8}},
+        test_overrides={"localizer_settings": {"min_balance": 0.0, "cap_floor": 1000000, "min_inliers": 8}},
     ),
     PluginSpec(
         name="prescribed",
