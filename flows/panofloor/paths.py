@@ -64,4 +64,6 @@ def corridor_note(arc, cost: dict) -> str:
     return (f"arc {arc.source} -> {arc.target} (door {arc.door}): kept, but no path clear of walls and "
             f"clutter: the widest corridor misses the safety margins by {max(-cost.get('corridor_slack', 0.0), 0.0):.2f} m "
             f"(free width {cost.get('corridor_width', 0.0):.2f} m at its narrowest); "
-            f"{int(cost.get('clutter_hits', 0))} clutter and {int(cost.get('wall_hits', 0))} wall samples")
+            f"{int(cost.get('clutter_hits', 0))} clutter and {int(cost.get('wall_hits', 0))} wall samples"
+            + (f" (kept out of the clutter by passing up to {cost['wall_margin_used']:.2f} m from a wall)"
+               if "wall_margin_used" in cost else ""))

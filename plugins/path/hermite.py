@@ -21,7 +21,9 @@ point (`corridor_width`), and the flow lists the arc.
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import shapely
@@ -186,9 +188,18 @@ class HermiteAnnealingPlanner(PathPlanner):
             if best["f"] < f_best:
                 first, second = halves(best["x"])
                 f_best, repaired = best["f"], 0
+        wall_margin = None
+        if f_best >= hit:
+            # no path keeps both margins: keep out of the furniture, nearer a wall if need be
+            alt = self._clear_of_clutter(scorer, floorplan, a, b, d2, z_door, lift, source, target)
+            if alt is not None:
+                first, second, wall_margin = alt
+                repaired = 1
         extra = {"total": float(f_best), "evaluations": float(evals[0]),
                  "out_of_time": float(out_of_time), "repaired": float(repaired),
                  "corridor_blocked_cells": float(cross1 + cross2)}
+        if wall_margin is not None:
+            extra["wall_margin_used"] = float(wall_margin)  # < wall_safety: kept out of clutter
         if f_best >= hit:
             # no clean path: say how far the widest corridor is from clearing the margins
             extra["no_corridor"] = 1.0
@@ -209,6 +220,31 @@ class HermiteAnnealingPlanner(PathPlanner):
         free = FreeSpace(scorer, floorplan, points_xy)
         cache[:] = cache[-3:] + [(floorplan, free)]  # a few homes (the flow may plan two at once)
         return free
+
+    def _clear_of_clutter(self, scorer, floorplan, a, b, d2, z_door, lift, source, target):
+        """When no path keeps both the wall and the clutter margin: a corridor path that keeps the
+        clutter margin and comes closer to the walls than `wall_safety` (never through one), with
+        the wall margin at 2/3, 1/3, then 1/6 of its value. A camera passing through furniture is
+        worse than one passing near a wall, and Eq. 9 weighs a clutter sample like a wall-margin
+        sample (w_c = w_w), so the annealer alone may pick the furniture. Returns (first, second,
+        wall margin used) or None; the arc stays flagged `no_corridor`."""
+        c = self.config
+        for factor in (2 / 3, 1 / 3, 1 / 6):
+            margin = float(c.wall_safety) * factor
+            narrower = SimpleNamespace(config=dataclasses.replace(c, wall_safety=margin), walls=scorer.walls,
+                                       clutter=scorer.clutter, wall_distances=scorer.wall_distances)
+            free = FreeSpace(narrower, floorplan, np.stack([a[:2], d2, b[:2]]))
+            route1, cross1 = free.shortest(a[:2], d2, free.room(source.room_id))
+            route2, cross2 = free.shortest(d2, b[:2], free.room(target.room_id))
+            if cross1 + cross2:
+                continue
+            rep = self._repair(route1, route2, a, b, z_door, scorer, lift)
+            if rep is None:
+                continue
+            quality = scorer.report(rep[0], rep[1])
+            if quality["clutter_hits"] == 0 and quality["crosses_wall"] == 0:
+                return rep[0], rep[1], margin
+        return None
 
     def _repair(self, route1, route2, a, b, z_door, scorer, lift):
         """(first, second, cost) of a C1 Hermite chain along the corridor's corners (both halves

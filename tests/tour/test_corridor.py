@@ -57,6 +57,18 @@ def test_a_gap_narrower_than_the_margins_is_reported_with_its_width():
     assert path.cost["corridor_slack"] == pytest.approx(-0.05, abs=0.04)
 
 
+def test_without_a_clean_corridor_the_path_keeps_out_of_the_sofa_and_nearer_the_wall():
+    fp, g = room_with_sofa(0.35)  # room for the 0.15 m sofa margin plus a 0.1 m wall margin only
+    path = plan(fp, g)
+    assert path.cost["no_corridor"] == 1.0  # still flagged: the 0.3 m wall margin is not kept
+    assert path.cost["clutter_hits"] == 0 and path.cost["crosses_wall"] == 0
+    assert path.cost["wall_hits"] > 0 and path.cost["wall_margin_used"] < 0.3
+    assert path.cost["min_wall_clearance"] >= path.cost["wall_margin_used"] - 0.05
+    xyz = np.stack([T[:3, 3] for T in path.poses])
+    between = (xyz[:, 0] > 1.7) & (xyz[:, 0] < 2.1)
+    assert between.any() and xyz[between, 1].max() < 0.35  # under the sofa, not through it
+
+
 def test_the_tour_lists_an_arc_without_a_clean_corridor():
     fp, g = room_with_sofa(0.35)
     graph = NavGraph(g.nodes, [GraphArc(0, 1, 0), GraphArc(1, 0, 0)], fp)
