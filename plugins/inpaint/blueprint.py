@@ -3,6 +3,7 @@ renders it into the masked pixels (model-free, 3D consistent, measurable)."""
 
 from __future__ import annotations
 
+import functools
 import zlib
 
 import numpy as np
@@ -10,6 +11,7 @@ import numpy as np
 from engine import scene_ops
 from engine.artifacts import SEM, SPACE_A, SPACE_B, SPACE_T, Frame, InpaintRequest, Material, Scene
 from engine.errors import InputError
+from engine.registry import registry
 from engine.stages import Inpainter
 from plugins.inpaint import BlueprintInpaintConfig
 
@@ -109,16 +111,10 @@ class BlueprintInpainter(Inpainter):
 
     Config = BlueprintInpaintConfig
 
-    def __init__(self, config=None, **fields):
-        super().__init__(config, **fields)
-        self._renderer = None
-
+    @functools.cached_property
     def renderer(self):
-        if self._renderer is None:
-            from engine.registry import registry
-
-            self._renderer = registry().build("renderer", self.config.renderer)
-        return self._renderer
+        """The renderer plugin named in the config, built on first use."""
+        return registry().build("renderer", self.config.renderer)
 
     def is_implausible(self, k: int) -> bool:
         every = int(self.config.implausible_every)
@@ -147,7 +143,7 @@ class BlueprintInpainter(Inpainter):
             scene = dress_blueprint(request.context, rng, wall_kinds=c.wall_kinds,
                                     floor_kinds=c.floor_kinds, jitter=c.colour_jitter, trims=c.trims,
                                     offset=offset, view=view)
-            r = self.renderer().render(scene, view.camera, view.pose)
+            r = self.renderer.render(scene, view.camera, view.pose)
             M = view.mask
             hit = r.depth > 0
             fill = np.where(hit[..., None], r.image, 0.1).astype(np.float32)

@@ -3,6 +3,7 @@ colours, rendered along a hidden trajectory through a video-diffusion inconsiste
 
 from __future__ import annotations
 
+import functools
 import zlib
 
 import cv2
@@ -12,6 +13,7 @@ from scipy.spatial.transform import Rotation
 from engine import scene_ops
 from engine.artifacts import SEM, SPACE_T, Frame, FrameSequence, Material, Scene, VideoRequest
 from engine.errors import InputError
+from engine.registry import registry
 from engine.geometry import (backproject_depth, compose, interpolate_poses, invert_pose, make_pose,
                              project, transform_points)
 from engine.stages import VideoGenerator
@@ -99,16 +101,10 @@ class BlueprintVideo(VideoGenerator):
 
     Config = BlueprintVideoConfig
 
-    def __init__(self, config=None, **fields):
-        super().__init__(config, **fields)
-        self._renderer = None
-
+    @functools.cached_property
     def renderer(self):
-        if self._renderer is None:
-            from engine.registry import registry
-
-            self._renderer = registry().build("renderer", self.config.renderer)
-        return self._renderer
+        """The renderer plugin named in the config, built on first use."""
+        return registry().build("renderer", self.config.renderer)
 
     def generate(self, request: VideoRequest) -> FrameSequence:
         c = self.config
@@ -130,7 +126,7 @@ class BlueprintVideo(VideoGenerator):
         drift_axis = rng.standard_normal(3)
         drift_axis /= np.linalg.norm(drift_axis)
         frames = []
-        renderer = self.renderer()
+        renderer = self.renderer
         for i in range(n):
             t = i / (n - 1)
             if i in (0, n - 1):
