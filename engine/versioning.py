@@ -22,7 +22,8 @@ import hashlib
 import importlib.util
 import os
 
-RESULT_MODULES = frozenset({"engine.geometry", "engine.scene_ops", "engine.tsdf", "engine.artifacts"})
+RESULT_MODULES = frozenset({"engine.geometry", "engine.scene_ops", "engine.tsdf", "engine.artifacts",
+                            "engine.matching"})
 """Engine modules whose changes alter results (conventions, shared algorithms, artifact fields)."""
 
 _ORIGINS: dict[str, str | None] = {}

@@ -35,10 +35,32 @@ class Row:
     note: str = ""
 
 
+def cpu_jiffies() -> list[int] | None:
+    """The machine's aggregate CPU counters from /proc/stat (user nice system idle iowait irq
+    softirq steal), or None off Linux."""
+    try:
+        with open("/proc/stat") as f:
+            return [int(x) for x in f.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+
+
+def steal_share(start: list[int] | None, end: list[int] | None) -> float:
+    """Fraction of the machine's CPU time taken by the hypervisor between two counters (nan
+    when unknown). On a shared VM this, more than the load average, says how many of the
+    nominal cores a benchmark really had."""
+    if not start or not end or len(start) < 8 or len(end) < 8:
+        return float("nan")
+    delta = [b - a for a, b in zip(start, end)]
+    return delta[7] / sum(delta) if sum(delta) > 0 else float("nan")
+
+
 @dataclass
 class BenchResult:
     name: str
     rows: list[Row] = field(default_factory=list)
+    steal: float = float("nan")
+    """Share of CPU time stolen by the hypervisor while the benchmark ran (set by `main`)."""
 
     def add(self, what: str, value: float, unit: str, target: str = "", met: bool | None = None,
             note: str = "") -> None:
@@ -48,7 +70,10 @@ class BenchResult:
         load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         lines = [f"Command: `{command}` — {datetime.date.today().isoformat()}, "
                  f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}, "
-                 f"load average {load:.1f} when it finished (figures on a busy machine are pessimistic)",
+                 f"load average {load:.1f} when it finished"
+                 + (f", {100 * self.steal:.0f} % of the CPU time stolen by the hypervisor while it ran"
+                    if self.steal == self.steal else "")
+                 + " (figures on a busy machine are pessimistic)",
                  "", "| measurement | median | unit | target | met | note |",
                  "|---|---:|---|---|---|---|"]
         for r in self.rows:
@@ -99,7 +124,9 @@ def main(args: list[str]) -> int:
         module = importlib.import_module(f"flows.bench.{opts.name}")
     except ModuleNotFoundError as err:
         raise ConfigError(f"benchmark '{opts.name}' is not available in this install: {err}") from err
+    start = cpu_jiffies()
     result: BenchResult = module.run(rest, quick=opts.quick)
+    result.steal = steal_share(start, cpu_jiffies())
     command = "doorway bench " + " ".join([opts.name] + rest)
     text = result.markdown(command)
     print(text)
