@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 import time
 
@@ -43,10 +44,17 @@ def executor_overhead(executor, n: int, root: str) -> float:
 
 
 def run(args: list[str], quick: bool = False) -> BenchResult:
+    root = tempfile.mkdtemp(prefix="doorway-bench-")
+    try:
+        return _measure(args, quick, root)
+    finally:  # caches, run records and an MCAP file: tens of MB per run
+        shutil.rmtree(root, ignore_errors=True)
+
+
+def _measure(args: list[str], quick: bool, root: str) -> BenchResult:
     result = BenchResult("engine")
     n = 200 if quick else 1000
     repeats = 3 if quick else 5
-    root = tempfile.mkdtemp(prefix="doorway-bench-")
 
     local = [executor_overhead(LocalExecutor(workers=2), n, root) for _ in range(repeats)]
     per_step = float(np.median(local)) * 1e3

@@ -33,7 +33,8 @@ from flows.panofloor.videos import videos_home
 def build(cfg) -> Flow:
     p = cfg.panofloor
     flow = Flow("panofloor", cfg)
-    homes = flow.step("homes", list_homes, params=p.homes)
+    # not cached: the list comes from a suite file the step's settings do not hash, and is cheap
+    homes = flow.step("homes", list_homes, params=p.homes, cache=False)
     scenes = flow.map("scene", load_home, over=homes, item="home",
                       plugins={"source": "scene_source"}, params=p.input)
     depth = flow.map("depth", predict_depth, over=scenes, item="scene",

@@ -58,11 +58,17 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
     p.add_argument("--time-limit", type=float, default=0.0,
                    help="stop training after this many minutes (0: none); the card says where")
+    p.add_argument("--stop-after", type=int, default=0, metavar="N",
+                   help="end after N steps while the learning-rate schedule still spans --steps "
+                        "(replays a run that --time-limit cut at step N; 0: run all steps)")
     p.add_argument("--cache-dir", default=None, help="step cache (default: the config's cache_dir)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="Hydra override of the data config (the panofloor preset), repeatable, "
                         "e.g. panofloor.homes.set.panoramas.width=64")
     p.add_argument("--log-every", type=int, default=25, help="log the loss every N steps")
+    p.add_argument("--init", default=None, metavar="WEIGHTS",
+                   help="start from these weights (a net.pt) instead of a fresh network: "
+                        "continue a CPU-limited run; the card records the file's SHA-256")
     return p
 
 
@@ -83,6 +89,15 @@ def main(argv: list[str]) -> int:
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
     overrides = list(args.set)
+    # the starting network first: a bad --init file fails before minutes of data loading
+    init = None
+    if args.init:
+        model, _ = net.load_weights(args.init)
+        with open(args.init, "rb") as f:
+            init = {"weights": args.init, "sha256": hashlib.sha256(f.read()).hexdigest()}
+        log(f"starting from {args.init}")
+    else:
+        model = net.new_model()
 
     log(f"loading split '{args.homes}' of suite '{args.suite}'")
     homes = load_split(args.homes, suite=args.suite, limit=args.limit or None, overrides=overrides,
@@ -108,7 +123,6 @@ def main(argv: list[str]) -> int:
     log(f"{len(homes)} homes: {n_captured} captured + {n_random} random panoramas at "
         f"{args.width}x{args.width // 2} ({data_s:.0f} s)")
 
-    model = net.new_model()
     opt = torch.optim.Adam(model.parameters(), lr=args.lr, betas=(0.9, 0.999))
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=args.steps, eta_min=args.lr * 0.02)
     history: list[dict[str, float]] = []
@@ -128,6 +142,10 @@ def main(argv: list[str]) -> int:
             recent = mean_terms(history[-args.log_every:])
             log(f"step {step}/{args.steps}  " + "  ".join(f"{k} {v:.4f}" for k, v in recent.items())
                 + f"  ({time.perf_counter() - t_train:.0f} s)")
+        if args.stop_after and step >= args.stop_after:
+            stopped_at = step
+            log(f"stopping after step {step} (--stop-after)")
+            break
         if args.time_limit and time.perf_counter() - t_train > args.time_limit * 60:
             stopped_at = step
             log(f"time limit of {args.time_limit} min reached at step {step}")
@@ -143,8 +161,9 @@ def main(argv: list[str]) -> int:
         log(f"validating on split '{args.val_homes}'")
         val_homes = load_split(args.val_homes, suite=args.suite, limit=args.val_limit or None,
                                overrides=overrides, cache_dir=args.cache_dir)
-        val = validate(net(net.Config(weights=weights, device="cpu", threads=args.threads)),
-                       val_homes)
+        # the network alone: the plugin's geometric post-processing is measured in the flow
+        val = validate(net(net.Config(weights=weights, device="cpu", threads=args.threads,
+                                      layout=False)), val_homes)
         val["split"] = args.val_homes
         log("val " + "  ".join(f"{k} {v}" for k, v in val.items()))
     with open(weights, "rb") as f:
@@ -168,7 +187,7 @@ def main(argv: list[str]) -> int:
                  "final": mean_terms(history[-50:]), "first": mean_terms(history[:10])},
         "optimizer": {"name": "Adam", "betas": [0.9, 0.999], "lr": args.lr, "schedule": "cosine",
                       "batch": args.batch},
-        "steps": args.steps, "steps_done": stopped_at,
+        "steps": args.steps, "steps_done": stopped_at, "init": init,
         "val": val,
         "model": {"arch": model.arch, "parameters": int(sum(p.numel() for p in model.parameters())),
                   "weights_bytes": os.path.getsize(weights), "weights_sha256": sha},

@@ -59,6 +59,35 @@ class NetConfig:
     """CPU threads torch uses while this plugin infers (0: torch's setting as it is). One is the
     fastest for this small network: with two, OpenMP's thread hand-offs cost more than they save
     and, on busy cores, turn tens of milliseconds into seconds (docs/panofloor.md)."""
+    layout: bool = True
+    """Gravity-aware wall snapping (plugins/panodepth/net_layout.py): per column, the wall's
+    horizontal distance from the floor-wall boundary's latitude and the camera height above the
+    floor (from the panorama's pose), D = h / tan(-lat); the wall pixels of the column become a
+    vertical wall at D; clutter nearer than the wall and what lies beyond it keep the
+    prediction. Test homes (52), shipped weights: room / corner F1 0.72 / 0.34 -> 0.91 / 0.43
+    (docs/results.md)."""
+    floor_z: Optional[float] = 0.0
+    """World z of the floor plane (metres) for `layout`: camera height = pose z - floor_z.
+    None = the camera height from the predicted floor (median height of the points seen
+    steeply downwards); use it when poses carry no metric height."""
+    floor_tolerance: float = 0.2
+    """Metres above the predicted floor level at which a column's floor ends (the boundary)."""
+    wall_margin: float = 0.08
+    """Horizontal-distance band within which a predicted point above the boundary counts as the
+    wall and is snapped: this fraction of the wall distance, at least 0.2 m (0.2 / 0.12 / 0.08 /
+    0: room F1 on the training homes 0.869 / 0.856 / 0.904 / 0.910, corner F1 0.356 / 0.366 /
+    0.386 / 0.378)."""
+    edge_window_deg: float = 3.0
+    """Refine each column's floor boundary to the strongest colour edge of the full-resolution
+    image within this many DEGREES of latitude of the depth boundary (the wall foot then sits on
+    the floor at that edge); 0 = the depth boundary only."""
+    median_columns: int = 2
+    """Half window (columns) of a median filter on the per-column wall distances (isolated
+    edge misses); 0 = none."""
+    flatten_floor: bool = False
+    """Put each column's floor run (below the wall's foot) on the floor plane (range
+    h / sin(-lat)): the floor ends at the wall. Training homes: depth MAE 0.107 -> 0.096 m, but
+    room / openings F1 0.869 / 0.183 -> 0.833 / 0.155, hence off."""
 
 
 SPECS = [

@@ -3,10 +3,12 @@ net_model.py) with weights from `doorway train depth`.
 
 The panorama is resized (area) to the working resolution the weights were trained at, the network
 predicts metric range there, and the range is upsampled (bilinear, wrapping in longitude) back to
-the panorama's size. A weights file is a torch checkpoint holding only tensors and plain values
-({"format", "arch", "width", "state_dict"}), read with `weights_only=True`; its JSON card sits
-next to it (same name, .json). torch is imported when the plugin is built, never at package
-import: the core install has no torch.
+the panorama's size. With `layout` (default on) the walls are then snapped to the floor
+boundary read at the camera's known height (net_layout.py: gravity-aware post-processing that
+turns the network's bulging walls into vertical ones). A weights file is a torch checkpoint
+holding only tensors and plain values ({"format", "arch", "width", "state_dict"}), read with
+`weights_only=True`; its JSON card sits next to it (same name, .json). torch is imported when
+the plugin is built, never at package import: the core install has no torch.
 """
 
 from __future__ import annotations
@@ -147,7 +149,33 @@ class NetPanoramaDepth(PanoramaDepthEstimator):
             raise InputError(f"{name}: expected an HxWx3 RGB image, got shape {image.shape}")
         h, w = image.shape[:2]
         geometry.check_equirect_shape(h, w, name)
-        return self.predict([image])[0]
+        range_map = self.predict([image])[0]
+        return self.snap(range_map, panorama) if self.config.layout else range_map
+
+    def snap(self, range_map: np.ndarray, panorama: Panorama) -> np.ndarray:
+        """`range_map` with its walls snapped to the floor boundary (net_layout.py); the camera
+        height comes from the pose (z above `floor_z`) or, with floor_z None, the prediction."""
+        from plugins.panodepth.net_layout import snap_walls
+
+        cfg = self.config
+        height = None
+        if cfg.floor_z is not None:
+            pose = np.asarray(panorama.pose, np.float64) if panorama.pose is not None else None
+            if pose is None or pose.shape != (4, 4):
+                raise InputError(f"{panorama.name or 'panorama'}: pano_depth.layout needs the "
+                                 "panorama's 4x4 pose (or set pano_depth.floor_z=null)")
+            if abs(pose[2, 2]) < 0.999:  # not gravity aligned: no floor boundary to read
+                return range_map
+            height = float(pose[2, 3] - cfg.floor_z)
+            if height <= 0:
+                raise InputError(f"{panorama.name or 'panorama'}: camera {height:.2f} m above "
+                                 f"the floor (pose z - pano_depth.floor_z={cfg.floor_z}); check "
+                                 "the pose or set pano_depth.floor_z")
+        return snap_walls(range_map, height, tolerance=cfg.floor_tolerance,
+                          margin=cfg.wall_margin, image=np.asarray(panorama.image),
+                          edge_window=np.radians(cfg.edge_window_deg),
+                          median_columns=cfg.median_columns,
+                          flatten_floor=cfg.flatten_floor)[0]
 
     def predict(self, images: list[np.ndarray]) -> list[np.ndarray]:
         """Range (HxW float32 metres) of each HxWx3 float32 RGB equirect image (any sizes)."""

@@ -41,3 +41,34 @@ def test_train_depth_writes_weights_and_card_the_plugin_loads(tmp_path):
 def test_train_depth_rejects_a_bad_width(capsys):
     assert main(["train", "depth", "--width", "48"]) == 2
     assert "multiple of 32" in capsys.readouterr().err
+
+
+def test_train_depth_continues_from_given_weights_and_stops_where_told(tmp_path):
+    import hashlib
+
+    from plugins.panodepth.net import default_weights, load_weights
+
+    out = tmp_path / "run"
+    argv = ["train", "depth", "--out", str(out), "--cache-dir", str(tmp_path / "cache"),
+            "--steps", "3", "--stop-after", "1", "--batch", "2", "--width", "32", "--limit", "1",
+            "--val-homes", "",
+            "--views-per-room", "0", "--threads", "1", "--lr", "1e-9", "--init", default_weights()]
+    for ov in TINY_HOME:
+        argv += ["--set", ov]
+    assert main(argv) == 0
+    card = json.loads((out / "net.json").read_text())
+    assert card["steps"] == 3 and card["steps_done"] == 1
+    with open(default_weights(), "rb") as f:
+        assert card["init"] == {"weights": default_weights(),
+                                "sha256": hashlib.sha256(f.read()).hexdigest()}
+    # one step at a vanishing learning rate: the shipped network's weights, barely moved
+    # (BatchNorm running statistics move with the batch; compare the convolutions only)
+    start, _ = load_weights(default_weights())
+    tuned, _ = load_weights(str(out / "net.pt"))
+    s, t = start.state_dict(), tuned.state_dict()
+    convs = [k for k in s if k.endswith("weight") and s[k].ndim == 4]
+    assert convs and all(float((s[k] - t[k]).abs().max()) < 1e-6 for k in convs)
+    assert main(["train", "depth", "--init", str(tmp_path / "missing.pt"), "--out", str(out),
+                 "--cache-dir", str(tmp_path / "cache"), "--limit", "1", "--steps", "1",
+                 "--views-per-room", "0", "--val-homes", ""]
+                + [a for ov in TINY_HOME for a in ("--set", ov)]) == 2
