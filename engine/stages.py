@@ -127,10 +127,6 @@ class FrameLocalizer(Plugin):
     @abstractmethod
     def localize(self, query: Frame, anchor: Frame) -> Localization: ...
 
-    def prefetch(self, queries: list[Frame]) -> None:
-        """Hint: these frames will be localized soon, in this order. A localizer may prepare them
-        in the background (feature extraction); results must not depend on it."""
-
 
 class SequencePoseEstimator(Plugin):
     """Estimates poses for a whole sequence whose first and last frames are known keyframes."""

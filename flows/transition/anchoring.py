@@ -24,7 +24,6 @@ from __future__ import annotations
 import weakref
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import field
-from itertools import zip_longest
 
 import numpy as np
 
@@ -192,8 +191,6 @@ class _Loop:
         """Run (order, start anchor, direction) passes, on parallel threads when allowed; merge
         their records in the given order. Returns [(last anchor, last index)] per pass."""
         jobs = [(frames, gt, order, anchor, video, direction) for order, anchor, direction in passes]
-        orders = [list(order) for order, _, _ in passes]  # interleaved: the order the passes ask
-        self.localizer.prefetch([frames[i] for step in zip_longest(*orders) for i in step if i is not None])
         if len(jobs) > 1 and self.params.get("concurrent_passes", True):
             with ThreadPoolExecutor(max_workers=len(jobs), thread_name_prefix="anchoring-pass") as pool:
                 outs = [f.result() for f in [pool.submit(self.run_pass, *j) for j in jobs]]

@@ -55,13 +55,10 @@ class SiftPnPConfig(PnPGatesConfig):
     """SIFT keypoints kept per image (0: no limit)."""
     contrast_threshold: float = 0.01
     """SIFT contrast threshold (lower finds more features on smooth generated content)."""
-    feature_cache: int = 64
+    feature_cache: int = 16
     """SIFT results kept per localizer, keyed by image content, so an image localized or used as
     an anchor again (the closing iteration, a pass resumed after re-generation, one anchor for
     several queries) is not extracted twice; 0 disables. Results are identical either way."""
-    prefetch: bool = True
-    """Extract the SIFT of a video's frames on a background thread while the passes run (needs
-    `feature_cache` >= 2 x the frames). Results are identical either way."""
 
 
 @dataclass

@@ -11,10 +11,8 @@ a pass resumed after re-generation) is not extracted again."""
 from __future__ import annotations
 
 import hashlib
-import os
 import threading
 from collections import OrderedDict
-from concurrent.futures import Future, ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -28,13 +26,11 @@ from plugins.pose.gated_pnp import check_pair, gated_pnp, to_gray_u8
 
 class FeatureCache:
     """Thread-safe LRU of (keypoints, descriptors) keyed by the grey image's bytes: exact, since
-    SIFT is a deterministic function of the image for a fixed configuration. An extraction in
-    progress is an entry too (a Future), so a caller asking for an image being extracted by
-    another thread (a prefetch) waits for it instead of extracting it again."""
+    SIFT is a deterministic function of the image for a fixed configuration."""
 
     def __init__(self, size: int):
         self.size = int(size)
-        self._items: OrderedDict[bytes, Future] = OrderedDict()
+        self._items: OrderedDict[bytes, tuple] = OrderedDict()
         self._lock = threading.Lock()
         self.hits = self.misses = 0
 
@@ -50,25 +46,17 @@ class FeatureCache:
             return compute(gray)
         k = self.key(gray)
         with self._lock:
-            item = self._items.get(k)
-            owner = item is None
-            if owner:
-                self.misses += 1
-                item = self._items[k] = Future()
-                while len(self._items) > self.size:
-                    self._items.popitem(last=False)
-            else:
-                self.hits += 1
+            if k in self._items:
                 self._items.move_to_end(k)
-        if owner:  # outside the lock: passes and the prefetch thread extract in parallel
-            try:
-                item.set_result(compute(gray))
-            except BaseException as e:
-                with self._lock:
-                    if self._items.get(k) is item:
-                        del self._items[k]  # a later call tries again
-                item.set_exception(e)
-        return item.result()
+                self.hits += 1
+                return self._items[k]
+            self.misses += 1
+        value = compute(gray)  # outside the lock: two passes extract in parallel
+        with self._lock:
+            self._items[k] = value
+            while len(self._items) > self.size:
+                self._items.popitem(last=False)
+        return value
 
 
 class SiftPnPLocalizer(FrameLocalizer):
@@ -79,7 +67,6 @@ class SiftPnPLocalizer(FrameLocalizer):
     def __init__(self, config=None, **fields):
         super().__init__(config, **fields)
         self.cache = FeatureCache(int(self.config.feature_cache))
-        self._prefetcher: tuple[int, ThreadPoolExecutor] | None = None
 
     def _extract(self, gray: np.ndarray):
         # a detector per call: flows localize regions (and passes) on parallel threads
@@ -94,19 +81,6 @@ class SiftPnPLocalizer(FrameLocalizer):
 
     def features(self, image: np.ndarray):
         return self.cache.get(to_gray_u8(image), self._extract)
-
-    def prefetch(self, queries: list[Frame]) -> None:
-        """Extract the queries' SIFT on one background thread, in order, into the feature cache.
-        A query's features do not depend on any pose, so this takes them off the passes'
-        critical path: the passes spend much of their time holding the GIL (ray casting,
-        numpy), when a core would otherwise idle. Needs the cache; results are unchanged."""
-        if not self.config.prefetch or self.cache.size < 2 * len(queries):
-            return  # a cache too small would evict prefetched features before they are used
-        pid = os.getpid()
-        if self._prefetcher is None or self._prefetcher[0] != pid:  # none inherited over a fork
-            self._prefetcher = (pid, ThreadPoolExecutor(1, thread_name_prefix="sift-prefetch"))
-        for q in queries:
-            self._prefetcher[1].submit(self.features, q.image)
 
     def localize(self, query: Frame, anchor: Frame) -> Localization:
         c = self.config
