@@ -1,5 +1,6 @@
-"""Brute-force descriptor matching with Lowe's ratio test, shared by every SIFT user (the
-localizer, the geometric-consistency metric).
+"""SIFT plumbing shared by every SIFT user (the localizer, the geometric-consistency metric):
+brute-force descriptor matching with Lowe's ratio test, grey uint8 conversion, and a cache of
+extracted features keyed by image content.
 
 Distances come from one BLAS matrix product, |q|^2 + |a|^2 - 2 q.a, instead of OpenCV's
 BFMatcher loop: 2-5x faster at a thousand descriptors. For OpenCV SIFT descriptors the result is
@@ -9,7 +10,56 @@ and the square roots are correctly rounded alike (tests/engine/test_matching.py)
 
 from __future__ import annotations
 
+import hashlib
+import threading
+from collections import OrderedDict
+
+import cv2
 import numpy as np
+
+
+def to_gray_u8(image: np.ndarray) -> np.ndarray:
+    """Grey uint8 image (what OpenCV's SIFT reads) from float RGB in [0, 1], uint8 RGB or grey."""
+    img = np.asarray(image)
+    if img.dtype != np.uint8:
+        img = (np.clip(img, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    return cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
+
+
+class FeatureCache:
+    """Thread-safe LRU of extracted features keyed by the grey image's bytes: exact, since SIFT
+    is a deterministic function of the image for a fixed configuration. `size` 0 disables it."""
+
+    def __init__(self, size: int):
+        self.size = int(size)
+        self._items: OrderedDict[bytes, tuple] = OrderedDict()
+        self._lock = threading.Lock()
+        self.hits = self.misses = 0
+
+    @staticmethod
+    def key(gray: np.ndarray) -> bytes:
+        h = hashlib.blake2b(digest_size=16)
+        h.update(repr(gray.shape).encode())
+        h.update(np.ascontiguousarray(gray).data)
+        return h.digest()
+
+    def get(self, gray: np.ndarray, compute):
+        """compute(gray), or the result kept from an earlier call on the same image."""
+        if self.size <= 0:
+            return compute(gray)
+        k = self.key(gray)
+        with self._lock:
+            if k in self._items:
+                self._items.move_to_end(k)
+                self.hits += 1
+                return self._items[k]
+            self.misses += 1
+        value = compute(gray)  # outside the lock: parallel passes extract in parallel
+        with self._lock:
+            self._items[k] = value
+            while len(self._items) > self.size:
+                self._items.popitem(last=False)
+        return value
 
 
 def ratio_test_matches(query: np.ndarray | None, train: np.ndarray | None,

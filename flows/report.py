@@ -10,8 +10,11 @@ missing cells ("—"), never zeros.
 Outputs (into `--out`, default the first DIR): `report.md`, `report.csv`, `report_<metric>.png`
 (bars per group), and, when runs write per-frame series (`series.json` anywhere in a run dir:
 `{"rotation_error_deg": [...], "translation_error_m": [...], "inliers": [...],
-"reprojection_error": [...]}`), `report_series_<name>.png` (per-frame curves per group) and
-`report_inliers_reprojection.png` (scatter).
+"reprojection_error": [...], "pnp_inliers": [...], "pnp_reprojection_error": [...]}`),
+`report_series_<name>.png` (per-frame curves per group), `report_inliers_reprojection.png`
+(scatter of the seed's Inliers / Reproj per frame: epipolar-consistent SIFT matches to the
+keyframes' anchor pixels at the method's poses) and `report_pnp_inliers_reprojection.png` (the
+localizer's own PnP inliers and reprojection error, a diagnostic).
 """
 
 from __future__ import annotations
@@ -197,7 +200,7 @@ def plots(out_dir: str, groups: list[Group], metrics: list[str]) -> list[str]:
         written.append(path)
     series_names = sorted({k for g in groups for r in g.runs for k in r.series})
     for name in series_names:
-        if name in ("inliers", "reprojection_error"):
+        if any(name in pair for pair, _, _ in SCATTERS):
             continue
         fig, ax = plt.subplots(figsize=(6, 3.2))
         for i, g in enumerate(groups):
@@ -212,22 +215,36 @@ def plots(out_dir: str, groups: list[Group], metrics: list[str]) -> list[str]:
         fig.savefig(path, dpi=110)
         plt.close(fig)
         written.append(path)
-    if {"inliers", "reprojection_error"} <= set(series_names):
+    for (x_name, y_name), xlabel, file in SCATTERS:
+        if not {x_name, y_name} <= set(series_names):
+            continue
         fig, ax = plt.subplots(figsize=(5, 3.5))
         for i, g in enumerate(groups):
-            xs = [x for r in g.runs for x in r.series.get("inliers", [])]
-            ys = [y for r in g.runs for y in r.series.get("reprojection_error", [])]
-            n = min(len(xs), len(ys))
-            ax.scatter(xs[:n], ys[:n], s=8, color=f"C{i}", label=g.label, alpha=0.6)
-        ax.set_xlabel("PnP inliers")
+            xs, ys = [], []
+            for r in g.runs:  # pair within a run: one run's lists are frame-aligned
+                x, y = r.series.get(x_name, []), r.series.get(y_name, [])
+                n = min(len(x), len(y))
+                xs += x[:n]
+                ys += y[:n]
+            ax.scatter(xs, ys, s=8, color=f"C{i}", label=g.label, alpha=0.6)
+        ax.set_xlabel(xlabel)
         ax.set_ylabel("mean reprojection error (px)")
         ax.legend(fontsize=7)
         fig.tight_layout()
-        path = os.path.join(out_dir, "report_inliers_reprojection.png")
+        path = os.path.join(out_dir, file)
         fig.savefig(path, dpi=110)
         plt.close(fig)
         written.append(path)
     return written
+
+
+SCATTERS = (
+    (("inliers", "reprojection_error"), "epipolar inliers per frame (seed Table 2)",
+     "report_inliers_reprojection.png"),
+    (("pnp_inliers", "pnp_reprojection_error"), "PnP inliers per frame (localizer diagnostic)",
+     "report_pnp_inliers_reprojection.png"),
+)
+"""Per-frame series pairs drawn as scatters (x, y), their x label and file."""
 
 
 def _safe(name: str) -> str:

@@ -12,6 +12,7 @@ defaults:
   - /metric@metrics.psnr: psnr
   - /metric@metrics.ssim: ssim
   - /metric@metrics.lpips: lpips
+  - /metric@metrics.epipolar: epipolar
   - /structure: wing_wall
   - _self_
 

@@ -77,7 +77,7 @@ def build(cfg) -> Flow:
     from omegaconf import OmegaConf
 
     from flows.baselines.evaluation import evaluate_method, summarize_methods
-    from flows.baselines.inputs import generate_video
+    from flows.transition.first_video import generate_video
     from flows.baselines.methods import run_anchoring, run_estimator
     from flows.transition import build_upstream
 
@@ -110,10 +110,11 @@ def build(cfg) -> Flow:
                            plugins={"estimator": f"estimators.{method}", "depth": "depth",
                                     "renderer": "renderer"}, params=params)
     evals = flow.map("evaluate", evaluate_method, over=results, item="result",
-                     inputs={"composite": upd, "base": bsel},
+                     inputs={"composite": upd, "base": bsel, "videos": videos},
                      plugins={"reconstructor": "reconstructor", "renderer": "renderer",
                               "psnr": "metrics.psnr", "ssim": "metrics.ssim", "lpips": "metrics.lpips",
-                              "pose": "metrics.pose", "end_gap": "metrics.end_gap"},
+                              "pose": "metrics.pose", "end_gap": "metrics.end_gap",
+                              "epipolar": "metrics.epipolar"},
                      params=cfg.evaluation, metrics=True)
     flow.step("summary", summarize_methods, inputs={"results": results, "regions": evals}, metrics=True)
     return flow

@@ -1,8 +1,11 @@
 """Scoring every method the same way: the transition flow's `evaluate_region` (held-out PSNR /
-SSIM / LPIPS inside T, GT pose errors, localized fraction) on the method's poses, plus the
-`pose` metric plugin (registered fraction, ATE) over the shared video's frames, the `end_gap`
-metric plugin at the far keyframe for methods that carry poses from the front keyframe, and the
-method's wall time. Per-frame errors go to `series.json` for `doorway report`."""
+SSIM / LPIPS inside T, GT pose errors, localized fraction) on the method's poses, the seed's
+Inliers / Reproj (`epipolar` metric plugin: the shared video's frames at the method's poses
+against the keyframes' anchor pixels; every method that has poses, prescribed and colmap
+included), plus the `pose` metric plugin (registered fraction, ATE) over the shared video's
+frames, the `end_gap` metric plugin at the far keyframe for methods that carry poses from the
+front keyframe, and the method's wall time. Per-frame errors and Inliers / Reproj go to
+`series.json` for `doorway report` (the localizer's PnP statistics as `pnp_*`, diagnostics)."""
 
 from __future__ import annotations
 
@@ -13,18 +16,21 @@ import numpy as np
 
 from engine.artifacts import Metrics
 from engine.stages import Metric, Reconstructor, Renderer
+from flows.transition.first_video import RegionVideo
 from flows.baselines.methods import MethodResult
 from flows.transition.composition import Composite
-from flows.transition.evaluation import evaluate_region, summarize
+from flows.transition.evaluation import evaluate_region, geometric_consistency, summarize
 from flows.transition.selection import SelectedKeyframe
 
 REGION_KEYS = ("psnr", "ssim", "lpips", "rot_err_med_deg", "trans_err_med_m", "localized_fraction",
-               "end_gap_translation_m", "end_gap_rotation_deg")
+               "end_gap_translation_m", "end_gap_rotation_deg", "inliers", "reproj_px")
 
 
 def evaluate_method(result: MethodResult, composite: Composite, base: SelectedKeyframe,
                     reconstructor: Reconstructor, renderer: Renderer, psnr: Metric, ssim: Metric,
-                    lpips: Metric, pose: Metric, end_gap: Metric, params: dict, ctx=None) -> Metrics:
+                    lpips: Metric, pose: Metric, end_gap: Metric, params: dict,
+                    epipolar: Metric | None = None, videos: list[RegionVideo] | None = None,
+                    ctx=None) -> Metrics:
     """Step (mapped over regions)."""
     r = result.region
     if result.failed:
@@ -48,9 +54,19 @@ def evaluate_method(result: MethodResult, composite: Composite, base: SelectedKe
             unavailable[f"{r}/{k}"] = pm.unavailable[k]
     task = result.result
     if not any(lf.stats.inliers for lf in task.localized):  # no PnP evidence (prescribed, ...)
-        for k in ("inliers", "reproj_px"):
+        for k in ("pnp_inliers", "pnp_reproj_px"):
             values.pop(f"{r}/{k}", None)
             unavailable[f"{r}/{k}"] = f"{result.method} reports no PnP inliers"
+    video = next((v for v in videos or [] if v.region == r), None)
+    per_frame = []
+    if epipolar is not None and video is not None:
+        geo, per_frame = geometric_consistency(task, video, epipolar,
+                                               per_frame=ctx is not None and bool(ctx.out_dir))
+        values.update(geo.values)
+        unavailable.update(geo.unavailable)
+    else:
+        why = "no epipolar metric or shared video given to the evaluation"
+        unavailable.update({f"{r}/inliers": why, f"{r}/reproj_px": why})
     if result.own_frame and result.end_estimated:
         g = end_gap.compute(result.end_pose, task.end.pose)
         values.update({f"{r}/{k}": v for k, v in g.values.items()})
@@ -64,10 +80,14 @@ def evaluate_method(result: MethodResult, composite: Composite, base: SelectedKe
         d = os.path.join(ctx.out_dir, "series", r)
         os.makedirs(d, exist_ok=True)
         stats = {lf.index: lf.stats for lf in task.localized if lf.video == 0}
+        scored = [m.values for m in per_frame if "geo_reproj_px" in m.values]  # paired lists
         series = {"rotation_error_deg": [x for x in result.rotation_error_deg if np.isfinite(x)],
                   "translation_error_m": [x for x in result.translation_error_m if np.isfinite(x)],
-                  "inliers": [float(s.inliers) for s in stats.values() if s.inliers],
-                  "reprojection_error": [float(s.reprojection_error) for s in stats.values() if s.inliers]}
+                  "inliers": [float(v["geo_inliers"]) for v in scored],
+                  "reprojection_error": [float(v["geo_reproj_px"]) for v in scored],
+                  "pnp_inliers": [float(s.inliers) for s in stats.values() if s.inliers],
+                  "pnp_reprojection_error": [float(s.reprojection_error) for s in stats.values()
+                                             if s.inliers]}
         with open(os.path.join(d, "series.json"), "w") as f:
             json.dump(series, f)
     return Metrics(values, unavailable)
@@ -86,8 +106,8 @@ def summarize_methods(results: list[MethodResult], regions: list[Metrics]) -> Me
         else:
             reasons = [w for m in regions for k, w in m.unavailable.items() if k.endswith("/" + key)]
             unavailable[key] = reasons[0] if reasons else "no region produced it"
-    if not values.get("inliers"):  # no PnP evidence in any region (prescribed, ...)
-        for key in ("inliers", "reproj_px"):
+    if not values.get("pnp_inliers"):  # no PnP evidence in any region (prescribed, ...)
+        for key in ("pnp_inliers", "pnp_reproj_px"):
             values.pop(key, None)
             unavailable[key] = "the method reports no PnP inliers"
     values["method_s"] = float(sum(x.seconds for x in results))

@@ -21,7 +21,7 @@ from engine.artifacts import SPACE_T, Frame, FrameSequence, Localization, artifa
 from engine.errors import InputError
 from engine.stages import (DepthEstimator, FrameLocalizer, Renderer, SequencePoseEstimator,
                            VideoGenerator)
-from flows.baselines.inputs import RegionVideo
+from flows.transition.first_video import RegionVideo
 from flows.transition.alignment import align_depth
 from flows.transition.anchoring import AnchoringResult, HeldOutFrame, LocalizedFrame, anchor_region
 from flows.transition.composition import Composite
@@ -99,7 +99,8 @@ def run_anchoring(video: RegionVideo, composite: Composite, generator: VideoGene
     P.pop("end_gap_for", None)
 
     def go():
-        res = anchor_region(video.task, composite, generator, localizer, depth, renderer, P)
+        res = anchor_region(video.task, composite, generator, localizer, depth, renderer, P,
+                            videos=[video])
         # poses of every frame the loop handled (its later videos' frames too), keyframes first,
         # then one unregistered entry per frame it left without a pose
         poses = [video.task.front.blended.pose] + [lf.anchor.pose for lf in res.localized]

@@ -2,8 +2,9 @@
 transition region. The step list reads like the method:
 
     scene_a, scene_b -> compose -> base_view -> base_render -> base_select -> base_update
-    -> side_views -> side_render[4] -> side_select[4] -> regions -> anchoring[LEFT, RIGHT]
-    -> evaluate[LEFT, RIGHT] -> summary;  anchoring -> reconstruct -> export
+    -> side_views -> side_render[4] -> side_select[4] -> regions -> video[LEFT, RIGHT]
+    -> anchoring[LEFT, RIGHT] -> evaluate[LEFT, RIGHT] -> summary;  anchoring -> reconstruct
+    -> export  (video: the first generated video, which the evaluation scores too)
 
 Every stage is a plugin slot in the config (renderer, scene_a, scene_b, inpainter, depth, video,
 localizer, reconstructor, metrics.*); the flow's own settings are the top-level sections
@@ -56,19 +57,25 @@ def build(cfg) -> Flow:
     from flows.transition.anchoring import anchor_region, record_anchoring
     from flows.transition.evaluation import evaluate_region, summarize
     from flows.transition.export import export
+    from flows.transition.first_video import generate_video
     from flows.transition.reconstruction import reconstruct
 
     flow = Flow("transition", cfg)
     upd, bsel, tasks = build_upstream(flow, cfg)
-    anch = flow.map("anchoring", anchor_region, over=tasks, item="task", inputs={"composite": upd},
+    # the first video as its own step (the baselines flow's too: shared cache): the loop starts
+    # from it, and Inliers / Reproj score its frames as generated, the same for every method
+    videos = flow.map("video", generate_video, over=tasks, item="task", inputs={"composite": upd},
+                      plugins={"video": "video"}, params=cfg.anchoring)
+    anch = flow.map("anchoring", anchor_region, over=tasks, item="task",
+                    inputs={"composite": upd, "videos": videos},
                     plugins={"video": "video", "localizer": "localizer", "depth": "depth",
                              "renderer": "renderer"},
                     params=cfg.anchoring, record=record_anchoring)
     evals = flow.map("evaluate", evaluate_region, over=anch, item="result",
-                     inputs={"composite": upd, "base": bsel},
+                     inputs={"composite": upd, "base": bsel, "videos": videos},
                      plugins={"reconstructor": "reconstructor", "renderer": "renderer",
                               "psnr": "metrics.psnr", "ssim": "metrics.ssim",
-                              "lpips": "metrics.lpips"},
+                              "lpips": "metrics.lpips", "epipolar": "metrics.epipolar"},
                      params=cfg.evaluation, metrics=True)
     flow.step("summary", summarize, inputs={"results": anch, "regions": evals}, metrics=True)
     recon = flow.step("reconstruct", reconstruct, inputs={"results": anch, "base": bsel},

@@ -228,15 +228,34 @@ class _Loop:
         return self.accept(best, frame, gt, video, index, "closing")
 
 
+@artifact
+class RegionVideo:
+    """A region's keyframes, its generated frames (poses unknown), the generator's true poses
+    (evaluation only) and the trajectory the prompt asked for."""
+
+    region: str
+    task: RegionKeyframes
+    frames: list[Frame]
+    gt: list[np.ndarray]
+    trajectory: list[np.ndarray]
+
+
 def anchor_region(task: RegionKeyframes, composite: Composite, video: VideoGenerator,
                   localizer: FrameLocalizer, depth: DepthEstimator, renderer: Renderer,
-                  params: dict, ctx=None) -> AnchoringResult:
-    """Step (mapped over LEFT / RIGHT): the whole Progressive Anchoring loop of one region."""
+                  params: dict, ctx=None, videos: list[RegionVideo] | None = None) -> AnchoringResult:
+    """Step (mapped over LEFT / RIGHT): the whole Progressive Anchoring loop of one region.
+    `videos`: first videos already generated (flows.transition.first_video); the region's one,
+    if there, is used instead of generating it again (the same request, so the same frames)."""
     P = params
     loop = _Loop(task, composite, video, localizer, depth, renderer, P, ctx)
     fwd, bwd = task.front.blended, task.rear.blended
     n = int(P["frames"])
-    frames, gt = loop.generate(fwd, bwd, n)
+    given = next((v for v in videos or [] if v.region == task.region), None)
+    if given is not None and len(given.frames) == n:
+        frames, gt = list(given.frames), [np.asarray(p, np.float64) for p in given.gt]
+        loop.videos += 1
+    else:
+        frames, gt = loop.generate(fwd, bwd, n)
     every = int(P.get("heldout_every", 4))
     heldout = [HeldOutFrame(frames[i].image, gt[i], i) for i in range(1, n - 1)
                if every > 0 and i % every == every // 2]

@@ -4,15 +4,23 @@ Held-out generated frames (of each region's first video) are left out of a recon
 from the rest (keyframes + anchors); PSNR / SSIM / LPIPS are measured inside the transition mask
 (s = T) of the held-out views, rendered at the pose the generator really used. Because the
 generator knows its poses, the rotation / translation error of every localized frame and the
-fraction of frames localized are reported too, and Inliers / Reproj as in the seed's Table 2."""
+fraction of frames localized are reported too, and Inliers / Reproj as the seed's Table 2
+defines them (the `epipolar` metric slot): SIFT matches between the first video's generated
+frames, each at the pose the method estimated for it, and the anchor pixels of the region's two
+keyframes that satisfy the epipolar constraint, and their mean reprojection error. The same
+frames and keyframes for every method, so the figures compare methods (prescribed and colmap
+included). The localizer's own PnP-RANSAC statistics stay as `pnp_inliers` / `pnp_reproj_px`:
+diagnostics of the loop (capped by the A/B balancing), not a comparison metric."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from engine.artifacts import SPACE_T, Frame, Metrics
+from engine.errors import InputError
 from engine.geometry import pose_error
 from engine.stages import Metric, Reconstructor, Renderer
+from flows.transition.first_video import RegionVideo
 from flows.transition.anchoring import AnchoringResult
 from flows.transition.composition import Composite
 from flows.transition.reconstruction import final_scene, transition_only
@@ -39,10 +47,50 @@ def localized_fraction(result: AnchoringResult) -> float:
     return n / max(1, n + result.unlocalized)
 
 
+def first_video_at_estimated_poses(result: AnchoringResult, video: RegionVideo) -> list[Frame]:
+    """The inner frames of the region's shared first video (as generated) that the method
+    registered, each carrying the pose the method estimated for it (the keyframes, frames 0 and
+    n - 1, are left out: they are the references)."""
+    if video.region != result.region:
+        raise InputError(f"evaluation: video of region {video.region} given for {result.region}")
+    poses = {lf.index: lf.anchor.pose for lf in result.localized if lf.video == 0}
+    n = len(video.frames)
+    return [Frame(f.image, f.camera, np.asarray(poses[i], np.float64), name=f"v0/{i}")
+            for i, f in enumerate(video.frames) if 0 < i < n - 1 and i in poses]
+
+
+def geometric_consistency(result: AnchoringResult, video: RegionVideo, epipolar: Metric,
+                          per_frame: bool = False) -> tuple[Metrics, list[Metrics]]:
+    """Inliers / Reproj (seed Table 2) of one region: `r/inliers` (mean per scored frame),
+    `r/reproj_px` (mean over all inliers), `r/reproj_median_px` (their median),
+    `r/geo_frames` (frames scored), `r/geo_matches`,
+    `r/geo_inlier_total`; with `per_frame`, also each frame's Metrics (for series)."""
+    r = result.region
+    frames = first_video_at_estimated_poses(result, video)
+    keys = [result.start, result.end]
+    if not frames:
+        why = "the method registered no inner frame of the first video"
+        return Metrics({f"{r}/geo_frames": 0.0}, {f"{r}/inliers": why, f"{r}/reproj_px": why}), []
+    m = epipolar.compute(frames, keys)
+    names = {"geo_inliers": "inliers", "geo_reproj_px": "reproj_px",
+             "geo_reproj_median_px": "reproj_median_px"}
+    values = {f"{r}/{names.get(k, k)}": v for k, v in m.values.items()}
+    unavailable = {f"{r}/{names.get(k, k)}": v for k, v in m.unavailable.items()}
+    per = [epipolar.compute([f], keys) for f in frames] if per_frame else []
+    return Metrics(values, unavailable), per
+
+
+def _region_video(videos: list[RegionVideo] | None, region: str) -> RegionVideo | None:
+    return next((v for v in videos or [] if v.region == region), None)
+
+
 def evaluate_region(result: AnchoringResult, composite: Composite, base: SelectedKeyframe,
                     reconstructor: Reconstructor, renderer: Renderer, psnr: Metric, ssim: Metric,
-                    lpips: Metric, params: dict) -> Metrics:
-    """Step (mapped over regions): held-out NVS quality inside T and the geometric statistics."""
+                    lpips: Metric, params: dict, epipolar: Metric | None = None,
+                    videos: list[RegionVideo] | None = None) -> Metrics:
+    """Step (mapped over regions): held-out NVS quality inside T and the geometric statistics.
+    `epipolar` and `videos` (the shared first videos) give Inliers / Reproj; without them those
+    are left out (the baselines flow computes them itself, for its per-frame series)."""
     r = result.region
     values: dict[str, float] = {}
     unavailable: dict[str, str] = {}
@@ -74,9 +122,25 @@ def evaluate_region(result: AnchoringResult, composite: Composite, base: Selecte
     values[f"{r}/videos"] = float(result.videos)
     stats = [lf.stats for lf in result.localized]
     if stats:
-        values[f"{r}/inliers"] = float(np.mean([s.inliers for s in stats]))
-        values[f"{r}/reproj_px"] = float(np.mean([s.reprojection_error for s in stats]))
+        values[f"{r}/pnp_inliers"] = float(np.mean([s.inliers for s in stats]))
+        values[f"{r}/pnp_reproj_px"] = float(np.mean([s.reprojection_error for s in stats]))
+    video = _region_video(videos, r)
+    if epipolar is not None and video is not None:
+        geo, _ = geometric_consistency(result, video, epipolar)
+        values.update(geo.values)
+        unavailable.update(geo.unavailable)
+    elif epipolar is not None:
+        unavailable[f"{r}/inliers"] = unavailable[f"{r}/reproj_px"] = \
+            f"no shared first video of region {r} was given to the evaluation"
     return Metrics(values, unavailable)
+
+
+def _weighted(regions: list[Metrics], key: str, weight: str) -> float | None:
+    """Mean of the regions' `r/key` weighted by their `r/weight` (frames behind each figure)."""
+    pairs = [(v, m.values.get(k[: -len(key)] + weight, 0.0)) for m in regions
+             for k, v in m.values.items() if k.endswith("/" + key)]
+    total = sum(w for _, w in pairs)
+    return float(sum(v * w for v, w in pairs) / total) if total > 0 else None
 
 
 def summarize(results: list[AnchoringResult], regions: list[Metrics]) -> Metrics:
@@ -96,8 +160,24 @@ def summarize(results: list[AnchoringResult], regions: list[Metrics]) -> Metrics
     values["videos"] = float(sum(r.videos for r in results))
     stats = [lf.stats for r in results for lf in r.localized]
     if stats:
-        values["inliers"] = float(np.mean([s.inliers for s in stats]))
-        values["reproj_px"] = float(np.mean([s.reprojection_error for s in stats]))
+        values["pnp_inliers"] = float(np.mean([s.inliers for s in stats]))
+        values["pnp_reproj_px"] = float(np.mean([s.reprojection_error for s in stats]))
+    # Inliers per scored frame, Reproj per inlier, over all regions
+    for key, weight in (("inliers", "geo_frames"), ("reproj_px", "geo_inlier_total")):
+        v = _weighted(regions, key, weight)
+        if v is not None:
+            values[key] = v
+        else:
+            reasons = [why for m in regions for k, why in m.unavailable.items() if k.endswith("/" + key)]
+            if reasons:
+                unavailable[key] = reasons[0]
+    # medians do not pool: the mean of the regions' medians, weighted by their inliers
+    v = _weighted(regions, "reproj_median_px", "geo_inlier_total")
+    if v is not None:
+        values["reproj_median_px"] = v
+    frames = [v for m in regions for k, v in m.values.items() if k.endswith("/geo_frames")]
+    if frames:
+        values["geo_frames"] = float(sum(frames))
     for name in ("psnr", "ssim", "lpips"):
         vals = [v for m in regions for k, v in m.values.items() if k.endswith("/" + name)]
         if vals:

@@ -78,8 +78,8 @@ def main(argv: list[str] | None = None) -> int:
               "anchoring.require_localized=false"]
     if opts.cache:
         common.append(f"cache_dir={opts.cache}")
-    pooled = {v: {"rot": [], "trans": [], "psnr": [], "ssim": [], "inliers": [], "reproj": [],
-                  "loc": 0, "left": 0, "videos": 0, "failed": [], "seconds": []} for v in VARIANTS}
+    pooled = {v: {"rot": [], "trans": [], "psnr": [], "ssim": [], "pnp_inliers": [], "pnp_reproj": [],
+                  "geo": [], "loc": 0, "left": 0, "videos": 0, "failed": [], "seconds": []} for v in VARIANTS}
     for i, pair in enumerate(pairs):
         structure = STRUCTURES[i % len(STRUCTURES)]
         for variant, extra in VARIANTS.items():
@@ -98,8 +98,8 @@ def main(argv: list[str] | None = None) -> int:
                 for lf in r["frames"]:
                     P["rot"].append(lf["rot_err_deg"])
                     P["trans"].append(lf["trans_err_m"])
-                    P["inliers"].append(lf["inliers"])
-                    P["reproj"].append(lf["reprojection_px"])
+                    P["pnp_inliers"].append(lf["inliers"])
+                    P["pnp_reproj"].append(lf["reprojection_px"])
                 P["loc"] += len(r["frames"])
                 P["left"] += r["unlocalized"]
                 P["videos"] += r["videos"]
@@ -107,6 +107,11 @@ def main(argv: list[str] | None = None) -> int:
                 for k in ("psnr", "ssim"):
                     if f"{region}/{k}" in m:
                         P[k].append(m[f"{region}/{k}"])
+                # seed-defined Inliers / Reproj (epipolar metric): (per-frame mean, frames,
+                # per-inlier mean, inliers) so that they pool exactly over regions
+                if f"{region}/geo_frames" in m:
+                    P["geo"].append((m.get(f"{region}/inliers", 0.0), m[f"{region}/geo_frames"],
+                                     m.get(f"{region}/reproj_px", 0.0), m.get(f"{region}/geo_inlier_total", 0.0)))
             print(f"[{i:02d} {pair['name']} {structure} {variant}] {seconds:.0f}s psnr={m.get('psnr', float('nan')):.2f} "
                   f"rot={m.get('rot_err_med_deg', float('nan')):.3f} trans={m.get('trans_err_med_m', float('nan')):.4f} "
                   f"loc={m.get('localized_fraction', float('nan')):.2f}", flush=True)
@@ -121,19 +126,32 @@ def _f(values, fn=np.mean, fmt="{:.3f}"):
     return fmt.format(fn(values)) if len(values) else "n/a"
 
 
+def _pooled_geo(geo: list[tuple]) -> tuple[list[float], list[float]]:
+    """([inliers per scored frame], [reprojection px per inlier]) pooled over regions, as lists
+    of one value for `_f` (empty when nothing was scored)."""
+    frames = sum(n for _, n, _, _ in geo)
+    inliers = sum(k for _, _, _, k in geo)
+    per_frame = [sum(v * n for v, n, _, _ in geo) / frames] if frames else []
+    per_inlier = [sum(r * k for _, _, r, k in geo) / inliers] if inliers else []
+    return per_frame, per_inlier
+
+
 def table(pooled: dict, n_pairs: int, opts) -> str:
     cmd = "python -m flows.transition.suite" + (f" --pairs {opts.pairs}" if opts.pairs != 12 else "")
     lines = [f"Command: `{cmd}` — {datetime.date.today().isoformat()}, {os.cpu_count()} cores, "
              f"{platform.machine()}; {n_pairs} pairs ({2 * n_pairs} regions), `blueprint` inpainter and "
              "video generator at their default inconsistency, `oracle` depth, `sift_pnp`.", "",
-             "| variant | PSNR (T, held-out) | SSIM | LPIPS | Inliers | Reproj (px) | rot. err. median (deg) | "
-             "trans. err. median (cm) | localized | videos | failed runs | s / pair |",
-             "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| variant | PSNR (T, held-out) | SSIM | LPIPS | Inliers | Reproj (px) | PnP inliers | "
+             "PnP reproj (px) | rot. err. median (deg) | trans. err. median (cm) | localized | videos | "
+             "failed runs | s / pair |",
+             "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for variant, P in pooled.items():
         frac = P["loc"] / max(1, P["loc"] + P["left"])
+        geo_inliers, geo_reproj = _pooled_geo(P["geo"])
         lines.append(
             f"| {variant} | {_f(P['psnr'], fmt='{:.2f}')} | {_f(P['ssim'])} | unavailable (no local weights) | "
-            f"{_f(P['inliers'], fmt='{:.0f}')} | {_f(P['reproj'])} | {_f(P['rot'], np.median)} | "
+            f"{_f(geo_inliers, fmt='{:.1f}')} | {_f(geo_reproj)} | "
+            f"{_f(P['pnp_inliers'], fmt='{:.0f}')} | {_f(P['pnp_reproj'])} | {_f(P['rot'], np.median)} | "
             f"{_f([t * 100 for t in P['trans']], np.median, '{:.2f}')} | {100 * frac:.1f}% ({P['loc']}) | "
             f"{P['videos']} | {len(P['failed'])} | {_f(P['seconds'], fmt='{:.0f}')} |")
     for variant, P in pooled.items():

@@ -47,6 +47,28 @@ class PoseConfig:
     """Fewest registered frames for the ATE alignments (Umeyama needs 3 non-collinear centres)."""
 
 
+@dataclass
+class EpipolarConfig:
+    epipolar_px: float = 1.0
+    """Sampson-distance threshold (pixels) for a match to satisfy the epipolar constraint. 1 px:
+    the seed's own reprojection gate, about 2-3 sigma of SIFT keypoint noise at 320x240, while a
+    1 degree pose error already moves points by ~4 px there."""
+    ratio: float = 0.75
+    """Lowe's ratio test for the brute-force L2 kNN (k = 2) matches."""
+    max_features: int = 2000
+    """SIFT features kept per image (strongest first; 0 = all)."""
+    contrast_threshold: float = 0.01
+    """SIFT contrast threshold (lower than OpenCV's 0.04: generated content is smooth)."""
+    depth_edge: float = 0.05
+    """Relative depth spread among a keypoint's four neighbouring pixels above which it sits on a
+    depth edge: such keyframe pixels are not scored (no reliable 3D point)."""
+    min_baseline_m: float = 0.001
+    """Below this keyframe-to-frame baseline (metres) F is undefined; the inlier test then uses the
+    depth-transfer (reprojection) error instead of the Sampson distance."""
+    feature_cache: int = 256
+    """Images whose SIFT features are kept (by content); every method scores the same frames."""
+
+
 SPECS = [
     PluginSpec("psnr", "metric", PsnrConfig, "plugins.metrics.image.Psnr",
                "PSNR (dB) inside a mask; images float RGB, Frame or Panorama"),
@@ -61,4 +83,8 @@ SPECS = [
                "Umeyama alignment"),
     PluginSpec("end_gap", "metric", PoseConfig, "plugins.metrics.pose.EndGap",
                "End-Gap: pose error of the last frame against the known far keyframe"),
+    PluginSpec("epipolar", "metric", EpipolarConfig, "plugins.metrics.epipolar.EpipolarConsistency",
+               "Seed Table 2 Inliers / Reproj: SIFT matches of frames (at estimated poses) to "
+               "keyframe anchor pixels that satisfy the epipolar constraint, and their reprojection "
+               "error"),
 ]

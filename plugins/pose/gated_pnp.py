@@ -17,13 +17,6 @@ from engine.geometry import invert_pose, make_pose, pixels_to_rays, transform_po
 SPACE_NAMES = {SPACE_A: "A", SPACE_B: "B", SPACE_T: "T"}
 
 
-def to_gray_u8(image: np.ndarray) -> np.ndarray:
-    img = np.asarray(image)
-    if img.dtype != np.uint8:
-        img = (np.clip(img, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
-    return cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
-
-
 def depth_edge_free(depth: np.ndarray, rel: float) -> np.ndarray:
     """True where the depth is valid and no 3x3 neighbour differs by more than `rel` (relative):
     keypoints on occlusion boundaries get no trustworthy 3D point."""

@@ -4,59 +4,20 @@ SIFT on query and anchor, brute-force L2 kNN matching with Lowe's ratio test; th
 PnP and the gates are plugins.pose.gated_pnp, shared with the learned-matcher localizer.
 
 SIFT dominates the cost (two extractions per localization at 320x240; matching is one BLAS
-product, engine.matching; PnP ~3 %). Extractions are cached by image content: a frame that comes back (an
-anchor used for several queries, the closing iteration's middle frame tried against both anchors,
-a pass resumed after re-generation) is not extracted again."""
+product, engine.matching; PnP ~3 %). Extractions are cached by image content: a frame that comes
+back (an anchor used for several queries, the closing iteration's middle frame tried against both
+anchors, a pass resumed after re-generation) is not extracted again."""
 
 from __future__ import annotations
-
-import hashlib
-import threading
-from collections import OrderedDict
 
 import cv2
 import numpy as np
 
 from engine.artifacts import Frame, Localization
-from engine.matching import ratio_test_matches
+from engine.matching import FeatureCache, ratio_test_matches, to_gray_u8
 from engine.stages import FrameLocalizer
 from plugins.pose import SiftPnPConfig
-from plugins.pose.gated_pnp import check_pair, gated_pnp, to_gray_u8
-
-
-class FeatureCache:
-    """Thread-safe LRU of (keypoints, descriptors) keyed by the grey image's bytes: exact, since
-    SIFT is a deterministic function of the image for a fixed configuration."""
-
-    def __init__(self, size: int):
-        self.size = int(size)
-        self._items: OrderedDict[bytes, tuple] = OrderedDict()
-        self._lock = threading.Lock()
-        self.hits = self.misses = 0
-
-    @staticmethod
-    def key(gray: np.ndarray) -> bytes:
-        h = hashlib.blake2b(digest_size=16)
-        h.update(repr(gray.shape).encode())
-        h.update(np.ascontiguousarray(gray).data)
-        return h.digest()
-
-    def get(self, gray: np.ndarray, compute):
-        if self.size <= 0:
-            return compute(gray)
-        k = self.key(gray)
-        with self._lock:
-            if k in self._items:
-                self._items.move_to_end(k)
-                self.hits += 1
-                return self._items[k]
-            self.misses += 1
-        value = compute(gray)  # outside the lock: two passes extract in parallel
-        with self._lock:
-            self._items[k] = value
-            while len(self._items) > self.size:
-                self._items.popitem(last=False)
-        return value
+from plugins.pose.gated_pnp import check_pair, gated_pnp
 
 
 class SiftPnPLocalizer(FrameLocalizer):

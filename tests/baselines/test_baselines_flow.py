@@ -47,6 +47,8 @@ def test_methods_share_inputs_and_a_crash_is_recorded_per_region(cache, tmp_path
     assert m["registered_fraction"] == 1.0 and m["failed_regions"] == 0
     assert "end_gap_translation_m" in pres["unavailable"]  # ends on the keyframe by construction
     assert m["rot_err_med_deg"] > 0  # the generator's hidden jitter: the prompt's path is not the truth
+    # the seed's Inliers / Reproj exist for a method without PnP; its PnP diagnostics do not
+    assert m["geo_frames"] >= 1 and "inliers" in m and "pnp_inliers" in pres["unavailable"]
 
     fwd, out = run("forward_only", cache, tmp_path)
     assert fwd["status"] == "ok"

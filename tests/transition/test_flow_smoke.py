@@ -27,11 +27,13 @@ def test_transition_flow_runs_end_to_end_and_rerecords_from_cache(cfg, tmp_path)
     assert first["status"] == "ok"
     m = first["metrics"]
     for key in ("rot_err_med_deg", "trans_err_med_m", "localized_fraction", "inliers", "reproj_px",
-                "psnr", "ssim", "LEFT/psnr", "RIGHT/rot_err_med_deg"):
+                "pnp_inliers", "pnp_reproj_px", "geo_frames", "psnr", "ssim", "LEFT/psnr",
+                "RIGHT/rot_err_med_deg", "LEFT/inliers"):
         assert key in m, key
     assert "lpips" in first["unavailable"]  # no local weights: reported, never computed
     assert 0.0 < m["localized_fraction"] <= 1.0
-    assert m["reproj_px"] < 1.0  # the gate
+    assert m["pnp_reproj_px"] < 1.0  # the gate
+    assert m["inliers"] > 0 and m["geo_frames"] >= 1  # the seed's Inliers on the first video
     assert m["rot_err_med_deg"] < 1.0 and m["trans_err_med_m"] < 0.05
     for name in ("scene.ply", "transition_tsdf.ply", "flythrough.mp4"):
         assert os.path.getsize(tmp_path / "run1" / "export" / name) > 0

@@ -31,3 +31,13 @@ def test_pairs_come_from_the_conf_package_not_the_checkout(tmp_path, monkeypatch
     monkeypatch.setitem(sys.modules, "conf", module)
     assert load_pairs() == [{"name": "only-pair", "a": {"kind": "room", "seed": 5},
                              "b": {"kind": "home", "seed": 6}}]
+
+
+def test_seed_inliers_and_reproj_pool_over_frames_and_inliers():
+    from flows.transition.suite import _pooled_geo
+
+    # (inliers per frame, frames scored, reprojection px per inlier, inliers) of two regions
+    per_frame, per_inlier = _pooled_geo([(10.0, 2, 1.0, 20), (40.0, 1, 0.5, 40)])
+    assert per_frame == [20.0]  # (10 * 2 + 40 * 1) / 3 frames
+    assert per_inlier == [(1.0 * 20 + 0.5 * 40) / 60]
+    assert _pooled_geo([]) == ([], [])

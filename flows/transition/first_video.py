@@ -1,30 +1,19 @@
-"""Same inputs for every method: the ONE generated video of each region.
+"""The first generated video of each region, as its own cached step.
 
 The request is the one Progressive Anchoring makes for its first video (same keyframes, frame
-count, prompt, seed and arc trajectory; it is built by the anchoring loop's own `generate`), so
-every method sees the same frames as the anchoring method's first pass and the same held-out
-frames. Ground-truth poses are split off here and never given to a method."""
+count, prompt, seed and arc trajectory; it is built by the anchoring loop's own `generate`). The
+transition flow hands it to the anchoring loop (which then does not generate it again) and to the
+evaluation (Inliers / Reproj score these frames as generated); the baselines flow hands the same
+video to every method, so all see the same frames and the same held-out frames. Ground-truth
+poses are split off here and never given to a method."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from engine.artifacts import Frame, artifact
 from engine.stages import VideoGenerator
-from flows.transition.anchoring import RegionKeyframes, _Loop
+from flows.transition.anchoring import RegionKeyframes, RegionVideo, _Loop
 from flows.transition.composition import Composite
-
-
-@artifact
-class RegionVideo:
-    """A region's keyframes, its generated frames (poses unknown), the generator's true poses
-    (evaluation only) and the trajectory the prompt asked for."""
-
-    region: str
-    task: RegionKeyframes
-    frames: list[Frame]
-    gt: list[np.ndarray]
-    trajectory: list[np.ndarray]
 
 
 def generate_video(task: RegionKeyframes, composite: Composite, video: VideoGenerator,
