@@ -30,11 +30,24 @@ from flows.panofloor.tour_eval import evaluate_tour, synth_scores
 from flows.panofloor.videos import videos_home
 
 
+def homes_params(homes) -> dict:
+    """The `homes` step's settings plus the suite document they name: every later key derives
+    from this step's key (list elements are keyed by position), so an edited suite file (a
+    split grown from 12 to 52 homes) must change it."""
+    from omegaconf import OmegaConf
+
+    params = OmegaConf.to_container(homes, resolve=True) if OmegaConf.is_config(homes) else dict(homes)
+    if params.get("suite"):
+        from flows.scenes import load_suite
+
+        params["suite_doc"] = load_suite(params["suite"])
+    return params
+
+
 def build(cfg) -> Flow:
     p = cfg.panofloor
     flow = Flow("panofloor", cfg)
-    # not cached: the list comes from a suite file the step's settings do not hash, and is cheap
-    homes = flow.step("homes", list_homes, params=p.homes, cache=False)
+    homes = flow.step("homes", list_homes, params=homes_params(p.homes))
     scenes = flow.map("scene", load_home, over=homes, item="home",
                       plugins={"source": "scene_source"}, params=p.input)
     depth = flow.map("depth", predict_depth, over=scenes, item="scene",

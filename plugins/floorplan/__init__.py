@@ -19,15 +19,27 @@ class ClassicalSegmenterConfig:
     """Window (pixels) of the local floor level."""
     wall_min: float = 0.05
     """Walls also need at least this fraction of the map's 99.5th-percentile density."""
+    wall_speck_px: int = 48
+    """Clusters of wall pixels (pixels one apart join a cluster) smaller than this are ignored
+    when measuring clearance to the walls, which is what splits rooms: furniture and the speckle
+    of sparsely sampled floor pit the clearance map, so a room's peak no longer stands above its
+    doorway; a dotted wall is one long cluster and stays. They still count as wall where merges
+    are decided (1 = keep every piece). Training homes, oracle depth, with the other rules:
+    room F1 0.915 (1), 0.981 (16), 0.989 (32 to 64)."""
     room_dynamic: float = 0.3
     """Metres a room's clearance peak must rise above the neck (door) joining it to a neighbour
     for the two to be separate rooms (h-maxima of the distance-to-wall map)."""
     merge_wall_fraction: float = 0.6
     """Neighbouring regions are merged when less than this fraction of their shared boundary is
     wall (a split through open floor or along furniture, not a wall with a door in it)."""
+    merge_tolerance_px: int = 1
+    """Boundary pixels within this many pixels (any of the 8 directions) of a wall pixel count as
+    wall in the merge test (0 = the wall pixels only; the 4 direct neighbours used before
+    lost walls seen as dotted diagonals: room F1 on the training homes, oracle depth, 0.961 ->
+    0.973 with a 5 px speck rule)."""
     min_room_area: float = 3.0
     """Rooms smaller than this (square metres) are merged away (pieces cut off by furniture; the
-    smallest of the 60 synthetic homes' rooms has 4.3 m^2; 1.5 -> 3.0 raised room F1 on the
+    smallest of the first 60 synthetic homes' rooms has 4.3 m^2; 1.5 -> 3.0 raised room F1 on the
     training homes from 0.928 to 0.945)."""
     simplify_px: float = 3.0
     """Douglas-Peucker tolerance (pixels) of the room outlines."""
@@ -36,6 +48,10 @@ class ClassicalSegmenterConfig:
     intersection of the neighbouring walls (door notches, jagged corners)."""
     collinear_deg: float = 12.0
     """Vertices whose outline turns by less than this are dropped (straight walls)."""
+    min_corners: int = 4
+    """Outlines with fewer vertices get the midpoints of their longest edges added (a triangular
+    room): the RoomFormer/HEAT evaluator, like RoomFormer's post-processing, drops predicted rooms
+    with fewer than 4 corners, so a triangle found exactly would count as missed."""
     line_fit: bool = True
     """Move outline vertices to the intersections of wall lines fitted (weighted least squares)
     to the density ridge along each edge, instead of keeping the simplified contour's vertices."""

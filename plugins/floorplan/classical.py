@@ -2,10 +2,12 @@
 
 Walls are where points stack up (dense ridges); rooms are the free space between them. Rooms are
 split where free space narrows (doors): a marker watershed on the distance-to-wall map whose markers
-are the clearance peaks that rise `room_dynamic` metres above their neck (h-maxima). Room masks
-become polygons by Douglas-Peucker simplification, so any wall direction is allowed; their
-corners are then moved onto the intersections of wall lines fitted to the density ridge along
-each edge, and vertices between walls that turn little are dropped (classical_lines).
+are the clearance peaks that rise `room_dynamic` metres above their neck (h-maxima); clearance is
+measured to walls only, not to small clusters of wall pixels (furniture, speckle), which would
+pit it and hide the doorways. Room masks become polygons by Douglas-Peucker simplification, so
+any wall direction is allowed; their corners are then moved onto the intersections of wall lines
+fitted to the density ridge along each edge, and vertices between walls that turn little are
+dropped (classical_lines).
 
 Doors are runs of weak wall evidence (maximum density across the boundary, relative to the
 nearby wall level) on the boundary between two rooms (an empty gap or only a lintel above it).
@@ -75,7 +77,9 @@ class ClassicalSegmenter(FloorplanSegmenter):
         disk = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
         closed = cv2.morphologyEx(occupied.astype(np.uint8), cv2.MORPH_CLOSE, disk) > 0
         interior = ndimage.binary_fill_holes(closed | wall)
-        free = interior & ~wall
+        # clearance is measured to walls, not to specks (furniture legs, floor-sampling noise):
+        # specks pit the distance map, so a room's peak no longer stands above its doorway
+        free = interior & ~drop_specks(wall, cfg.wall_speck_px)
         dist = ndimage.distance_transform_edt(free, sampling=(sy, sx))
         peaks = h_maxima(dist, cfg.room_dynamic) > 0 if dist.max() > cfg.room_dynamic else dist == dist.max()
         markers, n = ndimage.label(peaks & free)
@@ -88,7 +92,11 @@ class ClassicalSegmenter(FloorplanSegmenter):
             labels = watershed(-dist, markers, mask=interior)
         elif small:
             labels[:] = 0
-        labels = merge_weak_splits(labels, ndimage.binary_dilation(wall), cfg.merge_wall_fraction)
+        # the watershed line runs beside a thin wall as often as on it: a boundary pixel within
+        # `merge_tolerance_px` of a wall pixel in any of the 8 directions is on that wall
+        r = int(cfg.merge_tolerance_px)
+        near_wall = ndimage.binary_dilation(wall, np.ones((2 * r + 1, 2 * r + 1), bool)) if r > 0 else wall
+        labels = merge_weak_splits(labels, near_wall, cfg.merge_wall_fraction)
         # renumber 1..k
         ids = np.unique(labels[labels > 0])
         remap = np.zeros(labels.max() + 1, np.int32)
@@ -113,6 +121,7 @@ class ClassicalSegmenter(FloorplanSegmenter):
                 outlines.append(approx)
         if d is not None and cfg.line_fit:
             outlines = self.fit_walls(outlines, d)
+        outlines = [pad_corners(o, cfg.min_corners) for o in outlines]
         rooms = []
         for approx in outlines:
             poly = Polygon(density.to_world(approx))
@@ -203,6 +212,30 @@ class ClassicalSegmenter(FloorplanSegmenter):
             ids |= {int(v) - 1 for v in other[rr, cc] if v > 0}
             found.append(Opening(seg, "door", sorted(ids)))
         return found
+
+
+def pad_corners(poly: np.ndarray, count: int) -> np.ndarray:
+    """`poly` with the midpoint of its longest edge inserted until it has `count` vertices (a
+    triangular room stays a triangle, drawn with one straight vertex)."""
+    pts = np.asarray(poly, float)
+    while 3 <= len(pts) < count:
+        lengths = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1)
+        i = int(np.argmax(lengths))
+        pts = np.insert(pts, i + 1, 0.5 * (pts[i] + pts[(i + 1) % len(pts)]), axis=0)
+    return pts
+
+
+def drop_specks(mask: np.ndarray, min_pixels: int) -> np.ndarray:
+    """`mask` without its small clusters: pixels one apart count as one cluster (a wall seen
+    sparsely is a dotted line, one long cluster; a chair is a small one), and clusters of fewer
+    than `min_pixels` pixels are removed."""
+    if min_pixels <= 1:
+        return mask
+    bridged = ndimage.binary_dilation(mask, np.ones((3, 3), bool))
+    clusters, n = ndimage.label(bridged, structure=np.ones((3, 3)))
+    keep = np.bincount(clusters[mask], minlength=n + 1) >= min_pixels
+    keep[0] = False
+    return mask & keep[clusters]
 
 
 def outline_iou(a: np.ndarray, b: np.ndarray) -> float:

@@ -30,6 +30,9 @@ def test_homes_has_disjoint_splits_of_at_least_fifty_homes():
     assert all(splits.values())
     assert not (splits["train"] & splits["val"] or splits["train"] & splits["test"]
                 or splits["val"] & splits["test"])
+    assert len(splits["test"]) >= 50  # issue 6: floorplan numbers on >= 50 held-out homes
+    # the shipped net / ldm weights were trained on these exact homes (their cards name them)
+    assert splits["train"] == set(range(3000, 3040)) and splits["val"] == set(range(3040, 3048))
     styles = {e["scenes"]["scene"]["style"] for e in entries.values()}
     assert styles == {"apartment", "office", "gallery"}
     assert all(e["scenes"]["scene"]["kind"] == "home" for e in entries.values())
