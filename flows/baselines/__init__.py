@@ -77,9 +77,9 @@ def build(cfg) -> Flow:
     from omegaconf import OmegaConf
 
     from flows.baselines.evaluation import evaluate_method, summarize_methods
-    from flows.transition.first_video import generate_video
     from flows.baselines.methods import run_anchoring, run_estimator
     from flows.transition import build_upstream
+    from flows.transition.first_video import generate_video
 
     apply_pair(cfg)
     apply_ablation(cfg)

@@ -16,8 +16,8 @@ import numpy as np
 
 from engine.artifacts import Metrics
 from engine.stages import Metric, Reconstructor, Renderer
-from flows.transition.first_video import RegionVideo
 from flows.baselines.methods import MethodResult
+from flows.transition.anchoring import RegionVideo
 from flows.transition.composition import Composite
 from flows.transition.evaluation import evaluate_region, geometric_consistency, summarize
 from flows.transition.selection import SelectedKeyframe

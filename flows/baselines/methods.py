@@ -21,9 +21,9 @@ from engine.artifacts import SPACE_T, Frame, FrameSequence, Localization, artifa
 from engine.errors import InputError
 from engine.stages import (DepthEstimator, FrameLocalizer, Renderer, SequencePoseEstimator,
                            VideoGenerator)
-from flows.transition.first_video import RegionVideo
 from flows.transition.alignment import align_depth
-from flows.transition.anchoring import AnchoringResult, HeldOutFrame, LocalizedFrame, anchor_region
+from flows.transition.anchoring import (AnchoringResult, HeldOutFrame, LocalizedFrame, RegionVideo,
+                                        anchor_region)
 from flows.transition.composition import Composite
 
 NAN_POSE = np.full((4, 4), np.nan)

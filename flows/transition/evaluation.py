@@ -20,8 +20,7 @@ from engine.artifacts import SPACE_T, Frame, Metrics
 from engine.errors import InputError
 from engine.geometry import pose_error
 from engine.stages import Metric, Reconstructor, Renderer
-from flows.transition.first_video import RegionVideo
-from flows.transition.anchoring import AnchoringResult
+from flows.transition.anchoring import AnchoringResult, RegionVideo
 from flows.transition.composition import Composite
 from flows.transition.reconstruction import final_scene, transition_only
 from flows.transition.selection import SelectedKeyframe

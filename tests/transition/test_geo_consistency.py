@@ -8,8 +8,7 @@ from engine.artifacts import Frame, Localization, Metrics
 from engine.errors import InputError
 from engine.geometry import make_pose
 from engine.registry import registry
-from flows.transition.first_video import RegionVideo
-from flows.transition.anchoring import AnchoringResult, LocalizedFrame
+from flows.transition.anchoring import AnchoringResult, LocalizedFrame, RegionVideo
 from flows.transition.evaluation import (first_video_at_estimated_poses, geometric_consistency,
                                          summarize)
 
