@@ -12,7 +12,8 @@ eq. 4 alignment, 3D filter, Laplacian blending) per generated frame, in three pa
   the loop's localization + blending throughput, which the >= 10 frames/s target applies to;
 
 and the wall time of the whole anchoring loop per sub-region (videos, passes, densification,
-closing)."""
+closing). Also the ratio-test matcher (engine.matching) against OpenCV's BFMatcher on 1000 x 1000
+SIFT-like descriptors, side by side (their matches are identical: tests/engine/test_matching.py)."""
 
 from __future__ import annotations
 
@@ -79,6 +80,28 @@ def chained_pass(loop, localizer, frames, gt, anchor, order):
     return t_loc, t_blend, n
 
 
+def matching_rows(out: BenchResult, repeats: int) -> None:
+    """engine.matching vs BFMatcher.knnMatch + Lowe's test, one thousand descriptors each side
+    (integer-valued float32, as OpenCV's SIFT writes them)."""
+    import cv2
+    import numpy as np
+
+    from engine.matching import ratio_test_matches
+
+    rng = np.random.default_rng(0)
+    q, t = (np.round(rng.random((1000, 128)) * 60).astype(np.float32) for _ in range(2))
+
+    def opencv():
+        return [p for p in cv2.BFMatcher(cv2.NORM_L2).knnMatch(q, t, k=2)
+                if len(p) == 2 and p[0].distance < 0.75 * p[1].distance]
+
+    ours = median_time(lambda: ratio_test_matches(q, t, 0.75), repeats=repeats * 5)
+    theirs = median_time(opencv, repeats=repeats * 5)
+    out.add("ratio-test matching, 1000 x 1000 descriptors, engine.matching", ours * 1e3, "ms")
+    out.add("ratio-test matching, 1000 x 1000 descriptors, OpenCV BFMatcher", theirs * 1e3, "ms",
+            note=f"{theirs / ours:.1f}x the time of engine.matching (same matches)")
+
+
 def run(args: list[str], quick: bool = False) -> BenchResult:
     from flows.transition.anchoring import _Loop, anchor_region
 
@@ -99,6 +122,7 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     front, rear = task.front.blended, task.rear.blended
     pairs = [(frames[i], front) for i in range(1, min(n - 1, 5))]
     repeats = 1 if quick else 3
+    matching_rows(out, repeats)
 
     def one_anchor():
         loc = fresh(localizer)

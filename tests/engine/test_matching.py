@@ -57,3 +57,14 @@ def test_degenerate_inputs_give_no_matches():
         assert len(qi) == len(ti) == len(score) == 0
     qi, _, _ = ratio_test_matches(d, d, 0.75)  # every distance ties: nothing is distinctive
     assert len(qi) == 0
+
+
+def test_bench_rows_time_both_matchers_side_by_side():
+    from flows.bench import BenchResult
+    from flows.bench.transition import matching_rows
+
+    out = BenchResult("transition")
+    matching_rows(out, repeats=1)
+    ours, theirs = out.rows
+    assert "engine.matching" in ours.what and "BFMatcher" in theirs.what
+    assert ours.value > 0 and theirs.value > 0 and "x the time of engine.matching" in theirs.note
