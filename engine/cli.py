@@ -3,6 +3,7 @@
     doorway run [KEY=VALUE ...] [-m]     run a flow (Hydra overrides; -m sweeps)
     doorway plugins [show NAME]          list plugins per stage, or one plugin's settings
     doorway inspect RUN.mcap             topics, counts, time span and metrics of a recorded run
+    doorway cache [info|prune] ...       size of the step cache; prune it by age or size (LRU)
     doorway bench NAME                   benchmark flows (engine, render, ...)
 
 Errors a user can fix print one line (`error: ...`) and exit 2; `--debug` shows the traceback.
@@ -62,10 +63,12 @@ def _dispatch(argv: list[str]) -> int:
         return cmd_plugins(rest)
     if command == "inspect":
         return cmd_inspect(rest)
+    if command == "cache":
+        return cmd_cache(rest)
     if command in COMMANDS and _command_available(command):
         module, _, attr = COMMANDS[command].partition(":")
         return int(getattr(importlib.import_module(module), attr)(rest) or 0)
-    known = ["run", "plugins", "inspect"] + [c for c in COMMANDS if _command_available(c)]
+    known = ["run", "plugins", "inspect", "cache"] + [c for c in COMMANDS if _command_available(c)]
     raise ConfigError(f"unknown command '{command}'{did_you_mean(command, known)}; "
                       f"commands: {', '.join(known)}")
 
@@ -303,6 +306,65 @@ def cmd_plugins(args: list[str]) -> int:
     for failure in reg.failures:
         console.print(f"[red]failed to load[/] {failure.entry_point} from package "
                       f"'{failure.package}': {failure.reason}")
+    return 0
+
+
+# -- cache ---------------------------------------------------------------------------------------
+
+
+def default_cache_dir() -> str:
+    """The cache_dir default of conf/config.yaml, for commands that run without Hydra."""
+    return os.environ.get("DOORWAY_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "doorway")
+
+
+def _human(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if abs(n) < 1024:
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    return f"{n:.1f} TiB"
+
+
+def cmd_cache(args: list[str]) -> int:
+    import time
+
+    from engine import cache
+
+    parser = argparse.ArgumentParser(
+        prog="doorway cache", description="Size of the step cache, and pruning by last use. "
+        "Prune while no run uses the cache: a run that finds an entry gone mid-way fails "
+        "(re-run it: it recomputes what was removed).")
+    parser.add_argument("action", nargs="?", default="info", choices=("info", "prune"))
+    parser.add_argument("--dir", default=None, help="cache directory (default: $DOORWAY_CACHE "
+                        "or ~/.cache/doorway, as cache_dir in conf/config.yaml)")
+    parser.add_argument("--max-size", default=None, help="prune: keep at most this much, least "
+                        "recently used removed first (e.g. 20G, 500M)")
+    parser.add_argument("--older-than", default=None, help="prune: remove entries not used for "
+                        "this long (e.g. 7d, 12h)")
+    parser.add_argument("--dry-run", action="store_true", help="prune: only say what would go")
+    opts = parser.parse_args(args)
+    root = os.path.abspath(os.path.expanduser(opts.dir or default_cache_dir()))
+    if opts.action == "info":
+        if not os.path.isdir(root):
+            raise ConfigError(f"cache directory '{root}' does not exist; set DOORWAY_CACHE or --dir")
+        found = cache.entries(root)
+        by_step: dict[str, list] = {}
+        for e in found:
+            by_step.setdefault(e.step, []).append(e)
+        print(f"{root}: {len(found)} entries, {_human(sum(e.bytes for e in found))}")
+        if found:
+            oldest = min(e.last_used for e in found)
+            print(f"least recently used {(time.time() - oldest) / 86400:.1f} days ago")
+        for step, group in sorted(by_step.items(), key=lambda kv: -sum(e.bytes for e in kv[1]))[:15]:
+            print(f"  {step:32s} {len(group):6d} entries  {_human(sum(e.bytes for e in group)):>10s}")
+        return 0
+    report = cache.prune(root, max_bytes=None if opts.max_size is None else cache.parse_size(opts.max_size),
+                         older_than_s=None if opts.older_than is None else cache.parse_age(opts.older_than),
+                         dry_run=opts.dry_run)
+    verb = "would remove" if report.dry_run else "removed"
+    print(f"{root}: {verb} {len(report.removed)} entries ({_human(report.removed_bytes)}) and "
+          f"{report.stale_tmp} abandoned write folders; {len(report.kept)} entries "
+          f"({_human(report.kept_bytes)}) kept")
     return 0
 
 
