@@ -332,8 +332,7 @@ def cmd_cache(args: list[str]) -> int:
 
     parser = argparse.ArgumentParser(
         prog="doorway cache", description="Size of the step cache, and pruning by last use. "
-        "Prune while no run uses the cache: a run that finds an entry gone mid-way fails "
-        "(re-run it: it recomputes what was removed).")
+        "Safe beside running jobs: a run that finds an entry gone computes it again.")
     parser.add_argument("action", nargs="?", default="info", choices=("info", "prune"))
     parser.add_argument("--dir", default=None, help="cache directory (default: $DOORWAY_CACHE "
                         "or ~/.cache/doorway, as cache_dir in conf/config.yaml)")

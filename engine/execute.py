@@ -94,9 +94,14 @@ class RunState:
             if name not in self.values:
                 step = self.flow.steps[name]
                 status = self.reports[name].status
+                if status in ("cached", "unused") and not self._stored_whole(step):
+                    # planned as cached (or not needed) but gone since: removed by a concurrent
+                    # `doorway cache prune`, or never stored upstream of a cached step
+                    self._compute_here(step)
+                    return self.values[name]
                 # "ran" without a value: it ran in another process (a Dask worker) and wrote
                 # its result to the cache
-                if status not in ("cached", "ran") or not self.cache.exists(step.key):
+                if status not in ("cached", "ran", "unused") or not self.cache.exists(step.key):
                     raise DoorwayError(f"internal: value of '{name}' requested before it ran")
                 t0 = time.perf_counter()
                 stored = self.cache.get(step.key)
@@ -108,6 +113,29 @@ class RunState:
                 self.reports[name].seconds = time.perf_counter() - t0
                 self._record(step, stored)
         return self.values[name]
+
+    def _stored_whole(self, step: Step) -> bool:
+        """Whether the step's entry (and, for a map, every element's) is in the cache."""
+        if not (step.cache and self.cache.exists(step.key)):
+            return False
+        if not step.is_map:
+            return True
+        try:
+            keys = self.cache.get(step.key).data["elements"]
+        except DoorwayError:
+            return False
+        return all(self.cache.exists(k) for k in keys)
+
+    def _compute_here(self, step: Step) -> None:
+        """Run a step on the calling thread (its inputs are loaded or computed the same way);
+        elements of a map that are still cached are loaded, not recomputed."""
+        if not step.is_map:
+            self.run_step(step)
+            return
+        t0 = time.perf_counter()
+        items = self.map_items(step)
+        outputs = [self.run_element(step, i, item, key) for i, item, key in items]
+        self.finish_map(step, [key for *_, key in items], outputs, time.perf_counter() - t0)
 
     def item_keys(self, name: str) -> list[str]:
         """Keys of the elements of a list-valued step (its own element keys for a map)."""

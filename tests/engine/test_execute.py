@@ -159,3 +159,38 @@ def test_prefect_reports_a_failing_element(tmp_path):
         FAIL.clear()
     s = run(make_flow(n=3), tmp_path, executor=PrefectExecutor(workers=2))
     assert s.reports["fill"].cached_elements == 2
+
+
+def _entry_of(state, name):
+    return state.flow.steps[name].key
+
+
+def test_a_map_element_pruned_from_the_cache_is_recomputed_alone(tmp_path):
+    import shutil
+
+    s1 = run(make_flow(), tmp_path)
+    cache = Cache(str(tmp_path))
+    elements = cache.get(_entry_of(s1, "fill")).data["elements"]
+    shutil.rmtree(cache.path(elements[2]))  # as `doorway cache prune` would, minus the map entry
+    shutil.rmtree(cache.path(_entry_of(s1, "score")))
+    before = toyplugins.CALLS["inpaint"]
+    s2 = run(make_flow(), tmp_path)
+    assert toyplugins.CALLS["inpaint"] - before == 1
+    assert s2.metrics().values == s1.metrics().values and cache.exists(elements[2])
+
+
+def test_an_entry_removed_after_planning_is_computed_when_needed(tmp_path, monkeypatch):
+    import shutil
+
+    s1 = run(make_flow(), tmp_path)
+    cache = Cache(str(tmp_path))
+    gone = _entry_of(s1, "views")
+    shutil.rmtree(cache.path(gone))
+    shutil.rmtree(cache.path(_entry_of(s1, "score")))
+    real_has = Cache.has
+    # the planner saw the entry (it was removed between planning and loading)
+    monkeypatch.setattr(Cache, "has", lambda self, key: key == gone or real_has(self, key))
+    before = CALLS["views"]
+    s2 = run(make_flow(), tmp_path)
+    assert CALLS["views"] - before == 1 and s2.reports["views"].status == "ran"
+    assert s2.metrics().values == s1.metrics().values
