@@ -15,6 +15,11 @@ record:
   downscale: 1      # integer factor applied to recorded images and depth
   cached: true      # also record steps whose results come from the cache
 quiet: false
+# BLAS (OpenBLAS / MKL) threads per process while a flow runs; 0 keeps the library default (one
+# per core). The engine already runs steps, map elements and anchoring passes in parallel, and an
+# idle OpenBLAS thread spins: with the default, the anchoring loop spent 240 ms of CPU per frame,
+# with 1 thread 185 ms, same results (`doorway bench transition` measures both).
+blas_threads: 1
 
 hydra:
   run:

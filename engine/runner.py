@@ -7,6 +7,7 @@ what `doorway run` calls per Hydra job, and what tests and notebooks can call di
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.metadata
 import json
@@ -57,6 +58,22 @@ def make_executor(cfg) -> Executor:
     raise ConfigError(f"executor.name={name!r} is not an executor; use local or prefect")
 
 
+@contextlib.contextmanager
+def blas_thread_limit(threads: int | None):
+    """BLAS threads of this process limited to `threads` inside the block (0/None: unchanged).
+    Process-wide (threadpoolctl sets the library's global count), so it wraps a whole run."""
+    if not threads:
+        yield
+        return
+    if int(threads) < 0:
+        raise ConfigError(f"blas_threads={threads} is negative; use 0 (library default) or a "
+                          "thread count such as 1")
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=int(threads), user_api="blas"):
+        yield
+
+
 def run_flow(cfg, out_dir: str) -> dict[str, Any]:
     """Run the configured flow into `out_dir`; returns the metrics.json content. Raises
     DoorwayError after writing metrics.json (status failed) when a step fails."""
@@ -81,7 +98,7 @@ def run_flow(cfg, out_dir: str) -> dict[str, Any]:
                      progress=Progress(enabled=not cfg.quiet),
                      record_cached=bool(cfg.record.get("cached", True)))
     try:
-        with state.progress:
+        with state.progress, blas_thread_limit(cfg.get("blas_threads", 0)):
             make_executor(cfg).run(state)
         state.record_cached_steps()
     except DoorwayError as err:

@@ -12,7 +12,9 @@ eq. 4 alignment, 3D filter, Laplacian blending) per generated frame, in three pa
   the loop's localization + blending throughput, which the >= 10 frames/s target applies to;
 
 and the wall time of the whole anchoring loop per sub-region (videos, passes, densification,
-closing). Also the ratio-test matcher (engine.matching) against OpenCV's BFMatcher on 1000 x 1000
+closing). Everything runs under the run's BLAS thread limit (`blas_threads`, engine.runner), as
+`doorway run` does; the both-passes figure is also measured with the BLAS library's default
+threads, interleaved with the limited repeats, to show what the limit is worth. Also the ratio-test matcher (engine.matching) against OpenCV's BFMatcher on 1000 x 1000
 SIFT-like descriptors, side by side (their matches are identical: tests/engine/test_matching.py)."""
 
 from __future__ import annotations
@@ -55,6 +57,21 @@ def _setup(overrides: list[str]):
                 for v in views]
     tasks = pair_keyframes(selected, views, comp, section("keyframes"))
     return cfg, comp, tasks, renderer, depth, plugin("video"), plugin("localizer"), section("anchoring")
+
+
+def _cpu_seconds() -> float:
+    """User + system CPU time of this process (all threads); unlike wall time it does not grow
+    when other processes or the hypervisor take the cores."""
+    import os
+
+    t = os.times()
+    return t.user + t.system
+
+
+def _cores() -> int:
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 def fresh(localizer):
@@ -103,12 +120,27 @@ def matching_rows(out: BenchResult, repeats: int) -> None:
 
 
 def run(args: list[str], quick: bool = False) -> BenchResult:
-    from flows.transition.anchoring import _Loop, anchor_region
+    from engine.runner import blas_thread_limit
 
     ap = argparse.ArgumentParser(prog="doorway bench transition")
     ap.add_argument("overrides", nargs="*", help="config overrides (e.g. keyframes.width=640)")
     opts = ap.parse_args(args)
-    cfg, comp, tasks, renderer, depth, video, localizer, params = _setup(opts.overrides)
+    from threadpoolctl import threadpool_info
+
+    setup = _setup(opts.overrides)
+    threads = int(setup[0].get("blas_threads", 0))
+    library_default = max((i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"),
+                          default=1)
+    with blas_thread_limit(threads):
+        return _measure(*setup, quick=quick, blas_threads=threads, library_default=library_default)
+
+
+def _measure(cfg, comp, tasks, renderer, depth, video, localizer, params, *, quick: bool,
+             blas_threads: int, library_default: int) -> BenchResult:
+    from threadpoolctl import threadpool_limits
+
+    from flows.transition.anchoring import _Loop, anchor_region
+
     w, h = int(cfg.keyframes.width), int(cfg.keyframes.height)
     out = BenchResult("transition")
     task = tasks[0]
@@ -151,15 +183,30 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     out.add(f"localization + blending, one pass on one thread, {w}x{h}", count / (t_loc + t_bl), "frames/s")
 
     def both_passes():
+        """(frames/s, CPU seconds of this process per frame)."""
         lp = _Loop(task, comp, video, fresh(localizer), depth, renderer, params, None)
-        t0 = time.perf_counter()
+        c0, t0 = _cpu_seconds(), time.perf_counter()
         lp.bidirectional(frames, gt, front, rear, 0)
-        return lp.attempted / (time.perf_counter() - t0)
+        wall, cpu = time.perf_counter() - t0, _cpu_seconds() - c0
+        return lp.attempted / wall, cpu / lp.attempted
 
-    fps = sorted(both_passes() for _ in range(repeats))[repeats // 2]
+    limited, default = [], []
+    for _ in range(repeats):  # interleaved: both see the same machine load
+        limited.append(both_passes())
+        with threadpool_limits(limits=library_default, user_api="blas"):
+            default.append(both_passes())
+    fps, cpu = (sorted(r[k] for r in limited)[repeats // 2] for k in (0, 1))
+    fps_default, cpu_default = (sorted(r[k] for r in default)[repeats // 2] for k in (0, 1))
     threads = "two threads" if params.get("concurrent_passes", True) else "one thread"
     out.add(f"localization + blending, forward + backward passes ({threads}), {w}x{h}", fps, "frames/s",
-            ">= 10", fps >= 10, note=f"{n - 2} frames of the first video")
+            ">= 10", fps >= 10, note=f"{n - 2} frames of the first video; blas_threads={blas_threads}")
+    out.add(f"the same with the BLAS library's default ({library_default} threads), {w}x{h}",
+            fps_default, "frames/s", note=f"blas_threads={blas_threads} is {fps / fps_default:.2f}x this")
+    out.add(f"CPU time per frame, both passes, blas_threads={blas_threads}", cpu * 1e3, "ms",
+            note=f"{_cores()} cores give at most {_cores() / cpu:.1f} frames/s at this CPU cost")
+    out.add(f"CPU time per frame, both passes, BLAS default ({library_default} threads)",
+            cpu_default * 1e3, "ms", note=f"{cpu_default / cpu:.2f}x the limited run's; idle "
+            "OpenBLAS threads spin")
     for t in tasks[: 1 if quick else len(tasks)]:
         t0 = time.perf_counter()
         res = anchor_region(t, comp, video, fresh(localizer), depth, renderer, params)
