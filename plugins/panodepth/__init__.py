@@ -65,18 +65,20 @@ class NetConfig:
     floor (from the panorama's pose), D = h / tan(-lat); the wall pixels of the column become a
     vertical wall at D; clutter nearer than the wall and what lies beyond it keep the
     prediction. Test homes (52), shipped weights: room / corner F1 0.72 / 0.34 -> 0.91 / 0.43
-    (docs/results.md)."""
+    (`layout_fit: columns`, wall_margin 0.08) -> 0.95 / 0.57 (`polygon`, 0.24; docs/results.md)."""
     floor_z: Optional[float] = 0.0
     """World z of the floor plane (metres) for `layout`: camera height = pose z - floor_z.
     None = the camera height from the predicted floor (median height of the points seen
     steeply downwards); use it when poses carry no metric height."""
     floor_tolerance: float = 0.2
     """Metres above the predicted floor level at which a column's floor ends (the boundary)."""
-    wall_margin: float = 0.08
+    wall_margin: float = 0.24
     """Horizontal-distance band within which a predicted point above the boundary counts as the
-    wall and is snapped: this fraction of the wall distance, at least 0.2 m (0.2 / 0.12 / 0.08 /
-    0: room F1 on the training homes 0.869 / 0.856 / 0.904 / 0.910, corner F1 0.356 / 0.366 /
-    0.386 / 0.378)."""
+    wall and is snapped: this fraction of the wall distance, at least 0.2 m. With the straight
+    walls of `layout_fit: polygon` a wider band pays: training homes, room / corner / angle /
+    openings F1 at 0.08 0.943 / 0.557 / 0.267 / 0.261, 0.16 0.931 / 0.556 / 0.317 / 0.251,
+    0.24 0.947 / 0.592 / 0.351 / 0.216, 0.32 0.906 / 0.564 / 0.340 / 0.222 (`columns`: 0.08
+    0.869 / 0.451 / 0.189 / 0.235, 0.24 0.941 / 0.506 / 0.247 / 0.251)."""
     edge_window_deg: float = 3.0
     """Refine each column's floor boundary to the strongest colour edge of the full-resolution
     image within this many DEGREES of latitude of the depth boundary (the wall foot then sits on
@@ -84,6 +86,27 @@ class NetConfig:
     median_columns: int = 2
     """Half window (columns) of a median filter on the per-column wall distances (isolated
     edge misses); 0 = none."""
+    layout_fit: str = "polygon"
+    """How `layout` sets each column's wall distance: `polygon` fits straight walls to the
+    columns' wall feet (plugins/panodepth/net_polygon.py: RANSAC-style lines, collinear
+    neighbours merged, corners at the lines' intersections; feet hidden by furniture get no
+    vote) and gives every column its ray's intersection with its wall; `columns` uses each
+    column's own floor boundary. Val homes (8), room / corner / angle F1: columns (wall_margin
+    0.08) 0.841 / 0.399 / 0.132, polygon 0.973 / 0.627 / 0.370 (docs/results.md)."""
+    fit_tolerance: float = 0.06
+    """`polygon`: metres a column's wall-foot point may lie off a wall line and still support it."""
+    fit_min_columns: int = 8
+    """`polygon`: columns of support a wall needs (at 512 columns, 8 are 5.6 degrees)."""
+    vote_band: float = 0.15
+    """`polygon`: a column's foot votes only if, between 1.2 and 2.2 m above the floor (above
+    most furniture), the predicted points lie within this fraction of D of its wall distance D
+    in at least `vote_min_fraction` of the rows (a foot hidden by furniture reads the
+    furniture's front, the wall above it is farther); 0 = every column with a floor boundary
+    votes."""
+    vote_min_fraction: float = 0.7
+    """`polygon`: fraction of those rows that must agree (see `vote_band`). Training homes,
+    room / corner / angle F1: every foot votes 0.902 / 0.504 / 0.252, 0.5 0.912 / 0.567 / 0.328,
+    0.6 0.909 / 0.563 / 0.305, 0.7 0.947 / 0.592 / 0.351, 0.85 0.904 / 0.563 / 0.318."""
     flatten_floor: bool = False
     """Put each column's floor run (below the wall's foot) on the floor plane (range
     h / sin(-lat)): the floor ends at the wall. Training homes: depth MAE 0.107 -> 0.096 m, but

@@ -5,7 +5,8 @@ The panorama is resized (area) to the working resolution the weights were traine
 predicts metric range there, and the range is upsampled (bilinear, wrapping in longitude) back to
 the panorama's size. With `layout` (default on) the walls are then snapped to the floor
 boundary read at the camera's known height (net_layout.py: gravity-aware post-processing that
-turns the network's bulging walls into vertical ones). A weights file is a torch checkpoint
+turns the network's bulging walls into vertical ones), by default at straight walls fitted to
+the columns' wall feet (`layout_fit: polygon`, net_polygon.py). A weights file is a torch checkpoint
 holding only tensors and plain values ({"format", "arch", "width", "state_dict"}), read with
 `weights_only=True`; its JSON card sits next to it (same name, .json). torch is imported when
 the plugin is built, never at package import: the core install has no torch.
@@ -93,6 +94,17 @@ def resolve_device(name: str) -> str:
     return name
 
 
+LAYOUT_FITS = ("polygon", "columns")
+
+
+def fit_settings(cfg: NetConfig) -> dict:
+    """The `polygon` layout fit's settings (plugins/panodepth/net_polygon.py) from the config."""
+    votes = None if cfg.vote_band <= 0 else {"band": float(cfg.vote_band),
+                                             "min_fraction": float(cfg.vote_min_fraction)}
+    return {"tolerance": float(cfg.fit_tolerance), "min_columns": int(cfg.fit_min_columns),
+            "votes": votes}
+
+
 _INFERENCE = threading.Lock()
 
 
@@ -137,6 +149,9 @@ class NetPanoramaDepth(PanoramaDepthEstimator):
         cfg = self.config
         self.device = resolve_device(cfg.device)
         self.model, trained_width = load_weights(cfg.weights or default_weights(), self.device)
+        if cfg.layout_fit not in LAYOUT_FITS:
+            raise ConfigError(f"pano_depth.layout_fit={cfg.layout_fit!r}: use one of "
+                              f"{', '.join(LAYOUT_FITS)}")
         self.width = int(cfg.width or trained_width)
         if self.width % (2 * self.model.multiple):
             raise ConfigError(f"pano_depth.width={self.width}: must be a multiple of "
@@ -175,7 +190,8 @@ class NetPanoramaDepth(PanoramaDepthEstimator):
                           margin=cfg.wall_margin, image=np.asarray(panorama.image),
                           edge_window=np.radians(cfg.edge_window_deg),
                           median_columns=cfg.median_columns,
-                          flatten_floor=cfg.flatten_floor)[0]
+                          flatten_floor=cfg.flatten_floor, fit=cfg.layout_fit,
+                          fit_settings=fit_settings(cfg))[0]
 
     def predict(self, images: list[np.ndarray]) -> list[np.ndarray]:
         """Range (HxW float32 metres) of each HxWx3 float32 RGB equirect image (any sizes)."""

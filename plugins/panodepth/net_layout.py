@@ -19,7 +19,11 @@ D = h / tan(-lat_b).
    interpolated to a fraction of a row) is the floor-wall edge, and D = h / tan(-lat_edge). The
    network works at 128x64, the image has four times the rows: at a wall 3 m away one working
    row is ~0.4 m of distance.
-3. A median over `median_columns` neighbouring columns removes isolated misses.
+3. A median over `median_columns` neighbouring columns removes isolated misses. With
+   `fit="polygon"` the columns' distances are then replaced by straight walls fitted to them
+   (net_polygon.py: each column gets its ray's intersection with its wall; `fit_settings` are
+   layout_distances' keywords plus `votes`, vertical_votes' keywords, None = every column
+   with a floor boundary votes).
 4. Snapping: every point of the column above the wall's foot and below the predicted ceiling
    whose predicted horizontal distance is within `margin` x D (at least MIN_MARGIN) of D is the
    wall and is moved onto the vertical wall at D (range D / cos(lat)); points nearer (clutter in
@@ -52,7 +56,8 @@ def snap_walls(range_map: np.ndarray, camera_height: float | None, *, tolerance:
                margin: float = 0.08, min_distance: float = 0.2,
                max_distance: float = 20.0, image: np.ndarray | None = None,
                edge_window: float = 0.0, median_columns: int = 0,
-               flatten_floor: bool = False) -> tuple[np.ndarray, np.ndarray]:
+               flatten_floor: bool = False, fit: str = "columns",
+               fit_settings: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(snapped range HxW float32, per-column wall distance W float64, NaN where a column was
     left as predicted). `camera_height` is metres above the floor; None = the predicted floor
     level's depth below the camera. Invalid (0) pixels stay 0."""
@@ -97,6 +102,17 @@ def snap_walls(range_map: np.ndarray, camera_height: float | None, *, tolerance:
         wall = np.where(has_floor, nan_median_wrap(wall, median_columns), np.nan)
     has_floor &= (wall >= min_distance) & (wall <= max_distance)
     wall = np.where(has_floor, wall, np.nan)
+    if fit == "polygon":
+        from plugins.panodepth.net_polygon import layout_distances, vertical_votes
+
+        settings = dict(fit_settings or {})
+        vote_settings = settings.pop("votes", None)
+        vote = has_floor if vote_settings is None else \
+            vertical_votes(horiz, lat, valid, wall, h, **vote_settings)
+        fitted, _ = layout_distances(wall, vote, **settings)
+        wall = np.where(np.isfinite(fitted), fitted, wall)
+        has_floor = np.isfinite(wall) & (wall >= min_distance) & (wall <= max_distance)
+        wall = np.where(has_floor, wall, np.nan)
 
     # the ceiling: points from the zenith down while they stay near the predicted ceiling level
     steep_up = valid & (lat > STEEP_UP)

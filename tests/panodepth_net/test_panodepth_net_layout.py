@@ -139,6 +139,7 @@ def test_plugin_snaps_with_the_pose_and_says_when_the_camera_is_below_the_floor(
     pytest.importorskip("torch")
     from engine.errors import InputError
     from engine.testing import samples
+    from plugins.panodepth.net import fit_settings
 
     pano = samples.panorama(64)
     plain = registry().build("pano_depth", "net", {"device": "cpu", "layout": False}).estimate(pano)
@@ -149,7 +150,8 @@ def test_plugin_snaps_with_the_pose_and_says_when_the_camera_is_below_the_floor(
     expected, _ = snap_walls(plain, float(pano.pose[2, 3]), tolerance=est.config.floor_tolerance,
                              margin=est.config.wall_margin, image=pano.image,
                              edge_window=np.radians(est.config.edge_window_deg),
-                             median_columns=est.config.median_columns)
+                             median_columns=est.config.median_columns,
+                             fit=est.config.layout_fit, fit_settings=fit_settings(est.config))
     np.testing.assert_array_equal(snapped, expected)
     high = registry().build("pano_depth", "net", {"device": "cpu", "floor_z": 5.0})
     with pytest.raises(InputError, match="pano0: camera .* above the floor"):
