@@ -76,10 +76,12 @@ def learned_rows(res: BenchResult, panos, density, repeats: int, width: int) -> 
     t = median_time(lambda: net.estimate(panos[0]), repeats)
     res.add("net depth per panorama", t * 1e3, "ms", "<= 300 ms" if width == 1024 else "",
             t <= 0.3 if width == 1024 else None, f"{width}x{width // 2}, 1 thread")
-    ldm = _plugin("denoiser", "ldm", device="cpu", steps=100, threads=1)
-    ldm.denoise(density)
-    t = median_time(lambda: ldm.denoise(density), max(1, min(repeats, 3)))
-    res.add("ldm denoising, 100 steps", t * 1e3, "ms", "", None, "256x256 map, CPU")
+    for steps in (100, 1):  # the seed's sampler length; the shipped weights' default (1)
+        ldm = _plugin("denoiser", "ldm", device="cpu", steps=steps, threads=1)
+        ldm.denoise(density)
+        t = median_time(lambda: ldm.denoise(density), max(1, min(repeats, 3)))
+        res.add(f"ldm denoising, {steps} step{'s' if steps > 1 else ''}", t * 1e3, "ms", "", None,
+                "256x256 map, CPU, 1 thread")
 
 
 def tour_rows(res: BenchResult, home, width: int, repeats: int, quick: bool) -> None:

@@ -14,6 +14,12 @@ BerHu + 0.05 (1 - SSIM)), frozen; then the UNet on its latents (seed Eq. 7:
 |z_hat_d - z_d|_1 + 0.1 |D(z_in - z_hat_d) - D(z_gt)|_1, z_d = E(d_in) - E(d_gt)).
 Writes OUT/ldm.pt (weights) and OUT/ldm.json (card: command, seed, data, steps, losses, val
 metrics, wall time).
+Options behind the v2 weights (plugins/density/weights/ldm_v2.json): --ae-detail (GAE with a
+space-to-depth path: thin walls survive the autoencoder), --unet-zero-out and --last-t-share (the
+UNet starts from z_hat_d = 0 and half of each batch trains the t = T-1 step, the x0 estimate a
+1-step sampler returns), --balance-depth (oracle and net maps equally often).
+`--diagnose WEIGHTS` trains nothing: floorplan F1 rows on the val split of plain, GT, AE-only,
+ideal-latent and sampled maps, which tell whether the autoencoder, the UNet or the sampler loses.
 """
 
 from __future__ import annotations
@@ -49,6 +55,9 @@ def parse(argv: list[str]) -> argparse.Namespace:
     ap.add_argument("--ae-lr", type=float, default=2e-3)
     ap.add_argument("--diffusion-lr", type=float, default=1e-3)
     ap.add_argument("--ae-width", type=int, default=32, help="GAE width: channels at 1/2 and 1/4 resolution (full resolution: half, decoder a quarter)")
+    ap.add_argument("--ae-detail", action="store_true",
+                    help="GAE detail path: 4x4 pixel blocks enter and leave the latent by space-to-depth "
+                         "(near-lossless thin walls)")
     ap.add_argument("--unet-width", type=int, default=32, help="UNet channels at its first level")
     ap.add_argument("--unet-patch", type=int, default=2,
                     help="UNet input patch size: 2 (first level at 1/2 of the latent) or 1 (full)")
@@ -64,6 +73,16 @@ def parse(argv: list[str]) -> argparse.Namespace:
     ap.add_argument("--train-seeds", default="",
                     help="comma-separated scene-source seeds instead of the suite's train split")
     ap.add_argument("--val-seeds", default="", help="likewise for validation ('' with seeds: none)")
+    ap.add_argument("--last-t-share", type=float, default=0.0,
+                    help="fraction of each diffusion batch trained at t = T-1, the only step a 1-step "
+                         "sampler queries (there the x0 prediction is the estimate of z_d from z_in "
+                         "alone); the rest uniform over 0..T-1")
+    ap.add_argument("--unet-zero-out", action="store_true",
+                    help="zero-initialise the UNet's output layer: training starts from z_hat_d = 0 "
+                         "(the autoencoder's own map) and learns corrections")
+    ap.add_argument("--balance-depth", action="store_true",
+                    help="diffusion batches draw each depth plugin of --depth equally often (oracle "
+                         "has --variants maps per home, the others one)")
     ap.add_argument("--limit", type=int, default=0, help="first N homes of each split (0: all)")
     ap.add_argument("--map-size", type=int, default=256, help="density map size (the flow: 256)")
     ap.add_argument("--val-steps", type=int, default=100, help="sampler steps for the val figures")
@@ -78,6 +97,10 @@ def parse(argv: list[str]) -> argparse.Namespace:
     ap.add_argument("--threads", type=int, default=1,
                     help="torch CPU threads (1: on a shared, loaded machine 2 threads ran 10x slower)")
     ap.add_argument("--device", default="cpu", help="cpu | cuda")
+    ap.add_argument("--diagnose", default="", metavar="WEIGHTS",
+                    help="train nothing: floorplan F1 rows on --val-split for each --depth plugin of "
+                         "plain, GT, AE-only, ideal-latent and sampled maps of WEIGHTS "
+                         "(also written to OUT/diagnosis.md when --out is given)")
     return ap.parse_args(argv)
 
 
@@ -255,7 +278,7 @@ class StepBudget:
 
 
 def train_ae(torch, nets, opts, noisy, gt, gen, log, seconds: float = 0.0):
-    ae = nets.GatedAutoencoder(width=opts.ae_width).to(opts.device)
+    ae = nets.GatedAutoencoder(width=opts.ae_width, detail=opts.ae_detail).to(opts.device)
     opt = torch.optim.Adam(ae.parameters(), lr=opts.ae_lr, betas=(0.9, 0.999))
     both = np.concatenate([gt, noisy])  # E must encode noisy maps too: z_in = E(d_in)
     losses = []
@@ -294,8 +317,26 @@ def latent_scales(torch, ae, opts, noisy, gt) -> tuple[float, float]:
     return 1.0 / float(zi.std().clamp_min(1e-6)), 1.0 / float((zi - zg).std().clamp_min(1e-6))
 
 
-def train_diffusion(torch, nets, opts, ae, noisy, gt, scales, gen, log, seconds: float = 0.0):
+def pair_sampler(info: list[dict], balance: bool, gen: np.random.Generator):
+    """fn(n) -> n pair indices: uniform over pairs, or (balance) a depth plugin drawn uniformly
+    first, then one of its pairs."""
+    if not balance:
+        return lambda n: gen.integers(0, len(info), n)
+    groups = {}
+    for i, item in enumerate(info):
+        groups.setdefault(item["depth"], []).append(i)
+    pools = [np.asarray(v) for _, v in sorted(groups.items())]
+    return lambda n: np.array([p[gen.integers(len(p))] for p in
+                               (pools[k] for k in gen.integers(0, len(pools), n))])
+
+
+def train_diffusion(torch, nets, opts, ae, noisy, gt, scales, gen, log, seconds: float = 0.0,
+                    info: list[dict] | None = None):
     unet = nets.LatentUNet(width=opts.unet_width, patch=opts.unet_patch).to(opts.device)
+    if opts.unet_zero_out:
+        with torch.no_grad():
+            unet.out.weight.zero_()
+            unet.out.bias.zero_()
     schedule = nets.NoiseSchedule(opts.timesteps)
     opt = torch.optim.Adam(unet.parameters(), lr=opts.diffusion_lr, betas=(0.9, 0.999))
     cond_scale, diff_scale = scales
@@ -303,17 +344,22 @@ def train_diffusion(torch, nets, opts, ae, noisy, gt, scales, gen, log, seconds:
     losses = []
     crop = min(opts.diffusion_crop // 32 * 32 or 32, noisy.shape[-1])
     budget = StepBudget(opts.diffusion_steps, seconds)
+    draw = pair_sampler(info or [{"depth": ""}] * len(noisy), opts.balance_depth, gen)
     step = 0
     while step < budget.total:
         cosine_lr(opt, opts.diffusion_lr, step, budget.total)
-        idx = gen.integers(0, len(noisy), opts.batch)
+        idx = draw(opts.batch)
         x, y = batch(torch, noisy, gt, idx, crop, gen)
         x, y = x.to(opts.device), y.to(opts.device)
         with torch.no_grad():
             z_in, z_gt = ae.encode(x), ae.encode(y)
             target = z_in - z_gt  # z_d: z_in = z_gt + E(delta) (seed Eq. 4)
             d_gt = ae.decode(z_gt)
-        t = torch.randint(0, schedule.timesteps, (len(idx),), generator=tgen).to(opts.device)
+        t = torch.randint(0, schedule.timesteps, (len(idx),), generator=tgen)
+        if opts.last_t_share > 0:
+            last = torch.rand(len(idx), generator=tgen) < opts.last_t_share
+            t = torch.where(last, torch.full_like(t, schedule.timesteps - 1), t)
+        t = t.to(opts.device)
         eps = torch.randn(target.shape, generator=tgen).to(opts.device)
         z_t = schedule.add_noise(target * diff_scale, eps, t)
         z_hat = unet(z_t, z_in * cond_scale, t) / diff_scale
@@ -411,6 +457,92 @@ def reproduce_command(argv: list[str], ae_steps: int, diffusion_steps: int) -> s
                      "--diffusion-steps", str(diffusion_steps)])
 
 
+# -- diagnosis ---------------------------------------------------------------------------------------
+
+DIAGNOSIS_ROWS = {
+    "plain": "the input map d_in (denoiser=none)",
+    "gt": "the GT density d_gt on d_in's grid (what a perfect denoiser returns)",
+    "ae": "autoencoder only, D(E(d_in)) (z_hat_d = 0): what the GAE loses",
+    "ideal": "ideal latent, D(z_in - z_d) = D(E(d_gt)): a perfect UNet, decoded output",
+    "ideal_residual": "ideal latent, residual output d_in + D(E(d_gt)) - D(E(d_in))",
+    "sampled": "the sampler's z_hat_d, decoded output D(z_in - z_hat_d) (the seed's)",
+    "sampled_residual": "the sampler's z_hat_d, residual output d_in + D(z_in - z_hat_d) - D(z_in)",
+}
+
+
+def diagnosis_maps(torch, nets, models, d_in: np.ndarray, d_gt: np.ndarray, steps: int,
+                   seed: int, finish) -> dict[str, np.ndarray]:
+    """The maps of DIAGNOSIS_ROWS for one home (pre-processed as the plugin does: `finish`)."""
+    ae, unet, schedule, meta = models
+    cond_scale, diff_scale = meta["scales"]
+    with torch.no_grad():
+        x = torch.from_numpy(d_in / max(float(d_in.max()), 1e-9))[None, None]
+        z_in, z_gt = ae.encode(x), ae.encode(torch.from_numpy(d_gt)[None, None])
+        dec = lambda z: ae.decode(z)[0, 0].numpy()  # noqa: E731
+        rec_in, rec_gt = dec(z_in), dec(z_gt)
+        gen = torch.Generator().manual_seed(int(seed))
+        z_hat = nets.sample_difference(unet, schedule, z_in * cond_scale, steps, gen) / diff_scale
+        sampled = dec(z_in - z_hat)
+    x = x[0, 0].numpy()
+    return {"plain": d_in, "gt": d_gt, "ae": finish(rec_in, d_in), "ideal": finish(rec_gt, d_in),
+            "ideal_residual": finish(x + rec_gt - rec_in, d_in),
+            "sampled": finish(sampled, d_in), "sampled_residual": finish(x + sampled - rec_in, d_in)}
+
+
+def diagnose(opts, torch, nets, ldm, log) -> int:
+    """Floorplan F1 of each DIAGNOSIS_ROWS map on the val split, per depth plugin: where the
+    denoiser loses (autoencoder, UNet or sampler). The homes, density maps, segmenter and metric
+    are the panofloor flow's own (its cached steps)."""
+    import dataclasses
+
+    from engine.cache import Cache
+    from engine.execute import LocalExecutor, RunState
+    from engine.runner import build_flow
+    from flows.panofloor.artifacts import HomeFloorplan
+    from flows.panofloor.evaluation import evaluate
+    from flows.train import data
+
+    models = ldm.load_models(opts.diagnose, opts.device)
+    defaults = ldm.Config()
+    finish = lambda out, d: ldm.finish_map(out, d, defaults.zero_below, defaults.fill_above)  # noqa: E731
+    lines = [f"# ldm diagnosis: {opts.diagnose}, split {opts.val_split}, sampler {opts.val_steps} "
+             f"steps, seed {opts.seed}", "", "| depth | map | room F1 | corner F1 | angle F1 | "
+             "openings F1 |", "|---|---|---:|---:|---:|---:|"]
+    for depth in [d for d in opts.depth.split(",") if d]:
+        cfg = data.panofloor_config(opts.val_split, suite=opts.suite,
+                                    overrides=[f"pano_depth={depth}", "denoiser=none", *opts.override])
+        flow = build_flow(cfg)
+        state = RunState(flow, Cache(cfg.cache_dir, "on"), None, opts.out, seed=int(cfg.seed))
+        LocalExecutor(workers=1).run(state, ["density", "depth"])
+        params = {k: v for k, v in cfg.panofloor.density.items() if k in DENSITY_KEYS}
+        segmenter, metric = state.plugin("segmenter"), state.plugin("metrics.floorplan")
+        rows: dict[str, list] = {k: [] for k in DIAGNOSIS_ROWS}
+        for home, dep in zip(state.value("density"), state.value("depth")):
+            if home.error or not dep.gt_ranges:
+                continue
+            d_in = home.density.density.astype(np.float32)
+            d_gt = gt_on_grid(dep.gt_ranges, dep.poses, home.density, params)
+            maps = diagnosis_maps(torch, nets, models, d_in, d_gt, opts.val_steps, opts.seed,
+                                  finish)
+            for k, m in maps.items():
+                grid = dataclasses.replace(home.density, density=m.astype(np.float32))
+                try:
+                    rows[k].append(HomeFloorplan(home.name, segmenter.segment(grid), grid, home.reference))
+                except DoorwayError as err:
+                    rows[k].append(HomeFloorplan(home.name, error=str(err)))
+        for k, homes in rows.items():
+            v = evaluate(homes, [], metric).values
+            f1 = [v.get(f"floorplan/{n}_f1", float("nan")) for n in ("room", "corner", "angle", "opening")]
+            lines.append(f"| {depth} | {k} | " + " | ".join(f"{x:.3f}" for x in f1) + " |")
+            log(lines[-1])
+    lines += ["", *[f"- {k}: {v}" for k, v in DIAGNOSIS_ROWS.items()]]
+    if os.path.abspath(opts.out) != os.path.abspath(DEFAULT_OUT):  # never beside the committed weights
+        with open(os.path.join(opts.out, "diagnosis.md"), "w") as f:
+            f.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
 def main(argv: list[str]) -> int:
     opts = parse(argv)
     command = "doorway train density " + " ".join(argv)
@@ -433,6 +565,9 @@ def main(argv: list[str]) -> int:
         log_lines.append(line)
         print(line, flush=True)
 
+    if opts.diagnose:
+        return diagnose(opts, torch, nets, ldm, log)
+
     noisy, gt, info, vnoisy, vgt, vinfo, params = pairs(opts, gen, log)
     t_data = time.perf_counter() - t0
     # time limit: 5 % + the val pass kept back, then 45 % / 55 % of the rest for AE / diffusion
@@ -454,7 +589,7 @@ def main(argv: list[str]) -> int:
     log(f"latent scales: cond {scales[0]:.3f}, difference {scales[1]:.3f}")
     ae_source = {"file": opts.ae_from, "reproduce": ae_card.get("reproduce", "")} if opts.ae_from else None
     unet, schedule, diff_losses = train_diffusion(torch, nets, opts, ae, noisy, gt, scales, gen, log,
-                                                  share[1])
+                                                  share[1], info=info)
     t_train = time.perf_counter() - t0 - t_data
     val = val_metrics(torch, nets, ae, unet, schedule, scales, vnoisy, vgt, opts.val_steps,
                       opts.seed, opts.device)

@@ -32,8 +32,11 @@ class ClassicalConfig:
 class LdmConfig:
     """Gated autoencoder + latent diffusion on delta = d_in - d_gt (seed 002, Sec. 4.2); needs torch."""
 
-    steps: int = 100
-    """Denoising (DDIM) steps of the latent diffusion; the seed uses 100."""
+    steps: int = 1
+    """Denoising (DDIM) steps of the latent diffusion. The seed uses 100; the shipped ldm_v2
+    weights were trained for 1 (their UNet's x0 estimate at t = T-1, trained on half of each
+    batch) and at 100 steps their sampler drifts (val oracle room F1 0.13); the first weights
+    (weights/ldm.pt) with 100 steps and `output: decoded` are the seed's setting as an ablation."""
     seed: int = 0
     """Seed of the initial Gaussian noise of the sampler (same seed, same map)."""
     device: str = "auto"
@@ -42,8 +45,9 @@ class LdmConfig:
     """torch CPU threads (process-wide) while denoising; 0 keeps torch's default. On a loaded
     shared machine 1 thread was much faster than 2."""
     weights: Optional[str] = None
-    """Weights file from `doorway train density`; null = the committed plugins/density/weights/ldm.pt."""
-    output: str = "decoded"
+    """Weights file from `doorway train density`; null = the committed
+    plugins/density/weights/ldm_v2.pt (card: ldm_v2.json)."""
+    output: str = "residual"
     """decoded: D(z_in - z_hat_d), the seed's map | residual: d_in + D(z_in - z_hat_d) - D(z_in), the
     decoded correction applied to the input (the autoencoder's own reconstruction error cancels)."""
     fill_above: float = 0.1
@@ -66,5 +70,5 @@ SPECS = [
                target="plugins.density.ldm.LdmDenoiser",
                description="gated dilated autoencoder + latent diffusion on delta (seed 002; torch)",
                test_overrides={"steps": 2},
-               data_files=("weights/ldm.pt",), path_settings=("weights",)),
+               data_files=("weights/ldm_v2.pt",), path_settings=("weights",)),
 ]

@@ -27,8 +27,9 @@ from engine.errors import ConfigError, InputError
 from engine.stages import DensityDenoiser
 from plugins.density import LdmConfig
 
-WEIGHTS_FILE = "ldm.pt"
-TRAIN_HINT = "run `doorway train density` (it writes plugins/density/weights/ldm.pt) or set denoiser.weights"
+WEIGHTS_FILE = "ldm_v2.pt"  # ldm.pt: the first weights, kept for the seed-decoding ablation
+TRAIN_HINT = ("the shipped weights are plugins/density/weights/ldm_v2.pt; train your own with "
+              "`doorway train density --out DIR` and set denoiser.weights=DIR/ldm.pt")
 MULTIPLE = 32  # the AE halves twice, the UNet three times: maps are padded to a multiple of 32
 
 
@@ -58,7 +59,8 @@ def load_models(path: str, device: str = "cpu"):
         if not isinstance(blob, dict) or blob.get("format") != "doorway-ldm-1":
             raise ValueError("not a doorway-ldm-1 weights file")
         ae = ldm_nets.GatedAutoencoder(width=int(blob["ae_width"]),
-                                       dilations=tuple(int(d) for d in blob["dilations"]))
+                                       dilations=tuple(int(d) for d in blob["dilations"]),
+                                       detail=bool(blob.get("ae_detail", False)))
         ae.load_state_dict(blob["ae"])
         unet = ldm_nets.LatentUNet(width=int(blob["unet_width"]), patch=int(blob.get("unet_patch", 2)))
         unet.load_state_dict(blob["unet"])
@@ -89,6 +91,7 @@ def save_weights(path: str, ae, unet, schedule, scales: tuple[float, float], car
     torch = import_torch()
     blob = {"format": "doorway-ldm-1", "ae_width": int(ae.dec1.features.out_channels),
             "dilations": [int(m.features.dilation[0]) for m in ae.dilated],
+            "ae_detail": bool(getattr(ae, "detail", False)),
             "unet_width": int(unet.inp.out_channels), "unet_patch": int(unet.patch),
             "timesteps": int(schedule.timesteps),
             "cond_scale": float(scales[0]), "diff_scale": float(scales[1]),
@@ -100,12 +103,25 @@ def save_weights(path: str, ae, unet, schedule, scales: tuple[float, float], car
     os.replace(tmp, path)
 
 
+def finish_map(out: np.ndarray, d_in: np.ndarray, zero_below: float, fill_above: float) -> np.ndarray:
+    """A decoded map as the segmenter needs it: non-negative, max 1, the decoder's faint floor
+    (never exactly 0 after the sigmoid) and its fill of pixels empty in the input set to 0."""
+    out = np.asarray(out, np.float32).clip(0.0, None)
+    top = float(out.max())
+    out = out / top if top > 0 else out
+    out[out < zero_below] = 0.0
+    out[(np.asarray(d_in) <= 0) & (out < fill_above)] = 0.0
+    return out.astype(np.float32)
+
+
 class LdmDenoiser(DensityDenoiser):
     Config = LdmConfig
 
     # for `doorway train density`, which reaches them through the registry
     torch = staticmethod(import_torch)
     save_weights = staticmethod(save_weights)
+    load_models = staticmethod(load_models)
+    finish_map = staticmethod(finish_map)
 
     @staticmethod
     def load_autoencoder(path: str, device: str = "cpu"):
@@ -162,10 +178,7 @@ class LdmDenoiser(DensityDenoiser):
             out = ae.decode(z_in - z_d)
             if cfg.output == "residual":
                 out = t + out - ae.decode(z_in)
-            out = out[0, 0, :h, :w].float().cpu().numpy().clip(0.0, None)
-        top = float(out.max())
-        out = out / top if top > 0 else out
-        out[out < cfg.zero_below] = 0.0
-        out[(d <= 0) & (out < cfg.fill_above)] = 0.0
-        return dataclasses.replace(density, density=out.astype(np.float32),
-                                   origin=list(density.origin), scale=list(density.scale))
+            out = out[0, 0, :h, :w].float().cpu().numpy()
+        out = finish_map(out, d, cfg.zero_below, cfg.fill_above)
+        return dataclasses.replace(density, density=out, origin=list(density.origin),
+                                   scale=list(density.scale))

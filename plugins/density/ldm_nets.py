@@ -55,31 +55,48 @@ class GatedAutoencoder(nn.Module):
 
     Encoder: 6 LWGCs (two with stride 2), 6 residual dilated LWGCs at 1/4 resolution, a 1x1
     projection to the 32 latent channels. Decoder: 4 LWGCs, upsampling by pixel shuffle (no
-    full-resolution convolution wider than `width // 2` channels), sigmoid."""
+    full-resolution convolution wider than `width // 2` channels), sigmoid. `detail`: the
+    projection also reads the map's 4x4 pixel blocks (space-to-depth) and the last decoder layer
+    a depth-to-space image of the latent, a near-lossless path for thin walls."""
 
-    def __init__(self, width: int = 32, dilations: tuple[int, ...] = (2, 4, 8, 2, 4, 8)):
+    def __init__(self, width: int = 32, dilations: tuple[int, ...] = (2, 4, 8, 2, 4, 8),
+                 detail: bool = False):
         super().__init__()
         w, c = width, LATENT_CHANNELS
+        self.detail = bool(detail)
         self.encoder_convs = nn.Sequential(
             LWGC(1, w // 2, 5), LWGC(w // 2, w // 2, 3, stride=2), LWGC(w // 2, w),
             LWGC(w, w, 3, stride=2), LWGC(w, w), LWGC(w, w))
         self.dilated = nn.ModuleList(LWGC(w, w, 3, dilation=d) for d in dilations)
-        self.to_latent = nn.Conv2d(w, c, 1)
+        # detail path (optional): the 16 pixels of each 4x4 block enter the latent linearly
+        # (space-to-depth) and leave it by depth-to-space, so a 1-2 px wall ridge keeps its exact
+        # position and height instead of being blurred through the strided convolutions
+        self.to_latent = nn.Conv2d(w + (16 if detail else 0), c, 1)
         self.dec0 = LWGC(c, w)              # 1/4 resolution, then pixel shuffle: w/4 channels
         self.dec1 = LWGC(w // 4, w)         # 1/2, then pixel shuffle
         self.dec2 = LWGC(w // 4, w // 4)    # full resolution
-        self.dec3 = LWGC(w // 4, 1, act=False)
+        self.to_detail = nn.Conv2d(c, 16, 3, padding=1) if detail else None
+        self.dec3 = LWGC(w // 4 + (1 if detail else 0), 1, act=False)
+        if detail:
+            # start at a typical density (sigmoid(-3) = 0.05) rather than 0.5: from 0.5 the first
+            # steps drive every output towards 0, where the sigmoid's gradient vanishes (the
+            # autoencoder then outputs an empty map for hundreds of steps)
+            nn.init.constant_(self.dec3.features.bias, -3.0)
 
     def encode(self, d: torch.Tensor) -> torch.Tensor:
         x = self.encoder_convs(d)
         for layer in self.dilated:
             x = x + layer(x)  # residual: the dilations add context, never wash out the local code
+        if self.detail:
+            x = torch.cat([x, F.pixel_unshuffle(d, 4)], 1)
         return self.to_latent(x)
 
     def decode(self, z: torch.Tensor) -> torch.Tensor:
         x = F.pixel_shuffle(self.dec0(z), 2)
-        x = F.pixel_shuffle(self.dec1(x), 2)
-        return torch.sigmoid(self.dec3(self.dec2(x)))
+        x = self.dec2(F.pixel_shuffle(self.dec1(x), 2))
+        if self.detail:
+            x = torch.cat([x, F.pixel_shuffle(self.to_detail(z), 4)], 1)
+        return torch.sigmoid(self.dec3(x))
 
     def forward(self, d: torch.Tensor) -> torch.Tensor:
         return self.decode(self.encode(d))

@@ -115,3 +115,29 @@ def test_without_torch_the_plugin_says_which_extra_to_install(monkeypatch):
     with pytest.raises(ConfigError) as err:
         make().denoise(room_map())
     assert "\n" not in str(err.value) and "doorway[torch]" in str(err.value)
+
+
+def test_detail_autoencoder_round_trips_through_the_weights_file(tmp_path):
+    from plugins.density import ldm, ldm_nets
+
+    torch.manual_seed(0)
+    ae = ldm_nets.GatedAutoencoder(width=8, detail=True)
+    path = str(tmp_path / "detail.pt")
+    ldm.save_weights(path, ae, ldm_nets.LatentUNet(width=8), ldm_nets.NoiseSchedule(20), (1.0, 1.0), {})
+    loaded, _, _, _ = ldm.load_models(path)
+    assert loaded.detail
+    x = torch.from_numpy(room_map().density)[None, None]
+    with torch.no_grad():
+        assert torch.equal(loaded(x), ae.eval()(x))
+    out = make(weights=path, steps=2).denoise(room_map())
+    assert out.density.shape == (64, 64)
+
+
+def test_finish_map_normalises_and_empties_the_decoders_floor():
+    from plugins.density.ldm import finish_map
+
+    d_in = np.array([[0.0, 0.5], [1.0, 0.0]], np.float32)
+    out = finish_map(np.array([[0.2, 0.01], [2.0, 1.2]], np.float32), d_in, zero_below=0.01, fill_above=0.5)
+    # /2: 0.1 (input empty, below fill_above -> 0), 0.005 (< zero_below -> 0), 1.0, 0.6 (kept)
+    assert np.allclose(out, [[0.0, 0.0], [1.0, 0.6]])
+    assert out.dtype == np.float32

@@ -73,3 +73,53 @@ def test_unet_predicts_a_latent_of_the_input_shape(patch):
     with torch.no_grad():
         out = unet(z, z, torch.tensor([0, 999]))
     assert out.shape == z.shape and torch.isfinite(out).all()
+
+
+def test_detail_path_carries_each_pixel_through_the_latent_exactly():
+    """Hand-set weights that use only the detail path: encode is space-to-depth, decode is
+    depth-to-space then the sigmoid, so D(E(d)) = sigmoid(d) pixel for pixel (a 1 px wall keeps
+    its position and height)."""
+    torch.manual_seed(0)
+    ae = ldm_nets.GatedAutoencoder(width=8, detail=True)
+    w = 8
+    with torch.no_grad():
+        ae.to_latent.weight.zero_()
+        ae.to_latent.bias.zero_()
+        for k in range(16):  # latent channel k <- pixel k of each 4x4 block
+            ae.to_latent.weight[k, w + k] = 1.0
+        ae.to_detail.weight.zero_()
+        ae.to_detail.bias.zero_()
+        for k in range(16):
+            ae.to_detail.weight[k, k, 1, 1] = 1.0
+        ae.dec3.features.weight.zero_()
+        ae.dec3.features.bias.zero_()
+        ae.dec3.features.weight[0, w // 4, 1, 1] = 1.0  # the detail channel only
+        ae.dec3.gate.weight.zero_()
+        ae.dec3.gate.bias.fill_(30.0)                   # gate open
+    d = torch.zeros(1, 1, 32, 32)
+    d[0, 0, 5, :] = 1.0    # a one-pixel wall
+    d[0, 0, 10:20, 13] = 0.4
+    with torch.no_grad():
+        z = ae.encode(d)
+        out = ae.decode(z)
+    assert z.shape == (1, 32, 8, 8)
+    assert torch.allclose(z[:, :16], torch.nn.functional.pixel_unshuffle(d, 4))
+    assert torch.allclose(out, torch.sigmoid(d), atol=1e-6)
+    plain = ldm_nets.GatedAutoencoder(width=8)
+    assert plain.to_latent.in_channels == 8 and not plain.detail  # the committed weights' shape
+
+
+def test_one_step_sampler_returns_the_unets_x0_at_the_last_timestep():
+    """x0 parameterisation: with one DDIM step the sample is the network's x0 prediction from
+    the seeded noise at t = T - 1 (its conditional estimate), nothing else."""
+    torch.manual_seed(0)
+    unet = ldm_nets.LatentUNet(width=8)
+    sched = ldm_nets.NoiseSchedule(50)
+    z_in = torch.randn(1, 32, 16, 16)
+    got = ldm_nets.sample_difference(unet, sched, z_in, 1, torch.Generator().manual_seed(5))
+    noise = torch.randn(z_in.shape, generator=torch.Generator().manual_seed(5))
+    with torch.no_grad():
+        want = unet(noise, z_in, torch.tensor([49]))
+    assert torch.allclose(got, want)
+    more = ldm_nets.sample_difference(unet, sched, z_in, 10, torch.Generator().manual_seed(5))
+    assert not torch.allclose(more, want)
