@@ -47,7 +47,9 @@ class ClassicalSegmenterConfig:
     """Outline edges shorter than this (pixels) are removed: their vertices merge into the
     intersection of the neighbouring walls (door notches, jagged corners)."""
     collinear_deg: float = 12.0
-    """Vertices whose outline turns by less than this are dropped (straight walls)."""
+    """Vertices whose outline turns by less than this are dropped (straight walls). 20 raised
+    corner F1 with `net` depth on the training homes (0.591 -> 0.606, `snap_deg` 8) but not on
+    the validation homes (0.636 -> 0.631), and cost rooms on other homes: kept at 12."""
     min_corners: int = 4
     """Outlines with fewer vertices get the midpoints of their longest edges added (a triangular
     room): the RoomFormer/HEAT evaluator, like RoomFormer's post-processing, drops predicted rooms
@@ -70,6 +72,21 @@ class ClassicalSegmenterConfig:
     corner_min_turn_deg: float = 30.0
     """After the line fit, vertices whose fitted walls turn by less than this are dropped and the
     walls refitted (bumps along a straight wall; the synthetic homes' corners turn >= 45 deg)."""
+    fitted_tolerance_px: float = 5.0
+    """After the line fit, vertices within this many pixels of the line through their kept
+    neighbours are dropped (Douglas-Peucker on the fitted outline: notches and wiggles along
+    a wall that turn sharply but stay near it) and the walls refitted (0 = off; the training
+    homes' shortest true walls are 25 px). Training homes, room / corner / angle F1: oracle
+    depth 0.989 / 0.897 / 0.832 (0) -> 0.989 / 0.913 / 0.852 (5); `net` depth 0.947 / 0.596 /
+    0.394 -> 0.947 / 0.603 / 0.406 (6 loses a room with `net`)."""
+    snap_deg: float = 8.0
+    """After the line fit, edges within this many degrees of a map axis are made axis-aligned
+    through the ridge along them (classical_regular; 0 = off). Slants beyond it stay slanted;
+    of the training homes' ground-truth edges 84 % are axis-aligned, none lies 0.5-5 deg off
+    an axis and 13 of 774 lie 5-10 deg off (those are snapped: a 6.6 deg wall of validation
+    home 3046 costs it two corners). Training homes (before `fitted_tolerance_px`), angle F1:
+    oracle depth 0.815 (0) -> 0.827 (6) / 0.832 (8) / 0.834 (11); `net` depth 0.351 -> 0.366 /
+    0.387 / 0.397; corner and openings F1 within 0.002."""
     wall_window_px: int = 2
     """Half size (pixels) of the window that measures wall evidence across a boundary."""
     wall_reach: float = 1.5

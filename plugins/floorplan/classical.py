@@ -7,7 +7,8 @@ measured to walls only, not to small clusters of wall pixels (furniture, speckle
 pit it and hide the doorways. Room masks become polygons by Douglas-Peucker simplification, so
 any wall direction is allowed; their corners are then moved onto the intersections of wall lines
 fitted to the density ridge along each edge, and vertices between walls that turn little are
-dropped (classical_lines).
+dropped (classical_lines); walls within `snap_deg` of a map axis are then made axis-aligned
+(classical_regular), which predicted depth's slightly bent walls need.
 
 Doors are runs of weak wall evidence (maximum density across the boundary, relative to the
 nearby wall level) on the boundary between two rooms (an empty gap or only a lintel above it).
@@ -33,6 +34,7 @@ from engine.stages import FloorplanSegmenter
 from plugins.floorplan import ClassicalSegmenterConfig
 from plugins.floorplan.classical_openings import window_segments
 from plugins.floorplan.classical_lines import drop_small_turns, refine_polygon_ridges
+from plugins.floorplan.classical_regular import snap_axes
 
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
@@ -48,8 +50,8 @@ class ClassicalSegmenter(FloorplanSegmenter):
             raise InputError(f"density map '{density.name}' is empty; nothing to segment "
                              "(check the depth maps of that home)")
         labels = self.room_labels(d, density)
-        rooms = self.room_polygons(labels, density, d)
-        openings = self.doors(d, labels, density) + self.windows(d, labels, rooms, density) \
+        rooms, wall_lines = self.rooms_and_wall_lines(labels, density, d)
+        openings = self.doors(d, labels, density) + self.windows(d, labels, rooms, density, wall_lines) \
             if rooms else []
         # walls are found as density ridges, one pixel or so wide: that is all we know of them
         return Floorplan(rooms, openings, [], wall_thickness=float(np.mean(density.scale)))
@@ -105,6 +107,13 @@ class ClassicalSegmenter(FloorplanSegmenter):
 
     def room_polygons(self, labels: np.ndarray, density: DensityMap,
                       d: np.ndarray | None = None) -> list[Room]:
+        return self.rooms_and_wall_lines(labels, density, d)[0]
+
+    def rooms_and_wall_lines(self, labels: np.ndarray, density: DensityMap,
+                             d: np.ndarray | None = None) -> tuple[list[Room], list[np.ndarray]]:
+        """Rooms (metres), and per room its outline (pixels) before regularisation: the fitted
+        wall lines, which is where the window search looks for the ridge (snapping an edge to an
+        axis moves it off a slightly slanted ridge)."""
         cfg = self.config
         outlines = []
         for rid in range(1, int(labels.max()) + 1):
@@ -119,24 +128,27 @@ class ClassicalSegmenter(FloorplanSegmenter):
             approx = drop_collinear(approx, np.radians(cfg.collinear_deg))
             if len(approx) >= 3:
                 outlines.append(approx)
+        walls = outlines
         if d is not None and cfg.line_fit:
-            outlines = self.fit_walls(outlines, d)
+            outlines, walls = self.fit_walls(outlines, d)
         outlines = [pad_corners(o, cfg.min_corners) for o in outlines]
-        rooms = []
-        for approx in outlines:
-            poly = Polygon(density.to_world(approx))
-            if not poly.is_valid or poly.area <= 0:
-                poly = poly.buffer(0)
-                if poly.geom_type != "Polygon" or poly.area <= 0:
-                    continue
-            poly = orient(poly, 1.0)
-            rooms.append(Room(np.asarray(poly.exterior.coords)[:-1], room_id=len(rooms)))
-        return rooms
+        walls = [pad_corners(o, cfg.min_corners) for o in walls]
+        rooms, wall_lines = [], []
+        for approx, wall in zip(outlines, walls):
+            poly = world_polygon(approx, density)
+            if poly is None:
+                continue
+            rooms.append(Room(poly, room_id=len(rooms)))
+            # what the window search sees: the same conversion (validity, orientation)
+            wall = world_polygon(wall, density)
+            wall_lines.append(density.to_pixels(wall if wall is not None else poly))
+        return rooms, wall_lines
 
-    def fit_walls(self, outlines: list[np.ndarray], d: np.ndarray) -> list[np.ndarray]:
+    def fit_walls(self, outlines: list[np.ndarray], d: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Outline vertices moved onto the intersections of wall lines fitted to the density
         ridge along each edge (see classical_lines). A room whose fitted outline reaches into a
-        neighbour's (more than the evaluator's 5x5 erosion tolerates) keeps its contour outline."""
+        neighbour's (more than the evaluator's 5x5 erosion tolerates) keeps its contour outline.
+        Returns the regularised outlines and the fitted ones (classical_regular)."""
         cfg = self.config
         def fit(o):
             return refine_polygon_ridges(o, d, band_px=cfg.line_band_px,
@@ -149,21 +161,32 @@ class ClassicalSegmenter(FloorplanSegmenter):
         fitted = [repair_outline(f, o) for f, o in zip(fitted, outlines)]
         # a fit that reshapes a room (a jagged outline whose walls are not its edges) is not trusted
         fitted = [f if outline_iou(f, o) >= cfg.line_fit_min_iou else o for f, o in zip(fitted, outlines)]
-        shapes = [Polygon(f).buffer(0) for f in fitted]
-        cores = [s.buffer(-2.0) for s in shapes]
-        clash = set()
-        for i in range(len(fitted)):
-            for j in range(i + 1, len(fitted)):
-                if cores[i].intersects(cores[j]):
-                    clash |= {i, j}
-        return [outlines[i] if i in clash else fitted[i] for i in range(len(fitted))]
+        # regularised outlines (classical_regular); a room whose regularised outline clashes with
+        # a neighbour falls back to its fitted one, then to its contour
+        regular = fitted
+        if cfg.fitted_tolerance_px > 0:
+            regular = [f if len(f) <= 4 else fit(simplify_closed(f, cfg.fitted_tolerance_px))
+                       for f in regular]
+        regular = [snap_axes(f, d, cfg.snap_deg, band_px=cfg.line_band_px,
+                             inward_px=cfg.ridge_inward_px, outward_px=cfg.ridge_outward_px,
+                             max_shift_px=cfg.line_max_shift_px) for f in regular]
+        regular = [repair_outline(r, f) for r, f in zip(regular, fitted)]
+        for fallback in (fitted, outlines):
+            clash = clashes(regular, d.shape)
+            if not clash:
+                break
+            regular = [fallback[i] if i in clash else regular[i] for i in range(len(regular))]
+        clash = clashes(fitted, d.shape)
+        fitted = [outlines[i] if i in clash else fitted[i] for i in range(len(fitted))]
+        return regular, fitted
 
     # openings --------------------------------------------------------------------------------
     def windows(self, d: np.ndarray, labels: np.ndarray, rooms: list[Room],
-                density: DensityMap) -> list[Opening]:
-        """Windows as runs of a widened ridge along outer walls (see classical_openings)."""
+                density: DensityMap, outlines: list[np.ndarray] | None = None) -> list[Opening]:
+        """Windows as runs of a widened ridge along outer walls (see classical_openings), along
+        `outlines` (pixels, one per room; default: the rooms' polygons)."""
         cfg = self.config
-        polys = [density.to_pixels(r.polygon) for r in rooms]
+        polys = outlines if outlines is not None else [density.to_pixels(r.polygon) for r in rooms]
         found = window_segments(polys, labels, d, float(np.mean(density.scale)),
                                 shift_px=cfg.window_shift_px, widening_px=cfg.window_widening_px,
                                 min_len=cfg.window_min, max_len=cfg.window_max)
@@ -214,6 +237,24 @@ class ClassicalSegmenter(FloorplanSegmenter):
         return found
 
 
+def simplify_closed(poly: np.ndarray, tolerance: float, keep: int = 4) -> np.ndarray:
+    """Douglas-Peucker of a closed outline (vertices within `tolerance` of the line through
+    their kept neighbours go), or `poly` when fewer than `keep` vertices would remain."""
+    out = cv2.approxPolyDP(np.asarray(poly, np.float32).reshape(-1, 1, 2), tolerance, True)
+    out = out.reshape(-1, 2).astype(float)
+    return out if len(out) >= keep else np.asarray(poly, float)
+
+
+def world_polygon(outline: np.ndarray, density: DensityMap) -> np.ndarray | None:
+    """A pixel outline as a valid counter-clockwise polygon in metres (Kx2), or None."""
+    poly = Polygon(density.to_world(outline))
+    if not poly.is_valid or poly.area <= 0:
+        poly = poly.buffer(0)
+        if poly.geom_type != "Polygon" or poly.area <= 0:
+            return None
+    return np.asarray(orient(poly, 1.0).exterior.coords)[:-1]
+
+
 def pad_corners(poly: np.ndarray, count: int) -> np.ndarray:
     """`poly` with the midpoint of its longest edge inserted until it has `count` vertices (a
     triangular room stays a triangle, drawn with one straight vertex)."""
@@ -236,6 +277,24 @@ def drop_specks(mask: np.ndarray, min_pixels: int) -> np.ndarray:
     keep = np.bincount(clusters[mask], minlength=n + 1) >= min_pixels
     keep[0] = False
     return mask & keep[clusters]
+
+
+def clashes(outlines: list[np.ndarray], shape: tuple[int, int], kernel: int = 5) -> set[int]:
+    """Indices of outlines that overlap another one as the RoomFormer/HEAT evaluator tests it:
+    vertices rounded to pixels, filled, eroded by a `kernel` square; any shared pixel (both
+    rooms are then rejected; a shapely test with a 2 px inset missed some of these)."""
+    k = np.ones((kernel, kernel), np.uint8)
+    cores = []
+    for o in outlines:
+        m = np.zeros(shape, np.uint8)
+        cv2.fillPoly(m, [np.rint(np.asarray(o, float)).astype(np.int32).reshape(-1, 1, 2)], 1)
+        cores.append(cv2.erode(m, k) > 0)
+    out = set()
+    for i in range(len(cores)):
+        for j in range(i + 1, len(cores)):
+            if np.any(cores[i] & cores[j]):
+                out |= {i, j}
+    return out
 
 
 def outline_iou(a: np.ndarray, b: np.ndarray) -> float:

@@ -1,0 +1,95 @@
+"""Outline regularisation of the `classical` segmenter (classical_regular): walls a few degrees
+off a map axis (as predicted depth bends them) become axis-aligned; true slants stay slanted."""
+
+import numpy as np
+
+from engine.artifacts import DensityMap
+from plugins.floorplan import ClassicalSegmenterConfig
+from plugins.floorplan.classical import ClassicalSegmenter, clashes, simplify_closed
+from plugins.floorplan.classical_regular import snap_axes
+from seg_maps import SIZE, MapBuilder, interior_angles, match_corners
+
+
+def segment(dm, **overrides):
+    fp = ClassicalSegmenter(ClassicalSegmenterConfig(**overrides)).segment(dm)
+    return [dm.to_pixels(r.polygon) for r in fp.rooms]
+
+
+def edge_axis_offsets(poly):
+    """Per edge, degrees off the nearest map axis."""
+    e = np.roll(poly, -1, axis=0) - poly
+    a = np.degrees(np.arctan2(e[:, 1], e[:, 0])) % 90.0
+    return np.minimum(a, 90.0 - a)
+
+
+def test_snap_axes_moves_near_axis_edges_only():
+    poly = np.array([[0.0, 0.0], [100.0, 3.0], [100.0, 80.0], [0.0, 80.0]])
+    empty = np.zeros((SIZE, SIZE), np.float32)  # no ridge: a snapped edge runs through its midpoint
+    snapped = snap_axes(poly, empty, 5.0)
+    np.testing.assert_allclose(snapped, [[0, 1.5], [100, 1.5], [100, 80], [0, 80]], atol=1e-9)
+    np.testing.assert_allclose(snap_axes(poly, empty, 1.0), poly, atol=1e-9)  # 1.7 deg: beyond 1
+    np.testing.assert_allclose(snap_axes(poly, empty, 0.0), poly, atol=1e-9)
+
+
+def test_a_tilted_and_bent_wall_is_straightened_onto_the_axis():
+    # a rectangle whose north wall the depth bent: 3 deg off the axis with a 1.5 px bow
+    room = np.array([[40.4, 40.4], [210.6, 40.4], [210.6, 200.5], [40.4, 200.5]])
+    ne = np.array([210.6, 40.4 + 170.2 * np.tan(np.radians(3.0))])
+    mid = 0.5 * (room[0] + ne) + [0.0, 1.5]
+    b = MapBuilder(5).floor(np.array([room[0], ne, room[2], room[3]]))
+    b.ridge(room[0], mid).ridge(mid, ne).ridge(ne, room[2]).ridge(room[2], room[3]).ridge(room[3], room[0])
+    dm = b.density()
+    (poly,) = segment(dm)
+    assert len(poly) == 4
+    assert edge_axis_offsets(poly).max() < 0.3
+    np.testing.assert_allclose(interior_angles(poly), 90.0, atol=0.5)
+    # the north wall runs through the middle of its ridge (the bent ridge spans rows 40-49)
+    dist, _ = match_corners(poly, np.array([room[0] + [0, 5.4], ne - [0, 3.5], room[2], room[3]]))
+    assert dist.max() < 2.0
+    # without the snap the fitted wall keeps the tilt, and the angles at its ends miss 5 deg tolerance
+    (raw,) = segment(dm, snap_deg=0.0)
+    assert edge_axis_offsets(raw).max() > 2.0
+
+
+def test_a_20_degree_slanted_wall_stays_slanted():
+    dx = 160.0 * np.tan(np.radians(20.0))
+    room = np.array([[40.3, 50.2], [200.6, 50.2], [200.6 - dx, 210.2], [40.3, 210.2]])
+    dm = MapBuilder(6).floor(room).outline(room).density()
+    (poly,) = segment(dm)
+    assert len(poly) == 4
+    dist, idx = match_corners(poly, room)
+    assert dist.max() < 1.5
+    np.testing.assert_allclose(interior_angles(poly)[idx], interior_angles(room), atol=1.0)
+
+
+def test_snapping_is_the_same_on_any_pixel_aspect():
+    # RoomFormer maps keep no aspect ratio: an axis-aligned wall stays axis-aligned in pixels,
+    # and the snap works in pixels, so the outline does not depend on metres per pixel
+    room = np.array([[40.4, 40.4], [210.6, 46.0], [210.6, 200.5], [40.4, 200.5]])
+    d = MapBuilder(7).floor(room).outline(room).density().density
+    a = segment(DensityMap(d, [0.0, 0.0], [0.04, 0.03], "a"))[0]
+    b = segment(DensityMap(d, [1.0, -2.0], [0.02, 0.05], "b"))[0]
+    np.testing.assert_allclose(np.sort(a, axis=0), np.sort(b, axis=0), atol=1e-6)
+
+
+def test_a_notch_along_a_wall_is_no_corner_but_a_jog_is():
+    # the fitted outline of a rectangle with a 3 px deep, 12 px wide notch in its south wall
+    # (furniture, a door's jambs): its four vertices turn by ~90 deg, so only the distance to the
+    # wall tells them from corners; a 30 px jog (an L-shaped room) stays
+    notch = np.array([[40, 40], [200, 40], [200, 200], [126, 200], [126, 197], [114, 197],
+                      [114, 200], [40, 200]], float)
+    assert len(simplify_closed(notch, 5.0)) == 4
+    jog = np.array([[40, 40], [200, 40], [200, 170], [120, 170], [120, 200], [40, 200]], float)
+    assert len(simplify_closed(jog, 5.0)) == 6
+    assert len(simplify_closed(np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float), 50.0)) == 4
+
+
+def test_clashes_follow_the_evaluators_overlap_rule():
+    # the evaluator erodes both rasterised rooms by 5x5 and rejects both if a pixel is shared:
+    # rooms sharing a wall line, or overlapping by 3 px, do not clash; 6 px into it does
+    left = np.array([[10, 10], [100, 10], [100, 100], [10, 100]], float)
+    right = np.array([[100, 10], [200, 10], [200, 100], [100, 100]], float)
+    assert clashes([left, right], (SIZE, SIZE)) == set()
+    assert clashes([left, right - [3.0, 0.0]], (SIZE, SIZE)) == set()
+    into = right - [6.0, 0.0]
+    assert clashes([left, into, right + [150.0, 0.0]], (SIZE, SIZE)) == {0, 1}
