@@ -87,6 +87,11 @@ class ClassicalSegmenterConfig:
     home 3046 costs it two corners). Training homes (before `fitted_tolerance_px`), angle F1:
     oracle depth 0.815 (0) -> 0.827 (6) / 0.832 (8) / 0.834 (11); `net` depth 0.351 -> 0.366 /
     0.387 / 0.397; corner and openings F1 within 0.002."""
+    snap_align_deg: float = 2.0
+    """Snapping only applies when the home is drawn along the map axes: if its walls within
+    `snap_deg` of an axis turn from it by more than this on average (length-weighted), the
+    home is rotated in its map (not the case for the synthetic homes' RoomFormer/HEAT maps) and
+    no edge is snapped; 90 = always snap."""
     wall_window_px: int = 2
     """Half size (pixels) of the window that measures wall evidence across a boundary."""
     wall_reach: float = 1.5

@@ -13,6 +13,11 @@ mean of the ridge points along it, and slants further from the axes stay as fitt
 whose ridge is bent more than that are not helped; slants under `snap_deg` are (wrongly)
 snapped.
 
+Snapping needs the home to be drawn along the map axes, as the RoomFormer/HEAT maps of the
+synthetic homes (and Structured3D) are: a home rotated by a few degrees in its map would have
+every wall turned onto the axes. So a home whose near-axis walls turn from the axes by more than
+`snap_align_deg` on average (`home_off_axes_deg`) is not snapped.
+
 Tried on the training homes and dropped (net depth gained < 0.01 corner F1, oracle depth lost up
 to 0.01): replacing short corner-cutting edges (chamfers) by their neighbours' intersection, and
 removing vertices whose edges follow no wall while the shortcut between their neighbours does.
@@ -23,6 +28,33 @@ from __future__ import annotations
 import numpy as np
 
 from plugins.floorplan.classical_lines import intersect, ridge_points
+
+
+def axis_offsets(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per edge: signed degrees off the nearest map axis (in [-45, 45)) and length (pixels)."""
+    pts = np.asarray(poly, float)
+    e = np.roll(pts, -1, axis=0) - pts
+    angle = np.degrees(np.arctan2(e[:, 1], e[:, 0]))
+    return (angle + 45.0) % 90.0 - 45.0, np.hypot(e[:, 0], e[:, 1])
+
+
+def home_off_axes_deg(polys: list[np.ndarray], snap_deg: float) -> float:
+    """How far the home's near-axis walls turn from the map axes on average (degrees; the
+    length-weighted mean signed offset of the edges within `snap_deg` of an axis; 0 without
+    any). Near 0 for a home drawn along the map axes, however noisy its walls; a home rotated by
+    a few degrees in the map (a dataset whose maps are not aligned to the walls) shows its
+    rotation here, and snapping it to the axes would turn every wall by that much."""
+    offsets, lengths = [], []
+    for poly in polys:
+        if len(poly) >= 3:
+            o, n = axis_offsets(poly)
+            offsets.append(o)
+            lengths.append(n)
+    if not offsets:
+        return 0.0
+    o, n = np.concatenate(offsets), np.concatenate(lengths)
+    near = np.abs(o) <= snap_deg
+    return float(np.average(o[near], weights=n[near])) if near.any() and n[near].sum() > 0 else 0.0
 
 
 def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px: float = 3.0,

@@ -6,7 +6,7 @@ import numpy as np
 from engine.artifacts import DensityMap
 from plugins.floorplan import ClassicalSegmenterConfig
 from plugins.floorplan.classical import ClassicalSegmenter, clashes, simplify_closed
-from plugins.floorplan.classical_regular import snap_axes
+from plugins.floorplan.classical_regular import home_off_axes_deg, snap_axes
 from seg_maps import SIZE, MapBuilder, interior_angles, match_corners
 
 
@@ -93,3 +93,35 @@ def test_clashes_follow_the_evaluators_overlap_rule():
     assert clashes([left, right - [3.0, 0.0]], (SIZE, SIZE)) == set()
     into = right - [6.0, 0.0]
     assert clashes([left, into, right + [150.0, 0.0]], (SIZE, SIZE)) == {0, 1}
+
+
+def _rotated(corners: np.ndarray, deg: float) -> np.ndarray:
+    c = corners.mean(0)
+    t = np.radians(deg)
+    R = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+    return (corners - c) @ R.T + c
+
+
+def test_home_off_axes_is_the_mean_tilt_of_near_axis_walls():
+    box = np.array([[40.0, 40.0], [200.0, 40.0], [200.0, 180.0], [40.0, 180.0]])
+    assert abs(home_off_axes_deg([box], 8.0)) < 1e-9
+    assert abs(home_off_axes_deg([_rotated(box, 5.0)], 8.0) - 5.0) < 1e-6
+    # a 20-degree slant is no near-axis wall and does not pull the estimate
+    dx = 140.0 * np.tan(np.radians(20.0))
+    slanted = np.array([[40.0, 40.0], [200.0, 40.0], [200.0 - dx, 180.0], [40.0, 180.0]])
+    assert abs(home_off_axes_deg([slanted], 8.0)) < 1e-9
+    assert home_off_axes_deg([], 8.0) == 0.0
+
+
+def test_a_home_rotated_in_its_map_is_not_snapped_onto_the_axes():
+    # a rectangle turned 3.5 deg in its map (a dataset whose maps are not aligned to the walls):
+    # snapping would turn all four walls by 3.5 deg; the home is left as fitted
+    room = _rotated(np.array([[70.4, 70.4], [170.6, 70.4], [170.6, 160.5], [70.4, 160.5]]), 3.5)
+    dm = MapBuilder(8).floor(room).outline(room).density()
+    (poly,) = segment(dm)
+    assert len(poly) == 4
+    np.testing.assert_allclose(edge_axis_offsets(poly), 3.5, atol=0.7)
+    dist, _ = match_corners(poly, room)
+    assert dist.max() < 2.0
+    (forced,) = segment(dm, snap_align_deg=90.0)  # the guard off: every wall turned onto an axis
+    assert edge_axis_offsets(forced).max() < 0.5
