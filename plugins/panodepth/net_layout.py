@@ -41,6 +41,8 @@ import warnings
 
 import numpy as np
 
+from engine.geometry import equirect_to_lonlat
+
 STEEP_DOWN = np.deg2rad(-60.0)  # points below this latitude give the predicted floor level
 STEEP_UP = np.deg2rad(60.0)  # points above this latitude give the predicted ceiling level
 MIN_MARGIN = 0.2  # metres: the wall band never gets narrower than this
@@ -49,7 +51,7 @@ EDGE_CONTRAST = 3.0  # a floor-wall edge is this many times the column's median 
 
 def row_latitudes(height: int) -> np.ndarray:
     """Latitude of each row centre (engine.geometry's convention: row 0 at the zenith)."""
-    return np.pi / 2 - (np.arange(height) + 0.5) / height * np.pi
+    return equirect_to_lonlat(0, np.arange(height), 1, height)[1]
 
 
 def snap_walls(range_map: np.ndarray, camera_height: float | None, *, tolerance: float = 0.2,

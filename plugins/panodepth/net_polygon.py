@@ -40,6 +40,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from engine.geometry import equirect_to_lonlat
+
 
 REFERENCE_WIDTH = 512  # panorama width the column counts below are given for
 SPACINGS = (4, 8, 16)  # columns between the two points of a line hypothesis
@@ -80,7 +82,7 @@ def vertical_votes(horiz: np.ndarray, lat: np.ndarray, valid: np.ndarray, dist: 
 
 def column_directions(width: int) -> np.ndarray:
     """Wx2 top-down unit directions of the columns (engine.geometry: column 0 at lon -pi)."""
-    lon = (np.arange(width) + 0.5) / width * 2 * np.pi - np.pi
+    lon = equirect_to_lonlat(np.arange(width), 0, width, 1)[0]
     return np.stack([np.cos(lon), np.sin(lon)], axis=1)
 
 
