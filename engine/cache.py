@@ -196,12 +196,12 @@ def prune(root: str, *, max_bytes: int | None = None, older_than_s: float | None
             users.setdefault(element, []).append(e)
     gone: dict[str, Entry] = {}
 
-    def remove(e: Entry) -> None:
+    def remove(e: Entry) -> int:
+        """Marks `e` and the map entries listing it; returns the bytes newly marked."""
         if e.key in gone:
-            return
+            return 0
         gone[e.key] = e
-        for parent in users.get(e.key, []):
-            remove(parent)
+        return e.bytes + sum(remove(parent) for parent in users.get(e.key, []))
 
     for e in all_entries:
         if older_than_s is not None and now - e.last_used > older_than_s:
@@ -211,10 +211,7 @@ def prune(root: str, *, max_bytes: int | None = None, older_than_s: float | None
         for e in all_entries:
             if size <= max_bytes:
                 break
-            if e.key not in gone:
-                before = set(gone)
-                remove(e)
-                size -= sum(gone[k].bytes for k in set(gone) - before)
+            size -= remove(e)
     removed = [e for e in all_entries if e.key in gone]
     stale = []
     tmp = os.path.join(root, "tmp")
