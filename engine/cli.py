@@ -48,6 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted; finished steps stay cached, re-run to resume", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `doorway ... | head`: the reader left; no traceback for that
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 def _dispatch(argv: list[str]) -> int:
@@ -179,7 +182,7 @@ def validate_overrides(overrides: list[str], multirun: bool = False) -> None:
                     o for o in single if o not in plain or "." not in o.split("=", 1)[0]])
                 check_types_like_defaults(cfg, defaults, [o.split("=", 1)[0] for o in plain])
     except (HydraException, OmegaConfBaseException) as err:
-        raise ConfigError(_explain_compose_error(err, single)) from None
+        raise ConfigError(_explain_compose_error(err, single, _key_siblings(err, single))) from None
     from engine.runner import build_flow
 
     build_flow(cfg)  # DAG edges checked before anything runs
@@ -206,7 +209,27 @@ def check_types_like_defaults(cfg, defaults, keys: list[str]) -> None:
             raise ConfigError(f"{key} expects {kind} (default {old!r}), got {new!r}")
 
 
-def _explain_compose_error(err: Exception, overrides: list[str] = ()) -> str:
+def _key_siblings(err: Exception, overrides: list[str]) -> list[str]:
+    """The keys next to an unknown one (for a did-you-mean), from the config composed without
+    it; [] when that cannot be told."""
+    from hydra import compose, initialize_config_module
+    from omegaconf import DictConfig, OmegaConf
+
+    if "Could not override" not in str(err) and "not in struct" not in str(err):
+        return []
+    key = str(err).split("'")[1] if "'" in str(err) else ""
+    rest = [o for o in overrides if o.split("=", 1)[0].lstrip("+~") != key]
+    try:
+        with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
+            cfg = compose(config_name=CONFIG_NAME, overrides=rest)
+        parent = OmegaConf.select(cfg, key.rpartition(".")[0]) if "." in key else cfg
+    except Exception:  # noqa: BLE001 - only a hint
+        return []
+    return [str(k) for k in parent.keys()] if isinstance(parent, DictConfig) else []
+
+
+def _explain_compose_error(err: Exception, overrides: list[str] = (),
+                           siblings: list[str] = ()) -> str:
     """One line for Hydra's composition errors, with a did-you-mean for unknown plugins."""
     import re
 
@@ -228,7 +251,8 @@ def _explain_compose_error(err: Exception, overrides: list[str] = ()) -> str:
                 f"available: {', '.join(options) or 'none'} (`doorway plugins` lists the plugins)")
     if "Could not override" in str(err) or "not in struct" in str(err):
         key = str(err).split("'")[1] if "'" in str(err) else "?"
-        return (f"unknown config key '{key}' ({text}); `doorway run --cfg job` shows the keys, "
+        hint = did_you_mean(key.rpartition(".")[2], list(siblings)) if siblings else ""
+        return (f"unknown config key '{key}'{hint} ({text}); `doorway run --cfg job` shows the keys, "
                 "`doorway plugins show NAME` a plugin's settings")
     return text
 

@@ -162,3 +162,10 @@ def test_plain_flow_settings_are_typed_by_their_defaults(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["error: toy.gain expects a number (default 1.0), got 'loud'"]
     assert run(tmp_path, "toy.gain=2") == 0  # an int where a float is expected is fine
+
+
+def test_a_misspelt_config_key_gets_the_closest_neighbouring_key(capsys):
+    assert main(["run", "anchoring.blendin=false"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "unknown config key 'anchoring.blendin'; did you mean 'blending'?" in err
