@@ -6,7 +6,9 @@ The homes come from the panofloor flow's own `scene` step, so a warm DOORWAY_CAC
 - noisy: the density map (flows.panofloor.density, the flow's exact preprocessing) of depth
   predicted by a pano_depth plugin, `oracle` by default, with its error model drawn per sample
   (scale bias/jitter, smooth noise, edge blur, missing far range): one variant per home keeps the
-  flow's default settings, the others are random;
+  flow's default settings, the others are random; a deterministic plugin (`net`) gives one map
+  from the captured panoramas plus `--net-views` maps from cameras moved to random poses (one
+  render per room), so its own error patterns are seen from many viewpoints;
 - GT: the density of the exact range on the noisy map's grid (its bounds and metres per pixel), so
   the pair is pixel-aligned and the target is what the evaluation compares against.
 Augmentation: the 8 flips/90-degree rotations. Training: the GAE on GT and noisy maps (seed Eq. 3:
@@ -65,6 +67,10 @@ def parse(argv: list[str]) -> argparse.Namespace:
                     help="ldm weights file whose autoencoder is reused (frozen; --ae-steps ignored)")
     ap.add_argument("--timesteps", type=int, default=1000, help="diffusion schedule length T")
     ap.add_argument("--variants", type=int, default=6, help="noisy maps per training home")
+    ap.add_argument("--net-views", type=int, default=0,
+                    help="extra noisy maps per training home for each deterministic depth plugin "
+                         "(not oracle): each from one panorama rendered at a random pose in every "
+                         "room, its GT from those renders' exact range")
     ap.add_argument("--depth", default="oracle",
                     help="comma-separated pano_depth plugins for the noisy maps (oracle, net, ...)")
     ap.add_argument("--suite", default="homes", help="scene suite (conf/suite/NAME.yaml)")
@@ -193,25 +199,48 @@ def gt_on_grid(ranges, poses, grid: DensityMap, params: dict) -> np.ndarray:
     return counts / max(float(counts.max()), 1.0)
 
 
+def moved_panoramas(scene: SceneData, panos: list, renderer, rng: np.random.Generator) -> list:
+    """The home seen from elsewhere: per room one panorama rendered at a random pose
+    (flows.train.data.random_panoramas, the captured width); a room where no pose fits keeps its
+    captured panorama."""
+    from flows.train.data import as_train_home, random_panoramas
+
+    width = int(np.shape(panos[0].image)[1])
+    moved = {p.room_id: p for p in random_panoramas(as_train_home(scene), renderer, per_room=1,
+                                                     width=width, rng=rng)}
+    return [moved.pop(p.room_id, p) for p in panos] + list(moved.values())
+
+
 def make_pairs(scenes: list[SceneData], params: dict, variants: int, depth_names: list[str],
-               rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, list[dict]]:
-    """(noisy N x S x S, GT N x S x S, per-pair info) for every home x variant x depth plugin."""
+               rng: np.random.Generator, net_views: int = 0,
+               renderer=None) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+    """(noisy N x S x S, GT N x S x S, per-pair info) for every home x variant x depth plugin:
+    `variants` error-model draws for oracle; for the other (deterministic) plugins the captured
+    panoramas and `net_views` sets of panoramas rendered at random poses (needs `renderer`)."""
     from engine.registry import registry
     from flows.panofloor.density import density_maps
 
     noisy, gt, info = [], [], []
     for scene in scenes:
-        panos = [p for p in scene.panoramas if p.depth is not None and p.pose is not None]
-        if not panos:
+        captured = [p for p in scene.panoramas if p.depth is not None and p.pose is not None]
+        if not captured:
             continue
-        ranges = [np.asarray(p.depth, np.float32) for p in panos]
-        poses = [np.asarray(p.pose, float) for p in panos]
         for name in depth_names:
             cls = registry().get("pano_depth", name).load_class()
-            count = variants if name == "oracle" else 1
+            count = variants if name == "oracle" else 1 + (net_views if renderer is not None else 0)
+            est = None if name == "oracle" else cls(cls.Config())
             for v in range(count):
-                settings = oracle_settings(rng, default=(v == 0)) if name == "oracle" else {}
-                est = cls(cls.Config(**settings))
+                if name == "oracle":
+                    settings, panos = oracle_settings(rng, default=(v == 0)), captured
+                    est = cls(cls.Config(**settings))
+                elif v == 0:
+                    settings, panos = {}, captured
+                else:
+                    panos = moved_panoramas(scene, captured, renderer, rng)
+                    settings = {"view": v,
+                                "moved": sum(all(p is not c for c in captured) for p in panos)}
+                ranges = [np.asarray(p.depth, np.float32) for p in panos]
+                poses = [np.asarray(p.pose, float) for p in panos]
                 try:
                     pred = [est.estimate(p) for p in panos]
                     full, _ = density_maps(pred, poses, name=scene.name, **params)
@@ -412,8 +441,9 @@ def val_metrics(torch, nets, ae, unet, schedule, scales, noisy, gt, steps: int, 
 def pairs(opts, gen: np.random.Generator, log):
     """Train and val pairs (from --pairs-cache when it holds the same data options)."""
     depth_names = [d for d in opts.depth.split(",") if d]
-    key = json.dumps({k: getattr(opts, k) for k in ("seed", "variants", "depth", "suite", "train_split",
-                      "val_split", "train_seeds", "val_seeds", "limit", "map_size", "override")})
+    key = json.dumps({k: getattr(opts, k) for k in (
+        "seed", "variants", "net_views", "depth", "suite", "train_split", "val_split", "train_seeds",
+        "val_seeds", "limit", "map_size", "override")})
     if opts.pairs_cache and os.path.isfile(opts.pairs_cache):
         with np.load(opts.pairs_cache, allow_pickle=False) as f:
             meta = json.loads(str(f["meta"]))
@@ -424,7 +454,13 @@ def pairs(opts, gen: np.random.Generator, log):
                         meta["params"])
     train_scenes, params = load_scenes(opts, opts.train_split, opts.train_seeds)
     log(f"train homes: {len(train_scenes)}")
-    noisy, gt, info = make_pairs(train_scenes, params, opts.variants, depth_names, gen)
+    renderer = None
+    if opts.net_views > 0 and any(d != "oracle" for d in depth_names):
+        from engine.registry import registry
+
+        renderer = registry().build("renderer", "raycast")
+    noisy, gt, info = make_pairs(train_scenes, params, opts.variants, depth_names, gen,
+                                 net_views=opts.net_views, renderer=renderer)
     log(f"train pairs: {len(noisy)} of {noisy.shape[-1]}x{noisy.shape[-1]}")
     if opts.val_seeds or not opts.train_seeds:
         val_scenes, _ = load_scenes(opts, opts.val_split, opts.val_seeds)

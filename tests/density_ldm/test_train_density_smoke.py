@@ -107,3 +107,31 @@ def test_balanced_pair_sampler_draws_each_depth_plugin_equally_often():
     assert abs(float(np.mean(idx >= 90)) - 0.5) < 0.04
     plain = pair_sampler(info, False, np.random.default_rng(0))(4000)
     assert abs(float(np.mean(plain >= 90)) - 0.1) < 0.03
+
+
+def test_net_views_add_maps_from_moved_cameras_with_their_own_gt():
+    """--net-views: a deterministic depth plugin gets one map from the captured panoramas and one
+    per view from cameras moved to random poses; each GT map is the exact range of the panoramas
+    that made its noisy map (with exact depth, noisy == GT), and moved views see other maps."""
+    from synthhome import CastRenderer, ExactRangeConfig, grid_home, scene_data
+
+    from flows.train.density import make_pairs
+
+    spec = PluginSpec("testexact_ldm", "pano_depth", ExactRangeConfig, "synthhome.ExactRange",
+                      "exact range (density_ldm tests)")
+    registry().add(spec)
+    try:
+        home = grid_home(cols=2, rows=1, window=0.0, clutter=False)
+        scene = scene_data(home, width=64)
+        scene.scene = home  # random_panoramas needs a scene; the caster renderer ignores it
+        params = {"size": 64, "min_range": 0.5, "xy_step": 0.01, "z_step": 0.1, "pad": 0.1,
+                  "floor_band": 0.1}
+        noisy, gt, info = make_pairs([scene], params, 1, [spec.name], np.random.default_rng(0),
+                                     net_views=2, renderer=CastRenderer(home))
+    finally:
+        registry().remove("pano_depth", spec.name)
+    assert len(noisy) == 3 and [i.get("view", 0) for i in info] == [0, 1, 2]
+    assert info[1]["moved"] == 2 and info[2]["moved"] == 2  # both rooms seen from new poses
+    assert np.allclose(noisy, gt, atol=1e-6)
+    assert not np.allclose(noisy[0], noisy[1]) and not np.allclose(noisy[1], noisy[2])
+    assert all(n.max() == 1.0 for n in noisy)

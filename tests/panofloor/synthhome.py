@@ -157,3 +157,34 @@ class GridHomeSource(SceneSource):
         elif cfg.broken == "narrow":
             data.panoramas[0].image = data.panoramas[0].image[:, : cfg.width // 3]
         return data
+
+
+# -- exact range as a deterministic depth plugin, and the caster as a renderer ---------------------
+
+from engine.stages import PanoramaDepthEstimator  # noqa: E402
+
+
+@_dataclass
+class ExactRangeConfig:
+    """The panorama's own GT range (tests only)."""
+
+
+class ExactRange(PanoramaDepthEstimator):
+    Config = ExactRangeConfig
+
+    def estimate(self, panorama: Panorama) -> np.ndarray:
+        return np.asarray(panorama.depth, np.float32).copy()
+
+
+class CastRenderer:
+    """`render_panorama(scene, width, pose)` of a Home by the closed-form caster (scene ignored)."""
+
+    def __init__(self, home: Home):
+        self.home = home
+
+    def render_panorama(self, scene, width: int, pose: np.ndarray) -> Panorama:
+        pose = np.asarray(pose, float)
+        yaw = float(np.arctan2(pose[1, 0], pose[0, 0]))
+        rng = cast(self.home, pose[:3, 3], width, yaw)
+        image = np.repeat((rng / max(rng.max(), 1e-6))[..., None], 3, axis=2).astype(np.float32)
+        return Panorama(image, geometry.yaw_pose(pose[:3, 3], yaw), depth=rng)
