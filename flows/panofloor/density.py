@@ -18,18 +18,25 @@ on the floor does not stack up): the walkable floor is zero occurrences whatever
 walls and furniture several, which is what the seed's 10 % occurrence threshold separates (see
 docs/panofloor.md). Both maps are normalised by their maximum.
 
-Speed (issue 6, same output bit for bit: tests/panofloor/test_density_equivalence.py): cached ray
-tables, rotation terms with a zero coefficient skipped, panoramas back-projected two at a time on
-two threads, int32 voxel keys, per-column voxel counts by row-wise uint8 additions (not
-np.count_nonzero along an axis), and the below-horizon (pixel, height bin) flags bin-major so they
-are counted the same way.
+Speed (issue 6; the output is the same bit for bit as before each speed change:
+tests/panofloor/test_density_equivalence.py, tests/panofloor/test_density_exact.py): cached ray
+tables; the pixels and then the points go through in blocks of CHUNK so that every temporary stays
+in cache; rotation terms with a zero coefficient skipped; the panoramas back-projected two at a
+time on two threads, then the full and the below-horizon map built side by side on the two
+threads; int32 voxel keys; the voxel flags counted per column by row-wise uint8 additions (not
+np.count_nonzero along an axis) and summed per pixel from a summed-area table (not
+np.add.reduceat); the below-horizon (height bin, pixel) flags bin-major so they are counted the
+same way, their pixels looked up with `take`; the floor bin from per-panorama height histograms
+taken on the two threads with the back-projection.
 """
 
 from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from engine import geometry
@@ -37,34 +44,58 @@ from engine.artifacts import DensityMap
 from engine.errors import InputError
 
 
+CHUNK = 1 << 16  # points per block: a block's float32 temporaries stay in the L2 cache
+
+
+def _blocks(start: int, stop: int):
+    for a in range(start, stop, CHUNK):
+        yield a, min(a + CHUNK, stop)
+
+
 def _voxel_indices(range_map: np.ndarray, pose: np.ndarray, min_range: float,
                    steps: tuple[float, float, float]) -> tuple[list[np.ndarray], int]:
     """Per-axis int32 voxel indices of a panorama's valid pixels (flat 1D arrays, no Nx3 copies:
     this is the hot loop of the density map) and how many of them lie above the horizon.
-    Rotation terms with an exactly zero coefficient (gravity-aligned poses: the z row and column)
-    are skipped; adding a zero product changes no float, so the voxels are the same."""
+
+    Per axis i: round(((sum_j R[i, j] * ray_j) * range + t[i]) * (1 / step)), every operation in
+    float32 and in that order (the voxels depend on its rounding). Rotation terms with an exactly
+    zero coefficient (gravity-aligned poses: the z row and column) are skipped and a coefficient
+    of exactly 1 is not multiplied: neither changes a float. The pixels go through in blocks of
+    CHUNK so that the temporaries stay in cache."""
     h, w = range_map.shape
+    rays = geometry.equirect_ray_components(h, w)
     rng = range_map.reshape(-1)
     valid = rng > min_range
+    half = (h // 2) * w
     n_valid = int(np.count_nonzero(valid))
-    n_above = int(np.count_nonzero(valid[: (h // 2) * w]))
-    rays = geometry.equirect_ray_components(h, w)
-    if n_valid == len(rng):
-        r = rng
-    else:
-        r, rays = rng[valid], [a[valid] for a in rays]
+    n_above = int(np.count_nonzero(valid[:half]))
     R, t = pose[:3, :3].astype(np.float32), pose[:3, 3].astype(np.float32)
-    out = []
-    tmp = np.empty(n_valid, np.float32)
-    for i, step in enumerate(steps):
-        terms = [(c, comp) for c, comp in zip(R[i], rays) if c != 0] or [(R[i, 0], rays[0])]
-        coord = np.multiply(terms[0][0], terms[0][1])
-        for c, comp in terms[1:]:
-            np.multiply(c, comp, out=tmp)
-            coord += tmp
-        coord *= r
-        coord += t[i]
-        out.append(snap(coord, step))
+    axes = [[(c, j) for j, c in enumerate(R[i]) if c != 0] or [(R[i, 0], 0)] for i in range(3)]
+    inv_steps = [np.float32(1.0 / step) for step in steps]
+    out = [np.empty(n_valid, np.int32) for _ in range(3)]
+    coord, tmp = np.empty(CHUNK, np.float32), np.empty(CHUNK, np.float32)
+    done = 0
+    for a, b in _blocks(0, h * w):
+        keep = valid[a:b]
+        if keep.all():
+            r, comps = rng[a:b], [comp[a:b] for comp in rays]
+        else:
+            r, comps = rng[a:b][keep], [comp[a:b][keep] for comp in rays]
+        m = len(r)
+        x, y = coord[:m], tmp[:m]
+        for i, terms in enumerate(axes):
+            (c, j), rest = terms[0], terms[1:]
+            if c == 1 and not rest:  # 1 * ray is the ray itself
+                np.multiply(comps[j], r, out=x)
+            else:
+                np.multiply(c, comps[j], out=x)
+                for c, j in rest:
+                    x += np.multiply(c, comps[j], out=y)
+                x *= r
+            x += t[i]
+            x *= inv_steps[i]
+            np.rint(x, out=out[i][done:done + m], casting="unsafe")
+        done += m
     return out, n_above
 
 
@@ -128,54 +159,46 @@ def density_maps(ranges: list[np.ndarray], poses: list[np.ndarray], *, size: int
                  name: str = "") -> tuple[DensityMap, DensityMap]:
     """(full density map, below-horizon height-occupancy map) on one shared pixel grid."""
     steps = (xy_step, xy_step, z_step)
-    # panoramas are independent and numpy releases the GIL in its loops: two at a time (a pool
-    # per call: a cached one would not survive a fork into a worker process)
+
+    def pano_voxels(range_pose):
+        cols, n_above = _voxel_indices(*range_pose, min_range, steps)
+        if len(cols[0]) == 0:
+            return None
+        extent = [(int(c.min()), int(c.max())) for c in cols]
+        # below-horizon points per height bin, from the panorama's lowest bin (the floor)
+        return _PanoPoints(cols, n_above, extent, np.bincount(cols[2][n_above:] - extent[2][0]))
+
+    # numpy releases the GIL in its loops: the panoramas two at a time, then the two maps side by
+    # side (a pool per call: a cached one would not survive a fork into a worker process)
     with ThreadPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
-        per_pano = list(pool.map(lambda rp: _voxel_indices(rp[0], rp[1], min_range, steps),
-                                 zip(ranges, poses)))
-    per_pano = [(cols, n_above) for cols, n_above in per_pano if len(cols[0])]
-    n = sum(len(cols[0]) for cols, _ in per_pano)
-    if n < 3:
-        raise InputError(f"home '{name}': empty density map ({n} points with range > "
-                         f"{min_range} m from {len(ranges)} panoramas); check the depth maps")
-    lo = [min(int(cols[i].min()) for cols, _ in per_pano) for i in range(3)]
-    span = [max(int(cols[i].max()) for cols, _ in per_pano) - lo[i] + 1 for i in range(3)]
-    # the extreme voxels exist, so the padded bounds follow from lo/span directly
-    vlo = np.array(lo[:2], float) * xy_step
-    vhi = (np.array(lo[:2]) + np.array(span[:2]) - 1) * xy_step
-    blo, bhi = vlo - pad * (vhi - vlo), vhi + pad * (vhi - vlo)
-    if np.any(bhi - blo <= 0):
-        raise InputError(f"home '{name}': degenerate density map (all points on a line); "
-                         "check the depth maps and poses")
+        panos = [p for p in pool.map(pano_voxels, zip(ranges, poses)) if p is not None]
+        n = sum(len(p.cols[0]) for p in panos)
+        if n < 3:
+            raise InputError(f"home '{name}': empty density map ({n} points with range > "
+                             f"{min_range} m from {len(ranges)} panoramas); check the depth maps")
+        lo = [min(p.extent[i][0] for p in panos) for i in range(3)]
+        span = [max(p.extent[i][1] for p in panos) - lo[i] + 1 for i in range(3)]
+        # the extreme voxels exist, so the padded bounds follow from lo/span directly
+        vlo = np.array(lo[:2], float) * xy_step
+        vhi = (np.array(lo[:2]) + np.array(span[:2]) - 1) * xy_step
+        blo, bhi = vlo - pad * (vhi - vlo), vhi + pad * (vhi - vlo)
+        if np.any(bhi - blo <= 0):
+            raise InputError(f"home '{name}': degenerate density map (all points on a line); "
+                             "check the depth maps and poses")
+        grid = _PixelGrid(size, *_axis_groups(lo[0], span[0], xy_step, blo[0], bhi[0], size),
+                          *_axis_groups(lo[1], span[1], xy_step, blo[1], bhi[1], size))
+        points = [(p.cols, p.n_above) for p in panos]
+        counts = pool.submit(_voxel_counts, points, lo, span, grid)
+        # the floor: the height bin holding most below-horizon points; `floor_band` above it too
+        # is left out of the below-horizon map
+        points_per_bin = np.zeros(span[2], np.int64)
+        for p in panos:
+            start = p.extent[2][0] - lo[2]
+            points_per_bin[start:start + len(p.below_bins)] += p.below_bins
+        first_bin = max(int(np.argmax(points_per_bin)) + int(round(floor_band / z_step)) + 1, 0)
+        occupancy = _height_bin_counts(points, lo, span, grid, first_bin)
+        counts = counts.result()
     scale = ((bhi - blo) / size).tolist()
-    band = int(round(floor_band / z_step))
-    sx, cols_px = _axis_groups(lo[0], span[0], xy_step, blo[0], bhi[0], size)
-    sy, rows_px = _axis_groups(lo[1], span[1], xy_step, blo[1], bhi[1], size)
-    # one pass over the points: each one's voxel column (x-major, int32 below 2**31) and height bin
-    columns = span[0] * span[1]
-    itype = np.int32 if columns * span[2] < 2**31 else np.int64
-    xy_z = [_column_keys(cols, lo, span[1], itype) for cols, _ in per_pano]
-    if columns * span[2] <= MAX_BITMAP_CELLS:
-        # one flag per voxel (z-major), voxels per (x, y) column, summed over each pixel's columns
-        seen = np.zeros(span[2] * columns, bool)
-        for xy, iz in xy_z:
-            key = np.multiply(iz, columns, dtype=itype)
-            key += xy
-            seen[key] = True
-        per_column = _count_along_first(seen.reshape(span[2], columns)).reshape(span[0], span[1])
-        summed = np.add.reduceat(np.add.reduceat(per_column, sx, axis=0, dtype=np.int64), sy, axis=1)
-        counts = np.zeros((size, size), np.float64)
-        counts[np.ix_(rows_px, cols_px)] = summed.T
-    else:
-        keys = [iz.astype(np.int64) * columns + xy for xy, iz in xy_z]
-        uniq = unique_keys(np.concatenate(keys), 0)
-        rest = uniq % columns
-        col_of = np.repeat(cols_px, np.diff(np.r_[sx, span[0]]))
-        row_of = np.repeat(rows_px, np.diff(np.r_[sy, span[1]]))
-        flat = row_of[rest % span[1]] * size + col_of[rest // span[1]]
-        counts = np.bincount(flat, minlength=size * size).astype(np.float64).reshape(size, size)
-    below_bins = [(xy[n:], iz[n:]) for (xy, iz), (_, n) in zip(xy_z, per_pano)]
-    occupancy = _height_bins(below_bins, span, sx, sy, cols_px, rows_px, size, band)
     full = DensityMap((counts / counts.max()).astype(np.float32), origin=blo.tolist(),
                       scale=scale, name=name)
     occupancy = (occupancy / max(float(occupancy.max()), 1.0)).astype(np.float32)
@@ -184,13 +207,112 @@ def density_maps(ranges: list[np.ndarray], poses: list[np.ndarray], *, size: int
     return full, below
 
 
-def _column_keys(cols: list[np.ndarray], lo: list[int], span_y: int, itype) -> tuple[np.ndarray, np.ndarray]:
-    """(voxel column (x - lo_x) * span_y + (y - lo_y), height bin z - lo_z) per point."""
-    xy = np.subtract(cols[0], lo[0], dtype=itype)
-    xy *= span_y
-    y = np.subtract(cols[1], lo[1], dtype=itype)
-    xy += y
-    return xy, np.subtract(cols[2], lo[2], dtype=itype)
+@dataclass
+class _PanoPoints:
+    cols: list
+    """Per-axis int32 voxel indices of the panorama's points, those above the horizon first."""
+    n_above: int
+    extent: list
+    """(min, max) voxel index per axis."""
+    below_bins: np.ndarray
+    """Below-horizon points per height bin, from the lowest bin extent[2][0]."""
+
+
+@dataclass
+class _PixelGrid:
+    """Which map pixel each voxel column falls in: along x (and y), the voxel columns form runs
+    of equal pixel index; `x_starts` are the runs' first voxel offsets, `x_pixels` their pixels."""
+
+    size: int
+    x_starts: np.ndarray
+    x_pixels: np.ndarray
+    y_starts: np.ndarray
+    y_pixels: np.ndarray
+
+    def pixel_of_x(self, span_x: int) -> np.ndarray:
+        """Pixel column of each voxel x offset (0 .. span_x - 1)."""
+        return np.repeat(self.x_pixels, np.diff(np.r_[self.x_starts, span_x]))
+
+    def pixel_of_y(self, span_y: int) -> np.ndarray:
+        return np.repeat(self.y_pixels, np.diff(np.r_[self.y_starts, span_y]))
+
+
+def _point_blocks(points, below_only: bool = False):
+    """(panorama's int32 voxel indices, block start, block end) in blocks of CHUNK points, those
+    above the horizon first (unless `below_only`): the blocks' temporaries stay in cache."""
+    for cols, n_above in points:
+        if not below_only:
+            yield from ((cols, a, b) for a, b in _blocks(0, n_above))
+        yield from ((cols, a, b) for a, b in _blocks(n_above, len(cols[0])))
+
+
+def _voxel_counts(points, lo, span, grid: _PixelGrid) -> np.ndarray:
+    """Full map: per pixel, the distinct voxels of all points (float64 size x size). Voxel key
+    ((z - lo_z) * span_x + x - lo_x) * span_y + y - lo_y (z-major), in int32 where it fits; one
+    flag per voxel, else (extent over MAX_BITMAP_CELLS) the sorted distinct keys."""
+    size, columns = grid.size, span[0] * span[1]
+    itype = np.int32 if span[2] * columns < 2**31 else np.int64
+    bitmap = span[2] * columns <= MAX_BITMAP_CELLS
+    seen = np.zeros(span[2] * columns, bool) if bitmap else None
+    keys = []
+    for (ix, iy, iz), a, b in _point_blocks(points):
+        key = np.subtract(iz[a:b], lo[2], dtype=itype)
+        key *= span[0]
+        key += np.subtract(ix[a:b], lo[0], dtype=itype)
+        key *= span[1]
+        key += np.subtract(iy[a:b], lo[1], dtype=itype)
+        if bitmap:
+            seen[key.astype(np.intp)] = True
+        else:
+            keys.append(key.astype(np.int64))
+    if bitmap:
+        # voxels per (x, y) column, summed over each pixel's columns
+        per_column = _count_along_first(seen.reshape(span[2], -1)).reshape(span[0], span[1])
+        counts = np.zeros((size, size), np.float64)
+        counts[np.ix_(grid.y_pixels, grid.x_pixels)] = \
+            _box_sums(per_column, grid.x_starts, grid.y_starts).T
+        return counts
+    column = unique_keys(np.concatenate(keys), 0) % columns
+    flat = grid.pixel_of_y(span[1])[column % span[1]] * size \
+        + grid.pixel_of_x(span[0])[column // span[1]]
+    return np.bincount(flat, minlength=size * size).astype(np.float64).reshape(size, size)
+
+
+def _height_bin_counts(points, lo, span, grid: _PixelGrid, first_bin: int) -> np.ndarray:
+    """Below-horizon map: per pixel, the distinct height bins from `first_bin` (z - lo_z) up of the
+    points below the horizon. One flag per (height bin, pixel), bin-major so that they are
+    counted by row-wise additions, the lower bins all in one spare row 0. A (pixel, bin) pair is the
+    same whether taken over points or voxels, so no voxel pass is needed."""
+    size = grid.size
+    bins = span[2] - first_bin
+    if bins <= 0:
+        return np.zeros((size, size), np.float64)
+    fits = (bins + 1) * size * size < 2**31 and max(span[0], span[1]) < 2**31
+    itype = np.int32 if fits else np.int64
+    # flag rows: 0 for the bins below first_bin, then one per bin (the + 1 rides on row_start)
+    col_of = grid.pixel_of_x(span[0]).astype(itype)
+    row_start = (grid.pixel_of_y(span[1]) * size + size * size).astype(itype)
+    pairs = np.zeros((bins + 1) * size * size, bool)
+    for (ix, iy, iz), a, b in _point_blocks(points, below_only=True):
+        key = np.subtract(iz[a:b], lo[2] + first_bin, dtype=itype)
+        np.maximum(key, -1, out=key)
+        key *= size * size
+        key += col_of.take(np.subtract(ix[a:b], lo[0], dtype=itype))  # take: twice as fast as []
+        key += row_start.take(np.subtract(iy[a:b], lo[1], dtype=itype))
+        pairs[key.astype(np.intp)] = True
+    counted = pairs.reshape(bins + 1, size * size)[1:]
+    return _count_along_first(counted).astype(np.float64).reshape(size, size)
+
+
+def _box_sums(values: np.ndarray, starts_0: np.ndarray, starts_1: np.ndarray) -> np.ndarray:
+    """int64 sums of a 2D array over the blocks between consecutive run starts along each axis,
+    from its summed-area table (np.add.reduceat is slow on small integers)."""
+    exact = values.dtype == np.uint8 and values.size < 2**23  # int32 sums cannot overflow
+    table = cv2.integral(values if exact else values.astype(np.float64),
+                         sdepth=cv2.CV_32S if exact else cv2.CV_64F)
+    corners = table[np.r_[starts_0, values.shape[0]]][:, np.r_[starts_1, values.shape[1]]]
+    corners = corners.astype(np.int64)
+    return corners[1:, 1:] - corners[:-1, 1:] - corners[1:, :-1] + corners[:-1, :-1]
 
 
 def _count_along_first(flags: np.ndarray) -> np.ndarray:
@@ -207,28 +329,6 @@ def _axis_groups(first: int, count: int, step: float, lo: float, hi: float, size
     px = pixel_indices(coords[:, None], np.array([lo]), np.array([hi]), size)[:, 0]
     starts = np.r_[0, np.flatnonzero(np.diff(px)) + 1]
     return starts, px[starts]
-
-
-def _height_bins(below, span, sx, sy, cols_px, rows_px, size, band) -> np.ndarray:
-    """Per pixel, the distinct height bins of the below-horizon points above the floor band. A
-    (pixel, bin) pair is the same whether taken over points or voxels, so no voxel pass is needed.
-    `below`: per panorama the (voxel column, height bin) of its below-horizon points."""
-    if sum(len(iz) for _, iz in below) == 0:
-        return np.zeros((size, size), np.float64)
-    floor = int(np.argmax(sum(np.bincount(iz, minlength=span[2]) for _, iz in below)))
-    top = span[2] - (floor + band + 1)  # height bins above the floor band
-    if top <= 0:
-        return np.zeros((size, size), np.float64)
-    col_of = np.repeat(cols_px, np.diff(np.r_[sx, span[0]]))  # pixel column of each voxel x
-    row_of = np.repeat(rows_px, np.diff(np.r_[sy, span[1]]))
-    pixel_of_column = (row_of[None, :] * size + col_of[:, None]).astype(np.int64).reshape(-1)
-    pairs = np.zeros(top * size * size, bool)  # bin-major: counted with row-wise additions
-    for xy, iz in below:
-        keep = np.flatnonzero(iz > floor + band)
-        pix = pixel_of_column[xy[keep]]
-        pix += (iz[keep].astype(np.int64) - (floor + band + 1)) * (size * size)
-        pairs[pix] = True
-    return _count_along_first(pairs.reshape(top, size * size)).astype(np.float64).reshape(size, size)
 
 
 # -- flow steps ----------------------------------------------------------------------------------
