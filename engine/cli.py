@@ -5,6 +5,7 @@
     doorway inspect RUN.mcap             topics, counts, time span and metrics of a recorded run
     doorway cache [info|prune] ...       size of the step cache; prune it by age or size (LRU)
     doorway bench NAME                   benchmark flows (engine, render, ...)
+    doorway compare RUN_A RUN_B          paired bootstrap of two runs' per-scene metrics
 
 Errors a user can fix print one line (`error: ...`) and exit 2; `--debug` shows the traceback.
 """
@@ -25,6 +26,7 @@ CONFIG_NAME = "config"
 # Extra top-level commands live in their own modules and register here by name.
 COMMANDS = {
     "bench": "flows.bench:main",
+    "compare": "flows.compare:main",
     "report": "flows.report:main",
     "scenes": "flows.scenes:main",
     "train": "flows.train:main",

@@ -50,9 +50,11 @@ def evaluate(floorplans: list[HomeFloorplan], depths: list[Metrics], floorplan_m
         preds.append(pred)
         refs.append(ref)
         per_home = floorplan_metric.compute(pred, ref)
-        for k in ("room_f1", "corner_f1", "angle_f1", "opening_f1"):
-            if k in per_home.values:
-                values[f"home/{h.name}/{k}"] = per_home.values[k]
+        # per home P and R too: `doorway compare` bootstraps the flow's F1 of means from them
+        for m in ("room", "corner", "angle", "opening"):
+            for k in (f"{m}_precision", f"{m}_recall", f"{m}_f1"):
+                if k in per_home.values:
+                    values[f"home/{h.name}/{k}"] = per_home.values[k]
     if preds:
         agg = floorplan_metric.compute(preds, refs)
         values.update({f"floorplan/{k}": v for k, v in agg.values.items()})
