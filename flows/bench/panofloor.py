@@ -41,7 +41,8 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     ranges, poses = [p.depth for p in panos], [p.pose for p in panos]
     res = BenchResult("panofloor")
     note = f"{len(panos)} panoramas {width}x{width // 2}, home seed {opts.seed}"
-    t = median_time(lambda: density_maps(ranges, poses), repeats)
+    # the target row: 0.1 s a call, so a median of 15 (on a noisy machine 5 calls spread 70-110 ms)
+    t = median_time(lambda: density_maps(ranges, poses), max(repeats, 15))
     res.add(f"density map (full + below-horizon) from {len(panos)} panoramas", t * 1e3, "ms",
             "<= 100 ms" if len(panos) == 6 and width == 1024 else "", t <= 0.1 if not quick else None,
             note)

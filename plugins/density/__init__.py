@@ -33,8 +33,8 @@ class LdmConfig:
     """Gated autoencoder + latent diffusion on delta = d_in - d_gt (seed 002, Sec. 4.2); needs torch."""
 
     steps: int = 1
-    """Denoising (DDIM) steps of the latent diffusion. The seed uses 100; the shipped ldm_v2
-    weights were trained for 1 (their UNet's x0 estimate at t = T-1, trained on half of each
+    """Denoising (DDIM) steps of the latent diffusion. The seed uses 100; the shipped ldm_v3 (and
+    ldm_v2) weights were trained for 1 (their UNet's x0 estimate at t = T-1, trained on half of each
     batch) and at 100 steps their sampler drifts (val oracle room F1 0.13); the first weights
     (weights/ldm.pt) with 100 steps and `output: decoded` are the seed's setting as an ablation."""
     seed: int = 0
@@ -46,7 +46,7 @@ class LdmConfig:
     shared machine 1 thread was much faster than 2."""
     weights: Optional[str] = None
     """Weights file from `doorway train density`; null = the committed
-    plugins/density/weights/ldm_v2.pt (card: ldm_v2.json)."""
+    plugins/density/weights/ldm_v3.pt (card: ldm_v3.json; ldm_v2.pt is the previous default)."""
     output: str = "residual"
     """decoded: D(z_in - z_hat_d), the seed's map | residual: d_in + D(z_in - z_hat_d) - D(z_in), the
     decoded correction applied to the input (the autoencoder's own reconstruction error cancels)."""
@@ -70,5 +70,5 @@ SPECS = [
                target="plugins.density.ldm.LdmDenoiser",
                description="gated dilated autoencoder + latent diffusion on delta (seed 002; torch)",
                test_overrides={"steps": 2},
-               data_files=("weights/ldm_v2.pt",), path_settings=("weights",)),
+               data_files=("weights/ldm_v3.pt",), path_settings=("weights",)),
 ]

@@ -27,8 +27,8 @@ from engine.errors import ConfigError, InputError
 from engine.stages import DensityDenoiser
 from plugins.density import LdmConfig
 
-WEIGHTS_FILE = "ldm_v2.pt"  # ldm.pt: the first weights, kept for the seed-decoding ablation
-TRAIN_HINT = ("the shipped weights are plugins/density/weights/ldm_v2.pt; train your own with "
+WEIGHTS_FILE = "ldm_v3.pt"  # ldm.pt: the first weights, kept for the seed-decoding ablation
+TRAIN_HINT = ("the shipped weights are plugins/density/weights/ldm_v3.pt; train your own with "
               "`doorway train density --out DIR` and set denoiser.weights=DIR/ldm.pt")
 MULTIPLE = 32  # the AE halves twice, the UNet three times: maps are padded to a multiple of 32
 
