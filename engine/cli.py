@@ -211,27 +211,31 @@ def check_types_like_defaults(cfg, defaults, keys: list[str]) -> None:
             raise ConfigError(f"{key} expects {kind} (default {old!r}), got {new!r}")
 
 
-def _key_siblings(err: Exception, overrides: list[str]) -> list[str]:
-    """The keys next to an unknown one (for a did-you-mean), from the config composed without
-    it; [] when that cannot be told."""
+def _key_siblings(err: Exception, overrides: list[str]) -> tuple[str, list[str]]:
+    """(the first segment of an unknown key that the config lacks, the keys beside it) for a
+    did-you-mean, from the config composed without that override: for `panofloor.homez.split`,
+    ('homez', the keys of `panofloor`); ('', []) when that cannot be told."""
     from hydra import compose, initialize_config_module
-    from omegaconf import DictConfig, OmegaConf
+    from omegaconf import DictConfig
 
     if "Could not override" not in str(err) and "not in struct" not in str(err):
-        return []
+        return "", []
     key = str(err).split("'")[1] if "'" in str(err) else ""
     rest = [o for o in overrides if o.split("=", 1)[0].lstrip("+~") != key]
     try:
         with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
-            cfg = compose(config_name=CONFIG_NAME, overrides=rest)
-        parent = OmegaConf.select(cfg, key.rpartition(".")[0]) if "." in key else cfg
+            node = compose(config_name=CONFIG_NAME, overrides=rest)
+        parts = key.split(".")
+        depth = 0
+        while depth < len(parts) - 1 and isinstance(node, DictConfig) and parts[depth] in node:
+            node, depth = node[parts[depth]], depth + 1
     except Exception:  # noqa: BLE001 - only a hint
-        return []
-    return [str(k) for k in parent.keys()] if isinstance(parent, DictConfig) else []
+        return "", []
+    return (parts[depth], [str(k) for k in node.keys()]) if isinstance(node, DictConfig) else ("", [])
 
 
 def _explain_compose_error(err: Exception, overrides: list[str] = (),
-                           siblings: list[str] = ()) -> str:
+                           siblings: tuple[str, list[str]] = ("", [])) -> str:
     """One line for Hydra's composition errors, with a did-you-mean for unknown plugins."""
     import re
 
@@ -253,7 +257,8 @@ def _explain_compose_error(err: Exception, overrides: list[str] = (),
                 f"available: {', '.join(options) or 'none'} (`doorway plugins` lists the plugins)")
     if "Could not override" in str(err) or "not in struct" in str(err):
         key = str(err).split("'")[1] if "'" in str(err) else "?"
-        hint = did_you_mean(key.rpartition(".")[2], list(siblings)) if siblings else ""
+        missing, beside = siblings
+        hint = did_you_mean(missing, beside) if beside else ""
         return (f"unknown config key '{key}'{hint} ({text}); `doorway run --cfg job` shows the keys, "
                 "`doorway plugins show NAME` a plugin's settings")
     return text

@@ -43,6 +43,9 @@ class Comparison:
     high: float
     b_better_share: float
     scenes: int
+    only_a: int = 0
+    """Scenes with this statistic in A only (left out of the pairing)."""
+    only_b: int = 0
 
     @property
     def significant(self) -> bool:
@@ -99,7 +102,8 @@ def compare(metrics_a: dict[str, float], metrics_b: dict[str, float], *, resampl
         diff = _statistic([c[draws] for c in cols_b]) - _statistic([c[draws] for c in cols_a])
         low, high = np.percentile(diff, [2.5, 97.5])
         out.append(Comparison(stat, va, vb, vb - va, float(low), float(high),
-                              float(np.mean(diff > 0)), len(scenes)))
+                              float(np.mean(diff > 0)), len(scenes), len(set(a) - set(b)),
+                              len(set(b) - set(a))))
     return out
 
 
@@ -145,5 +149,9 @@ def main(argv: list[str]) -> int:
         table.add_row(r.statistic, f"{r.a:.3f}", f"{r.b:.3f}", f"{r.difference:+.3f}",
                       f"[{r.low:+.3f}, {r.high:+.3f}]", f"{r.b_better_share:.2f}",
                       "differs" if r.significant else "")
-    Console().print(table)
+    console = Console()
+    console.print(table)
+    if rows[0].only_a or rows[0].only_b:
+        console.print(f"[yellow]not paired: {rows[0].only_a} scenes only in A, {rows[0].only_b} only "
+                      "in B (a failed home, or runs over different splits?)[/]")
     return 0

@@ -55,6 +55,7 @@ def test_only_shared_scenes_are_paired_and_means_for_plain_metrics():
     b = _run([0.5] * 3, [0.5] * 3, extra={"mae": [1, 1, 1]})  # scene h3 missing in b
     rows = {r.statistic: r for r in compare(a, b, resamples=200)}
     assert rows["mae"].scenes == 3 and rows["mae"].a == pytest.approx(2.0)
+    assert (rows["mae"].only_a, rows["mae"].only_b) == (1, 0)
     assert rows["mae"].b == pytest.approx(1.0) and rows["mae"].difference == pytest.approx(-1.0)
 
 
