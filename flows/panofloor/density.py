@@ -139,13 +139,6 @@ def _unique_voxels(cols: list[np.ndarray]) -> np.ndarray:
     return np.stack([rest // span[1] + lo[0], rest % span[1] + lo[1], iz + lo[2]], axis=1)
 
 
-def padded_bounds(xy: np.ndarray, pad: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
-    """Per-axis (min, max) of Nx2 points, each padded by `pad` of the axis' extent."""
-    lo, hi = xy.min(0), xy.max(0)
-    extent = hi - lo
-    return lo - pad * extent, hi + pad * extent
-
-
 def pixel_indices(xy: np.ndarray, lo: np.ndarray, hi: np.ndarray, size: int) -> np.ndarray:
     """(col, row) int per point: round((p - min)/(max - min) * size) clipped to [0, size-1]."""
     span = np.where(hi - lo > 0, hi - lo, 1.0)
