@@ -96,3 +96,34 @@ def test_homes_come_from_suite_splits_seeds_and_overrides():
     assert all(h.overrides["panoramas"]["per_room"] == 1 for h in homes)  # merged, not replaced
     assert [h.name for h in list_homes({"seeds": [4, 5]})] == ["seed4", "seed5"]
     assert list_homes({})[0].overrides == {}
+
+
+def test_segmenter_preset_classical_net_is_classical_with_its_yaml_settings():
+    """`segmenter=classical_net` (conf/segmenter/classical_net.yaml) composes into the classical
+    plugin with every setting the file names, and still segments a clean map."""
+    from dataclasses import asdict
+
+    from omegaconf import OmegaConf
+
+    from engine.registry import instantiate
+    from flows.panofloor.density import density_maps
+    from flows.panofloor.evaluation import to_pixels
+    from plugins.floorplan import ClassicalSegmenterConfig
+    from synthhome import grid_home, scene_data
+
+    preset = OmegaConf.to_container(OmegaConf.load(os.path.join(
+        os.path.dirname(__file__), "..", "..", "conf", "segmenter", "classical_net.yaml")))
+    preset.pop("defaults")
+    defaults = asdict(ClassicalSegmenterConfig())
+    assert preset and all(k in defaults and v != defaults[k] for k, v in preset.items())
+    node = compose(["segmenter=classical_net"]).segmenter
+    assert node._target_ == registry().get("segmenter", "classical").target_path
+    for key, value in {**defaults, **preset}.items():
+        assert node[key] == value, key
+    segmenter = instantiate(node)
+    home = scene_data(grid_home(cols=3, rows=2), width=512)
+    full, _ = density_maps([p.depth for p in home.panoramas], [p.pose for p in home.panoramas])
+    fp = segmenter.segment(full)
+    m = registry().build("metric", "floorplan").compute(to_pixels(fp, full),
+                                                       to_pixels(home.floorplan, full)).values
+    assert len(fp.rooms) == 6 and m["room_f1"] == 1.0 and m["corner_f1"] > 0.9

@@ -1,0 +1,41 @@
+# The `classical` segmenter tuned for density maps from predicted depth (pano_depth=net):
+#   doorway run flow=panofloor pano_depth=net segmenter=classical_net
+# Such maps have weaker, dotted outer walls, doubled ridges where neighbouring panoramas'
+# walls disagree and filled door gaps; these settings accept weaker walls (wall_contrast,
+# wall_min), simplify outlines harder (simplify_px, min_edge_px, collinear_deg,
+# corner_min_turn_deg), let the line fit move corners further, snap more walls to the axes and
+# accept weaker door gaps (door_ratio, wall_window_px).
+# Found by a random search (400 settings, then 200 local perturbations of the best) on the 40
+# training homes' `net` maps (denoiser none), chosen among the 14 best on the 32 selection
+# homes (val split + homes_dev suite); the test split was run once, after the choice.
+# Figures and the search procedure: docs/panofloor.md ("Preset classical_net"), docs/results.md.
+# With oracle depth the plain `classical` defaults stay better (openings F1 0.611 vs 0.538 on
+# the training homes), so this is a preset, not the default.
+defaults:
+  - classical
+  - _self_
+wall_contrast: 2.449  # classical: 3.0
+floor_window_px: 13  # classical: 9
+wall_min: 0.146  # classical: 0.05
+room_dynamic: 0.467  # classical: 0.3
+merge_wall_fraction: 0.551  # classical: 0.6
+simplify_px: 4.873  # classical: 3.0
+min_edge_px: 13.71  # classical: 9.0
+collinear_deg: 24.182  # classical: 12.0
+ridge_inward_px: 3.131  # classical: 4.0
+ridge_outward_px: 2.677  # classical: 1.5
+line_fit_min_iou: 0.767  # classical: 0.85
+line_band_px: 3.104  # classical: 3.0
+line_max_shift_px: 8.888  # classical: 6.0
+corner_min_turn_deg: 40.021  # classical: 30.0
+fitted_tolerance_px: 4.956  # classical: 5.0
+snap_deg: 10.809  # classical: 8.0
+wall_window_px: 3  # classical: 2
+wall_reach: 1.511  # classical: 1.5
+max_opening_width_px: 6.0  # classical: 4.0
+door_ratio: 0.941  # classical: 0.8
+window_shift_px: 0.525  # classical: 0.35
+window_widening_px: 0.182  # classical: 0.2
+door_max: 1.96  # classical: 2.2
+window_min: 0.631  # classical: 0.6
+window_max: 2.441  # classical: 2.5
