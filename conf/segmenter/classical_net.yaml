@@ -5,12 +5,11 @@
 # wall_min), simplify outlines harder (simplify_px, min_edge_px, collinear_deg,
 # corner_min_turn_deg), let the line fit move corners further, snap more walls to the axes and
 # accept weaker door gaps (door_ratio, wall_window_px).
-# Found by a random search (400 settings, then 200 local perturbations of the best) on the 40
-# training homes' `net` maps (denoiser none), chosen among the 14 best on the 32 selection
-# homes (val split + homes_dev suite); the test split was run once, after the choice.
-# Figures and the search procedure: docs/panofloor.md ("Preset classical_net"), docs/results.md.
-# With oracle depth the plain `classical` defaults stay better (openings F1 0.611 vs 0.538 on
-# the training homes), so this is a preset, not the default.
+# Found by a random and then local search (about 600 settings) on the 40 training homes' `net`
+# maps (denoiser none), chosen among the 14 best on the 32 selection homes (val split +
+# homes_dev suite); the test split was run once, after the choice. With oracle depth the
+# `classical` defaults stay better (openings F1). Procedure and figures: docs/panofloor.md
+# ("Preset classical_net"), docs/results.md.
 defaults:
   - classical
   - _self_
