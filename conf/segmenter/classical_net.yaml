@@ -5,11 +5,12 @@
 # wall_min), simplify outlines harder (simplify_px, min_edge_px, collinear_deg,
 # corner_min_turn_deg), let the line fit move corners further, snap more walls to the axes and
 # accept weaker door gaps (door_ratio, wall_window_px).
-# Found by a random and then local search (about 600 settings) on the 40 training homes' `net`
-# maps (denoiser none), chosen among the 14 best on the 32 selection homes (val split +
-# homes_dev suite); the test split was run once, after the choice. With oracle depth the
-# `classical` defaults stay better (openings F1). Procedure and figures: docs/panofloor.md
-# ("Preset classical_net"), docs/results.md.
+# Found by a random and then local search (about 600 settings; a scratch version of what is
+# now `doorway train segmenter`) on the 40 training homes' `net` maps (denoiser none),
+# chosen among the 14 best on the 32 selection homes (val split + homes_dev suite); the test
+# split was run once, after the choice. With oracle depth the `classical` defaults stay better
+# (openings F1). Procedure and figures: docs/panofloor.md ("Preset classical_net"),
+# docs/results.md.
 defaults:
   - classical
   - _self_

@@ -2,6 +2,8 @@
 
     doorway train depth [OPTIONS]     the `net` panoramic depth network (plugins/panodepth)
     doorway train density [OPTIONS]   the `ldm` density-map denoiser (plugins/density)
+    doorway train segmenter [OVERRIDES] --out FILE   the `classical` segmenter's thresholds for
+                                      one kind of map, as a segmenter preset (conf/segmenter)
 
 Each trains on the synthetic homes of conf/suite/homes.yaml (train split) from an explicit seed
 and writes small weights plus a JSON card (command, seed, data, losses, time) next to them, so a
@@ -17,6 +19,7 @@ from engine.errors import ConfigError, did_you_mean
 TRAINERS = {
     "depth": "flows.train.depth:main",
     "density": "flows.train.density:main",
+    "segmenter": "flows.train.segmenter:main",
 }
 
 

@@ -1,0 +1,302 @@
+"""`doorway train segmenter`: tune the `classical` segmenter's thresholds for one kind of density
+map (the maps a given depth plugin and denoiser produce) and write them as a segmenter preset.
+
+    doorway train segmenter pano_depth=net --out conf/segmenter/classical_net.yaml
+
+The thresholds of plugins/floorplan/classical.py were set on maps from measured depth; maps from
+predicted depth have weaker, dotted walls and partly filled door gaps, and need other values.
+
+Data: the density maps (after the denoiser) and GT floorplans of the `--split` homes of
+`--suite`, computed by the panofloor flow's own steps (positional Hydra overrides choose its
+plugins, e.g. `pano_depth=net denoiser=ldm`), so a warm DOORWAY_CACHE makes loading quick.
+Objective: room + corner + angle + openings F1 as the flow aggregates them, minus 5 x the room
+F1's shortfall below 0.95 (a setting that loses rooms is not traded for sharper corners).
+Search: the current settings plus `--random` settings drawn uniformly from SPACE, then
+`--rounds` rounds of local search: `--perturb` perturbations of each of the `--keep` best so far
+(each parameter redrawn with probability 0.3: Gaussian steps of 15 % of its range, times 1/round).
+`--start LOG` continues an earlier search from its log (its settings count as evaluated).
+Choice: the `--select-top` best are run on every `--select SPLIT[:SUITE]` (held-out homes) and
+the best there is written; with no --select, the best on the tuning homes. The YAML preset's
+header records the command, seed and figures; `--log` keeps every evaluated setting (JSON lines).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import random
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+
+from engine.errors import ConfigError
+
+# parameter -> ("float", low, high) | ("choice", [values]); ranges around the defaults, wide
+# enough that none of the best settings of the search behind conf/segmenter/classical_net.yaml
+# lies on an edge
+SPACE: dict[str, tuple] = {
+    "wall_contrast": ("float", 2.0, 4.5),
+    "floor_window_px": ("choice", [7, 9, 11, 13, 15]),
+    "wall_min": ("float", 0.04, 0.2),
+    "wall_speck_px": ("choice", [48, 64, 96, 128, 192, 256]),
+    "room_dynamic": ("float", 0.2, 0.6),
+    "merge_wall_fraction": ("float", 0.4, 0.8),
+    "merge_tolerance_px": ("choice", [1, 2, 3]),
+    "min_room_area": ("float", 2.0, 5.0),
+    "simplify_px": ("float", 2.0, 6.0),
+    "min_edge_px": ("float", 6.0, 16.0),
+    "collinear_deg": ("float", 8.0, 25.0),
+    "ridge_inward_px": ("float", 2.0, 6.0),
+    "ridge_outward_px": ("float", 1.0, 3.0),
+    "line_fit_min_iou": ("float", 0.75, 0.95),
+    "line_band_px": ("float", 2.0, 5.0),
+    "line_max_shift_px": ("float", 4.0, 10.0),
+    "corner_min_turn_deg": ("float", 20.0, 45.0),
+    "fitted_tolerance_px": ("float", 3.0, 9.0),
+    "snap_deg": ("float", 5.0, 12.0),
+    "wall_window_px": ("choice", [2, 3, 4, 5]),
+    "wall_reach": ("float", 0.8, 3.0),
+    "max_opening_width_px": ("float", 4.0, 10.0),
+    "door_ratio": ("float", 0.8, 1.2),
+    "window_shift_px": ("float", 0.2, 0.6),
+    "window_widening_px": ("float", 0.1, 0.4),
+    "door_min": ("float", 0.4, 0.9),
+    "door_max": ("float", 1.6, 3.0),
+    "window_min": ("float", 0.4, 0.9),
+    "window_max": ("float", 2.0, 3.5),
+}
+F1S = ("room_f1", "corner_f1", "angle_f1", "opening_f1")
+
+
+def default_settings() -> dict:
+    from plugins.floorplan import ClassicalSegmenterConfig
+
+    return dataclasses.asdict(ClassicalSegmenterConfig())
+
+
+def score(values: dict) -> float:
+    return sum(values[k] for k in F1S) - 5.0 * max(0.0, 0.95 - values["room_f1"])
+
+
+def draw(rng: random.Random, base: dict | None = None, scale: float = 1.0) -> dict:
+    """A setting: uniform over SPACE (base None), or `base` with some parameters perturbed."""
+    out = dict(base or default_settings())
+    for key, spec in SPACE.items():
+        if base is not None and rng.random() > 0.3:
+            continue
+        if spec[0] == "choice":
+            out[key] = rng.choice(spec[1])
+            continue
+        low, high = spec[1], spec[2]
+        value = rng.uniform(low, high) if base is None else \
+            base[key] + rng.gauss(0.0, 0.15 * (high - low) * scale)
+        out[key] = round(min(high, max(low, value)), 3)
+    return out
+
+
+def load_maps(split: str, *, suite: str = "homes", overrides=(), cache_dir: str | None = None):
+    """[(density map after the denoiser, GT floorplan)] of a split, through the flow's steps;
+    homes that failed a step are left out (named on stderr)."""
+    from engine.cache import Cache
+    from engine.execute import LocalExecutor, RunState
+    from engine.runner import build_flow
+    from flows.train.data import panofloor_config
+
+    cfg = panofloor_config(split, suite=suite, overrides=overrides, cache_dir=cache_dir)
+    state = RunState(build_flow(cfg), Cache(cfg.cache_dir, "on"), seed=int(cfg.seed))
+    LocalExecutor().run(state, ["denoise", "density"])
+    out = []
+    for maps, dens in zip(state.value("denoise"), state.value("density")):
+        if maps.error or dens.reference is None:
+            print(f"warning: home '{maps.name}' left out: {maps.error or 'no GT floorplan'}",
+                  file=sys.stderr)
+            continue
+        out.append((maps.density, dens.reference))
+    if not out:
+        raise ConfigError(f"no usable homes in split '{split}' of suite '{suite}'")
+    return out
+
+
+def evaluate(maps, settings: dict) -> dict:
+    """The flow's floorplan metrics of the `classical` segmenter with `settings` on `maps`."""
+    from engine.registry import registry
+    from flows.panofloor.evaluation import to_pixels
+
+    segmenter = registry().build("segmenter", "classical", settings)
+    metric = registry().build("metric", "floorplan")
+    preds, refs = [], []
+    for density, reference in maps:
+        preds.append(to_pixels(segmenter.segment(density), density))
+        refs.append(to_pixels(reference, density))
+    return {k: float(v) for k, v in metric.compute(preds, refs).values.items()}
+
+
+_MAPS = None
+
+
+def _init(maps) -> None:
+    global _MAPS
+    _MAPS = maps
+
+
+def _evaluate_one(settings: dict) -> dict:
+    return evaluate(_MAPS, settings)
+
+
+class Evaluator:
+    """Evaluates settings on one set of maps, on `workers` processes (each holds the maps)."""
+
+    def __init__(self, maps, workers: int):
+        self.maps, self.pool = maps, None
+        if workers > 1:
+            self.pool = ProcessPoolExecutor(workers, mp_context=get_context("fork"),
+                                            initializer=_init, initargs=(maps,))
+
+    def __call__(self, batch: list[dict]):
+        """The metrics of each setting of `batch`, in order, as each becomes ready."""
+        if self.pool is None:
+            return (evaluate(self.maps, s) for s in batch)
+        return self.pool.map(_evaluate_one, batch)
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown()
+
+
+def search(evaluate_batch, *, random_settings: int, rounds: int, perturb: int, keep: int,
+           seed: int, log=None, start: list[tuple[dict, dict]] = ()) -> list[tuple[dict, dict]]:
+    """[(settings, metrics)] of every evaluated setting (and of `start`, the results of an
+    earlier search that this one continues), best score first; the defaults are evaluated
+    first unless `start` holds them."""
+    rng = random.Random(seed)
+    results: list[tuple[dict, dict]] = list(start)
+
+    def run(batch):
+        for settings, values in zip(batch, evaluate_batch(batch)):
+            results.append((settings, values))
+            if log is not None:
+                log.write(json.dumps({"settings": settings, "metrics": values}) + "\n")
+                log.flush()
+
+    first = [] if any(s == default_settings() for s, _ in results) else [default_settings()]
+    run(first + [draw(rng) for _ in range(random_settings)])
+    for r in range(rounds):
+        best = sorted(results, key=lambda sv: -score(sv[1]))[:keep]
+        run([draw(rng, s, 1.0 / (r + 1)) for s, _ in best for _ in range(perturb)])
+        print(f"  round {r + 1}/{rounds}: {len(results)} settings, best score "
+              f"{score(sorted(results, key=lambda sv: -score(sv[1]))[0][1]):.3f}", file=sys.stderr)
+    return sorted(results, key=lambda sv: -score(sv[1]))
+
+
+def read_log(path: str) -> list[tuple[dict, dict]]:
+    """(settings, metrics) of a --log file; settings completed with today's defaults."""
+    try:
+        rows = [json.loads(line) for line in open(path) if line.strip()]
+        return [({**default_settings(), **r["settings"]}, r["metrics"]) for r in rows]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ConfigError(f"--start {path}: not a `doorway train segmenter --log` file ({err})") from None
+
+
+def f1_line(values: dict) -> str:
+    return " / ".join(f"{values[k]:.3f}" for k in F1S)
+
+
+def preset_yaml(settings: dict, header: list[str]) -> str:
+    defaults = default_settings()
+    lines = [f"# {h}".rstrip() for h in header]
+    lines += ["defaults:", "  - classical", "  - _self_"]
+    lines += [f"{k}: {settings[k]}  # classical: {defaults[k]}" for k in defaults
+              if settings.get(k, defaults[k]) != defaults[k]]
+    return "\n".join(lines) + "\n"
+
+
+def parse(argv: list[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="doorway train segmenter", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides of the panofloor flow "
+                    "(which maps: pano_depth=net, denoiser=ldm, ...)")
+    ap.add_argument("--out", required=True, help="the preset YAML to write "
+                    "(conf/segmenter/NAME.yaml makes it `segmenter=NAME`)")
+    ap.add_argument("--suite", default="homes")
+    ap.add_argument("--split", default="train", help="homes the settings are tuned on")
+    ap.add_argument("--select", action="append", default=[], metavar="SPLIT[:SUITE]",
+                    help="held-out homes the final choice is made on (repeatable)")
+    ap.add_argument("--select-top", type=int, default=14, help="best settings run on --select")
+    ap.add_argument("--random", type=int, default=200, help="uniformly drawn settings")
+    ap.add_argument("--rounds", type=int, default=6, help="local-search rounds")
+    ap.add_argument("--perturb", type=int, default=10, help="perturbations per kept setting")
+    ap.add_argument("--keep", type=int, default=5, help="settings kept per round")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--workers", type=int, default=2, help="evaluation processes")
+    ap.add_argument("--log", default=None, help="JSON lines of every evaluated setting")
+    ap.add_argument("--start", action="append", default=[], metavar="LOG",
+                    help="continue the search whose --log this is (same maps; repeatable): its "
+                         "settings count as evaluated and seed the local search")
+    ap.add_argument("--cache-dir", default=None)
+    args = ap.parse_args(argv)
+    if args.split == "test" or any(s.split(":")[0] == "test" for s in args.select):
+        raise ConfigError("doorway train segmenter: tune and choose on train/val homes; the test "
+                          "split is for the final figures only")
+    return args
+
+
+def main(argv: list[str]) -> int:
+    args = parse(argv)
+    started = time.time()
+    tuning = load_maps(args.split, suite=args.suite, overrides=args.overrides,
+                       cache_dir=args.cache_dir)
+    print(f"tuning on {len(tuning)} homes ({args.suite}/{args.split})", file=sys.stderr)
+    start = [row for path in args.start for row in read_log(path)]
+    log = open(args.log, "w") if args.log else None
+    evaluator = Evaluator(tuning, args.workers)
+    try:
+        ranked = search(evaluator, random_settings=args.random, rounds=args.rounds,
+                        perturb=args.perturb, keep=args.keep, seed=args.seed, log=log,
+                        start=start)
+    finally:
+        evaluator.close()
+        if log is not None:
+            log.close()
+    defaults = next(v for s, v in ranked if s == default_settings())
+    candidates = ranked[: args.select_top] if args.select else ranked[:1]
+    held_out, best = [], 0
+    if args.select:
+        maps = []
+        for spec in args.select:
+            split, _, suite = spec.partition(":")
+            maps += load_maps(split, suite=suite or args.suite, overrides=args.overrides,
+                              cache_dir=args.cache_dir)
+        evaluator = Evaluator(maps, args.workers)
+        try:
+            held_out = list(evaluator([default_settings()] + [s for s, _ in candidates]))
+        finally:
+            evaluator.close()
+        best = max(range(len(candidates)), key=lambda i: score(held_out[i + 1]))
+        print(f"selection homes ({len(maps)}): defaults {f1_line(held_out[0])}", file=sys.stderr)
+        for i, (_, values) in enumerate(candidates):
+            mark = " <- chosen" if i == best else ""
+            print(f"  #{i + 1:2d} tuning {f1_line(values)}  selection {f1_line(held_out[i + 1])}{mark}",
+                  file=sys.stderr)
+    chosen = candidates[best]
+    header = [
+        "Written by `doorway train segmenter` (flows/train/segmenter.py):",
+        "  doorway train segmenter " + " ".join(argv),
+        f"{len(ranked)} settings evaluated on {len(tuning)} homes ({args.suite}/{args.split}; "
+        f"{len(start)} of them by the --start searches), seed {args.seed}, "
+        f"{(time.time() - started) / 60:.0f} min.",
+        "Room / corner / angle / openings F1, defaults -> these settings:",
+        f"  tuning homes: {f1_line(defaults)} -> {f1_line(chosen[1])}",
+    ]
+    if held_out:
+        header.append(f"  selection homes ({', '.join(args.select)}): {f1_line(held_out[0])} -> "
+                      f"{f1_line(held_out[best + 1])}")
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    tmp = args.out + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(preset_yaml(chosen[0], header))
+    os.replace(tmp, args.out)  # never a half-written preset
+    print(f"wrote {args.out}: tuning homes {f1_line(defaults)} -> {f1_line(chosen[1])}")
+    return 0
