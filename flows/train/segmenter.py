@@ -1,7 +1,8 @@
 """`doorway train segmenter`: tune the `classical` segmenter's thresholds for one kind of density
 map (the maps a given depth plugin and denoiser produce) and write them as a segmenter preset.
 
-    doorway train segmenter pano_depth=net --out conf/segmenter/classical_net.yaml
+    doorway train segmenter pano_depth=net --out conf/segmenter/classical_mine.yaml \
+        --select val --select dev:homes_dev      # then: doorway run ... segmenter=classical_mine
 
 The thresholds of plugins/floorplan/classical.py were set on maps from measured depth; maps from
 predicted depth have weaker, dotted walls and partly filled door gaps, and need other values.
@@ -11,7 +12,7 @@ Data: the density maps (after the denoiser) and GT floorplans of the `--split` h
 plugins, e.g. `pano_depth=net denoiser=ldm`), so a warm DOORWAY_CACHE makes loading quick.
 Objective: room + corner + angle + openings F1 as the flow aggregates them, minus 5 x the room
 F1's shortfall below 0.95 (a setting that loses rooms is not traded for sharper corners).
-Search: the current settings plus `--random` settings drawn uniformly from SPACE, then
+Search: the plugin's defaults plus `--random` settings drawn uniformly from SPACE, then
 `--rounds` rounds of local search: `--perturb` perturbations of each of the `--keep` best so far
 (each parameter redrawn with probability 0.3: Gaussian steps of 15 % of its range, times 1/round).
 `--start LOG` continues an earlier search from its log (its settings count as evaluated).
@@ -246,10 +247,10 @@ def parse(argv: list[str]) -> argparse.Namespace:
 def main(argv: list[str]) -> int:
     args = parse(argv)
     started = time.time()
+    start = [row for path in args.start for row in read_log(path)]  # a bad log fails first
     tuning = load_maps(args.split, suite=args.suite, overrides=args.overrides,
                        cache_dir=args.cache_dir)
     print(f"tuning on {len(tuning)} homes ({args.suite}/{args.split})", file=sys.stderr)
-    start = [row for path in args.start for row in read_log(path)]
     log = open(args.log, "w") if args.log else None
     evaluator = Evaluator(tuning, args.workers)
     try:
