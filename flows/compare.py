@@ -44,8 +44,9 @@ class Comparison:
     b_better_share: float
     scenes: int
     only_a: int = 0
-    """Scenes with this statistic in A only (left out of the pairing)."""
+    """Scenes that only A has (left out of the pairing)."""
     only_b: int = 0
+    """Scenes that only B has."""
 
     @property
     def significant(self) -> bool:

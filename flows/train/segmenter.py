@@ -174,6 +174,8 @@ def search(evaluate_batch, *, random_settings: int, rounds: int, perturb: int, k
     first unless `start` holds them."""
     rng = random.Random(seed)
     results: list[tuple[dict, dict]] = list(start)
+    defaults = default_settings()
+    ranked = lambda: sorted(results, key=lambda sv: -score(sv[1]))  # noqa: E731 - stable: ties keep order
 
     def run(batch):
         for settings, values in zip(batch, evaluate_batch(batch)):
@@ -182,14 +184,13 @@ def search(evaluate_batch, *, random_settings: int, rounds: int, perturb: int, k
                 log.write(json.dumps({"settings": settings, "metrics": values}) + "\n")
                 log.flush()
 
-    first = [] if any(s == default_settings() for s, _ in results) else [default_settings()]
+    first = [] if any(s == defaults for s, _ in results) else [defaults]
     run(first + [draw(rng) for _ in range(random_settings)])
     for r in range(rounds):
-        best = sorted(results, key=lambda sv: -score(sv[1]))[:keep]
-        run([draw(rng, s, 1.0 / (r + 1)) for s, _ in best for _ in range(perturb)])
+        run([draw(rng, s, 1.0 / (r + 1)) for s, _ in ranked()[:keep] for _ in range(perturb)])
         print(f"  round {r + 1}/{rounds}: {len(results)} settings, best score "
-              f"{score(sorted(results, key=lambda sv: -score(sv[1]))[0][1]):.3f}", file=sys.stderr)
-    return sorted(results, key=lambda sv: -score(sv[1]))
+              f"{score(ranked()[0][1]):.3f}", file=sys.stderr)
+    return ranked()
 
 
 def read_log(path: str) -> list[tuple[dict, dict]]:
@@ -261,7 +262,8 @@ def main(argv: list[str]) -> int:
         evaluator.close()
         if log is not None:
             log.close()
-    defaults = next(v for s, v in ranked if s == default_settings())
+    default = default_settings()
+    defaults = next(v for s, v in ranked if s == default)
     candidates = ranked[: args.select_top] if args.select else ranked[:1]
     held_out, best = [], 0
     if args.select:
@@ -272,7 +274,7 @@ def main(argv: list[str]) -> int:
                               cache_dir=args.cache_dir)
         evaluator = Evaluator(maps, args.workers)
         try:
-            held_out = list(evaluator([default_settings()] + [s for s, _ in candidates]))
+            held_out = list(evaluator([default] + [s for s, _ in candidates]))
         finally:
             evaluator.close()
         best = max(range(len(candidates)), key=lambda i: score(held_out[i + 1]))
