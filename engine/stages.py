@@ -110,6 +110,17 @@ class PanoramaDepthEstimator(Plugin):
     def estimate(self, panorama: Panorama) -> np.ndarray: ...
 
 
+class PanoramaSemantics(Plugin):
+    """Per-pixel semantic labels of an equirectangular panorama: HxW uint8 codes of
+    engine.artifacts.SEM (a plugin labels the classes it knows, the rest `none`), or None when
+    the plugin gives no labels (then the flow keeps what the density map alone shows)."""
+
+    stage = "pano_semantics"
+
+    @abstractmethod
+    def labels(self, panorama: Panorama) -> np.ndarray | None: ...
+
+
 class VideoGenerator(Plugin):
     """Generates the frames between two keyframes (both ends included)."""
 
@@ -216,7 +227,8 @@ class Metric(Plugin):
 STAGES: dict[str, type[Plugin]] = {
     cls.stage: cls
     for cls in (
-        SceneSource, Renderer, Inpainter, DepthEstimator, PanoramaDepthEstimator, VideoGenerator,
+        SceneSource, Renderer, Inpainter, DepthEstimator, PanoramaDepthEstimator, PanoramaSemantics,
+        VideoGenerator,
         FrameLocalizer, SequencePoseEstimator, Reconstructor, DensityDenoiser, FloorplanSegmenter,
         PathPlanner, ViewSynthesizer, Upsampler, Exporter, Metric,
     )

@@ -9,6 +9,7 @@ defaults:
   - /pano_depth: oracle
   - /denoiser: none        # the classical baseline lowers F1 here (docs/results.md)
   - /segmenter: classical
+  - /pano_semantics: none  # net: windows and door checks from labelled panoramas (flows/panofloor/openings.py)
   - /metric@metrics.floorplan: floorplan
   - /metric@metrics.depth: depth
   - /renderer: raycast                       # ground-truth renders for the view-synthesis scores
@@ -52,6 +53,13 @@ panofloor:
     z_step: 0.1
     pad: 0.1
     floor_band: 0.1         # metres above the floor bin left out of the clutter map
+  openings:                 # with a pano_semantics labeller (flows/panofloor/openings.py)
+    min_columns: 3          # narrowest window run, in columns of a 512-wide panorama
+    snap_tolerance: 0.5     # metres from a floorplan edge a window run's points may lie
+    min_length: 0.3         # metres, shortest window
+    merge_gap: 0.1          # metres between two panoramas' windows on one edge that still merge
+    door_radius: 0.3        # metres around a door's segment its labelled pixels are counted in
+    door_min_pixels: 10     # door pixels (at a 512-wide panorama) that confirm a door
   clutter:
     threshold: 0.1          # the seed's 10 % occurrence threshold on the below-horizon map
     wall_margin: 0.15       # metres along room outlines that are wall, not clutter

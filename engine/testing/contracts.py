@@ -23,7 +23,7 @@ import numpy as np
 from engine import geometry
 from engine.artifacts import (
     CameraPath, DensityMap, FileSet, Floorplan, Frame, FrameSequence, InpaintRequest, Localization,
-    Metrics, Panorama, PoseTrack, Scene, SceneData, VideoRequest,
+    SEM, SEMANTIC_CLASSES, Metrics, Panorama, PoseTrack, Scene, SceneData, VideoRequest,
 )
 from engine.registry import PluginSpec, field_docs
 from engine.stages import STAGES
@@ -184,6 +184,21 @@ def check_pano_depth(spec, tmp_dir) -> None:
     _check_depth(spec, d, pano.image.shape[:2])
 
 
+def check_pano_semantics(spec, tmp_dir) -> None:
+    p = build(spec, tmp_dir)
+    pano = samples.panorama(32)
+    pano.semantic = np.full(pano.image.shape[:2], SEM["wall"], np.uint8)
+    labels = p.labels(pano)
+    if labels is None:
+        return
+    expect(isinstance(labels, np.ndarray) and labels.shape == pano.image.shape[:2], spec,
+           f"labels must be an HxW array of the panorama's size {pano.image.shape[:2]}, got "
+           f"{getattr(labels, 'shape', type(labels).__name__)}")
+    expect(labels.dtype == np.uint8, spec, f"labels must be uint8 SEM codes, got {labels.dtype}")
+    expect(int(labels.max()) < len(SEMANTIC_CLASSES), spec, f"label {int(labels.max())} is no SEM code")
+    expect(np.array_equal(labels, p.labels(pano)), spec, "labels must be deterministic")
+
+
 def check_video(spec, tmp_dir) -> None:
     p = build(spec, tmp_dir)
     start, end = samples.frame(64, 48, seed=0, with_mask=False), samples.frame(64, 48, seed=0, with_mask=False)
@@ -308,7 +323,8 @@ def check_metric(spec, tmp_dir) -> None:
 
 CHECKS: dict[str, Callable[[PluginSpec, str], None]] = {
     "scene_source": check_scene_source, "renderer": check_renderer, "inpainter": check_inpainter,
-    "depth": check_depth, "pano_depth": check_pano_depth, "video": check_video,
+    "depth": check_depth, "pano_depth": check_pano_depth, "pano_semantics": check_pano_semantics,
+    "video": check_video,
     "localizer": check_localizer, "pose_estimator": check_pose_estimator,
     "reconstructor": check_reconstructor, "denoiser": check_denoiser, "segmenter": check_segmenter,
     "path_planner": check_path_planner, "view_synth": check_view_synth, "upsampler": check_upsampler,

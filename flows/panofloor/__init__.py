@@ -2,7 +2,8 @@
 and on to an explorable tour (part 2, Secs. 5-6).
 
     homes -> scene (scene_source) -> depth (pano_depth) -> density -> denoise (denoiser)
-          -> segment (segmenter) -> clutter -> floorplan (world-scaled) -> evaluate, export
+          -> segment (segmenter) -> openings (labels, depth) -> clutter -> floorplan
+          (world-scaled) -> evaluate, export;  scene -> labels (pano_semantics)
     floorplan -> graph (doors) -> paths (path_planner), paths_baseline (path_baseline)
     scene, depth -> stereo (view_synth, MCOP); paths -> videos (video_synth, upsampler)
     -> export_tour (exporter); synth_eval (view_synth, renderer, psnr, ssim) -> evaluate_tour
@@ -23,6 +24,7 @@ from flows.panofloor.export import export
 from flows.panofloor.floorplan import record_floorplans, segment_home, world_floorplan
 from flows.panofloor.graph import graph_home
 from flows.panofloor.inputs import list_homes, load_home
+from flows.panofloor.openings import label_home, place_openings
 from flows.panofloor.paths import plan_home
 from flows.panofloor.stereo import stereo_home
 from flows.panofloor.tour import export_tour
@@ -58,6 +60,10 @@ def build(cfg) -> Flow:
                         plugins={"denoiser": "denoiser"}, record=record_maps)
     segmented = flow.map("segment", segment_home, over=denoised, item="home",
                          plugins={"segmenter": "segmenter"})
+    labels = flow.map("labels", label_home, over=scenes, item="scene",
+                      plugins={"labeller": "pano_semantics"})
+    segmented = flow.map("openings", place_openings, over=segmented, item="home",
+                         inputs={"labels": labels, "depths": depth}, params=p.openings)
     clutter = flow.map("clutter", clutter_home, over=density, item="home",
                        inputs={"floorplans": segmented}, params=p.clutter)
     floorplans = flow.map("floorplan", world_floorplan, over=segmented, item="home",

@@ -77,3 +77,12 @@ class HomeFloorplan:
     density: DensityMap | None = None
     reference: Floorplan | None = None
     error: str = ""
+
+
+@artifact
+class HomeLabels:
+    """Per-panorama semantic labels (HxW uint8 SEM codes); empty when the labeller gives none."""
+
+    name: str
+    labels: list[np.ndarray] = field(default_factory=list)
+    error: str = ""

@@ -29,8 +29,8 @@ def floorplan_json(home: HomeFloorplan) -> dict:
         "home": home.name, "units": "metres", "frame": "world, z up",
         "rooms": [{"id": r.room_id, "label": r.label, "polygon": np.asarray(r.polygon).tolist()}
                   for r in fp.rooms],
-        "openings": [{"kind": o.kind, "segment": np.asarray(o.segment).tolist(), "rooms": o.rooms}
-                     for o in fp.openings],
+        "openings": [{"kind": o.kind, "segment": np.asarray(o.segment).tolist(), "rooms": o.rooms,
+                      "height_range": [float(z) for z in o.height_range]} for o in fp.openings],
         "clutter": [np.asarray(c).tolist() for c in fp.clutter],
         "density_grid": {"size": list(grid.density.shape), "origin": grid.origin,
                          "metres_per_pixel": grid.scale,

@@ -109,6 +109,11 @@ class GravityUNet(nn.Module):
         return 2 ** self.levels
 
     def forward(self, rgb: torch.Tensor) -> torch.Tensor:
+        log_range = self.head(circular_pad_lon(self.features(rgb), 1))[:, 0]
+        return torch.exp(log_range.clamp(-4.0, 4.0))
+
+    def features(self, rgb: torch.Tensor) -> torch.Tensor:
+        """The refined full-resolution features the head reads (B x refine x H x W)."""
         b, _, h, w = rgb.shape
         # latitude of each row centre, as engine.geometry defines rows (row 0 at the zenith)
         lat = math.pi / 2 - (torch.arange(h, device=rgb.device, dtype=rgb.dtype) + 0.5) / h * math.pi
@@ -124,9 +129,7 @@ class GravityUNet(nn.Module):
         for dec, skip in zip(self.decoders, reversed(skips[:-1])):
             x = dec(torch.cat([upsample2x(x), skip], 1))
         x = upsample2x(x)
-        x = self.refine(torch.cat([x, inp], 1))
-        log_range = self.head(circular_pad_lon(x, 1))[:, 0]
-        return torch.exp(log_range.clamp(-4.0, 4.0))
+        return self.refine(torch.cat([x, inp], 1))
 
 
 def upsample2x(x: torch.Tensor) -> torch.Tensor:

@@ -127,3 +127,39 @@ def test_segmenter_preset_classical_net_is_classical_with_its_yaml_settings():
     m = registry().build("metric", "floorplan").compute(to_pixels(fp, full),
                                                        to_pixels(home.floorplan, full)).values
     assert len(fp.rooms) == 6 and m["room_f1"] == 1.0 and m["corner_f1"] > 0.9
+
+
+def test_labelled_panoramas_place_windows_and_change_nothing_upstream(tmp_path):
+    """`pano_semantics=oracle` on a small synthetic home: the floorplan's windows come from the
+    labelled panoramas and lie on its walls; depth, density and segmentation are reused from the
+    `none` run's cache."""
+    base = ["panofloor.homes.seeds=[3000]", "panofloor.homes.set.panoramas.width=256",
+            "panofloor.tour.enabled=false", "record.images=false", f"cache_dir={tmp_path / 'cache'}",
+            "quiet=true"]
+    plain = run_flow(compose(base + ["pano_semantics=none"]), str(tmp_path / "a"))
+    labelled = run_flow(compose(base + ["pano_semantics=oracle"]), str(tmp_path / "b"))
+    assert labelled["steps"]["segment"]["status"] == "cached" or \
+        labelled["steps"]["segment"].get("cached_elements") == 1
+    plan = json.load(open(tmp_path / "b" / "export" / "seed3000_floorplan.json"))
+    windows = [o for o in plan["openings"] if o["kind"] == "window"]
+    assert windows
+    for w in windows:  # each placed window lies on the edge of a predicted room
+        seg = np.asarray(w["segment"])
+        dists = []
+        for room in plan["rooms"]:
+            poly = np.asarray(room["polygon"])
+            for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+                u = (b - a) / np.linalg.norm(b - a)
+                normal = np.array([-u[1], u[0]])
+                dists.append(float(np.abs((seg - a) @ normal).max()))
+        assert min(dists) < 1e-6
+        z0, z1 = w["height_range"]
+        assert 0.3 < z0 < z1 < 2.8  # between a sill and the ceiling
+    assert labelled["metrics"]["floorplan/opening_recall"] > plain["metrics"]["floorplan/opening_recall"]
+
+
+def test_the_learned_experiment_preset_selects_net_depth_labels_and_the_net_segmenter_preset():
+    cfg = compose(["+experiment=panofloor_net"])
+    assert cfg.pano_depth._target_ == registry().get("pano_depth", "net").target_path
+    assert cfg.pano_semantics._target_ == registry().get("pano_semantics", "net").target_path
+    assert cfg.segmenter.wall_contrast != registry().get("segmenter", "classical").config().wall_contrast

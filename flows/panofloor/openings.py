@@ -1,0 +1,204 @@
+"""Openings from labelled panoramas: windows placed on the segmented floorplan's walls, doors
+confirmed.
+
+With predicted depth the density map loses the cue the `classical` segmenter reads windows from
+(the pane a few centimetres behind the wall face, classical_openings.py): on the training homes
+with `net` depth it finds 1 of 175 windows. A window is plain to see in the panorama, though, and
+the panorama's pose and predicted range say where it is. Per panorama (`pano_semantics` labels):
+
+1. The columns with window pixels are cut into runs around the ring; runs narrower than
+   `min_columns` (at a 512-wide panorama) are dropped.
+2. Each column's window pixels give a top-down point: the median range times the cosine of
+   the median latitude, along the column's longitude, moved into the world by the pose.
+3. The run's points go to the floorplan edge (of any room: a window seen through a door lies on
+   the next room's wall) that most of them lie within `snap_tolerance` metres of, if at least
+   half do; the window is the extent of their projections on that edge, at least `min_length`
+   metres long. Its height range is the 10th-90th percentile of the pixels' world z.
+4. Windows of several panoramas on one edge that overlap (or leave a gap under `merge_gap`) are
+   one window.
+
+These windows replace the segmenter's. The segmenter's doors are kept only where the
+panoramas see a door there: at least `door_min_pixels` door-labelled pixels (counted at a
+512-wide panorama), back-projected with their range, lie within `door_radius` metres of the
+door's segment. With `net` depth the map's door candidates include narrowings that are no door
+(precision 0.40 on the training homes); the check keeps 90 of their 95 true doors and drops 88
+of the 140 others. With `pano_semantics=none` the floorplan is left as the segmenter made it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from engine import geometry
+from engine.artifacts import SEM, Opening, SceneData
+from engine.errors import DoorwayError, InputError
+from engine.stages import PanoramaSemantics
+from flows.panofloor.artifacts import HomeDepth, HomeFloorplan, HomeLabels
+
+REFERENCE_WIDTH = 512  # the panorama width `min_columns` is given for
+
+
+def label_home(scene: SceneData, labeller: PanoramaSemantics) -> HomeLabels:
+    name = scene.meta.get("home", scene.name)
+    if scene.meta.get("error"):
+        return HomeLabels(name, error=scene.meta["error"])
+    out = []
+    try:
+        for i, pano in enumerate(scene.panoramas):
+            labels = labeller.labels(pano)
+            if labels is None:
+                return HomeLabels(name)
+            labels = np.asarray(labels)
+            if labels.shape != pano.image.shape[:2]:
+                raise InputError(f"{pano.name or i}: pano_semantics plugin returned labels of "
+                                 f"shape {labels.shape}, expected {pano.image.shape[:2]}")
+            out.append(labels.astype(np.uint8))
+    except DoorwayError as err:
+        return HomeLabels(name, error=str(err))
+    return HomeLabels(name, labels=out)
+
+
+def place_openings(home: HomeFloorplan, labels: list[HomeLabels], depths: list[HomeDepth], ctx,
+                   params: dict) -> HomeFloorplan:
+    lab, dep = labels[ctx.index], depths[ctx.index]
+    if home.error or not lab.labels and not lab.error:
+        return home
+    if lab.error:
+        return dataclasses.replace(home, error=lab.error)
+    if len(lab.labels) != len(dep.ranges):
+        return dataclasses.replace(home, error=f"{home.name}: {len(lab.labels)} label maps for "
+                                               f"{len(dep.ranges)} depth maps")
+    windows = windows_from_panoramas(home.floorplan, lab.labels, dep.ranges, dep.poses,
+                                     **{k: params[k] for k in ("min_columns", "snap_tolerance",
+                                                               "min_length", "merge_gap")})
+    doors = [o for o in home.floorplan.openings if o.kind == "door"]
+    seen = door_evidence(doors, lab.labels, dep.ranges, dep.poses, radius=params["door_radius"])
+    kept = [o for o, n in zip(doors, seen) if n >= params["door_min_pixels"]]
+    return dataclasses.replace(home, floorplan=dataclasses.replace(home.floorplan,
+                                                                   openings=kept + windows))
+
+
+def door_evidence(doors: list[Opening], labels, ranges, poses, *, radius: float) -> list[float]:
+    """Per door, the door-labelled pixels (weighted to a 512-wide panorama's count) whose
+    back-projected top-down point lies within `radius` metres of its segment."""
+    if not doors:
+        return []
+    points, weights = [], []
+    for lab, rng, pose in zip(labels, ranges, poses):
+        rng = np.asarray(rng)
+        rows, cols = np.nonzero((np.asarray(lab) == SEM["door"]) & np.isfinite(rng) & (rng > 0))
+        h, w = rng.shape
+        lon, lat = geometry.equirect_to_lonlat(cols, rows, w, h)
+        horiz = rng[rows, cols].astype(np.float64) * np.cos(lat)
+        local = np.stack([horiz * np.cos(lon), horiz * np.sin(lon)], 1)
+        pose = np.asarray(pose, np.float64)
+        points.append(local @ pose[:2, :2].T + pose[:2, 3])
+        weights.append(np.full(len(rows), (REFERENCE_WIDTH / w) ** 2))
+    pts, wts = np.concatenate(points), np.concatenate(weights)
+    out = []
+    for door in doors:
+        a, b = np.asarray(door.segment, np.float64)
+        length = max(float(np.linalg.norm(b - a)), 1e-9)
+        u = (b - a) / length
+        t = (pts - a) @ u
+        off = np.abs((pts - a) @ np.array([-u[1], u[0]]))
+        out.append(float(wts[(off <= radius) & (t >= -radius) & (t <= length + radius)].sum()))
+    return out
+
+
+def windows_from_panoramas(floorplan, labels, ranges, poses, *, min_columns: int = 3,
+                           snap_tolerance: float = 0.5, min_length: float = 0.3,
+                           merge_gap: float = 0.1) -> list[Opening]:
+    """Window openings (metres) from per-panorama labels, ranges and poses (see the module)."""
+    edges = wall_edges(floorplan)
+    if not edges:
+        return []
+    found = []  # (edge index, t0, t1, z0, z1)
+    for lab, rng, pose in zip(labels, ranges, poses):
+        mask = (np.asarray(lab) == SEM["window"]) & np.isfinite(rng) & (rng > 0)
+        h, w = mask.shape
+        pose = np.asarray(pose, np.float64)
+        lon, _ = geometry.equirect_to_lonlat(np.arange(w), np.zeros(w), w, h)
+        _, lat_rows = geometry.equirect_to_lonlat(np.zeros(h), np.arange(h), w, h)
+        need = max(1, int(round(min_columns * w / REFERENCE_WIDTH)))
+        for start, length in ring_runs(mask.any(axis=0)):
+            if length < need:
+                continue
+            cols = (start + np.arange(length)) % w
+            horiz, z = [], []
+            for c in cols:
+                rows = np.flatnonzero(mask[:, c])
+                r, la = rng[rows, c].astype(np.float64), lat_rows[rows]
+                horiz.append(np.median(r * np.cos(la)))
+                z.append(r * np.sin(la))
+            horiz = np.asarray(horiz)
+            local = np.stack([horiz * np.cos(lon[cols]), horiz * np.sin(lon[cols])], 1)
+            world = local @ pose[:2, :2].T + pose[:2, 3]
+            k, t = best_edge(world, edges, snap_tolerance)
+            if k < 0 or len(t) < max(need, 0.5 * length):
+                continue
+            a, b, _ = edges[k]
+            edge_len = float(np.linalg.norm(b - a))
+            t0, t1 = float(np.clip(t.min(), 0, edge_len)), float(np.clip(t.max(), 0, edge_len))
+            if t1 - t0 < min_length:
+                continue
+            heights = np.concatenate(z) + pose[2, 3]  # world z, as Opening.height_range
+            found.append((k, t0, t1, float(np.percentile(heights, 10)), float(np.percentile(heights, 90))))
+    found.sort()
+    merged: list[list] = []
+    for k, t0, t1, z0, z1 in found:
+        if merged and merged[-1][0] == k and t0 <= merged[-1][2] + merge_gap:
+            last = merged[-1]
+            last[2], last[3], last[4] = max(last[2], t1), min(last[3], z0), max(last[4], z1)
+        else:
+            merged.append([k, t0, t1, z0, z1])
+    out = []
+    for k, t0, t1, z0, z1 in merged:
+        a, b, room_id = edges[k]
+        u = (b - a) / np.linalg.norm(b - a)
+        out.append(Opening(np.stack([a + t0 * u, a + t1 * u]), "window", [room_id], [z0, z1]))
+    return out
+
+
+def wall_edges(floorplan) -> list[tuple[np.ndarray, np.ndarray, int]]:
+    """(start, end, room id) of every room polygon edge longer than a centimetre."""
+    out = []
+    for room in floorplan.rooms if floorplan is not None else []:
+        poly = np.asarray(room.polygon, np.float64)
+        for i in range(len(poly)):
+            a, b = poly[i], poly[(i + 1) % len(poly)]
+            if np.linalg.norm(b - a) > 0.01:
+                out.append((a, b, room.room_id))
+    return out
+
+
+def best_edge(points: np.ndarray, edges, tolerance: float) -> tuple[int, np.ndarray]:
+    """(index of the edge most `points` lie within `tolerance` of, their positions along it);
+    (-1, empty) when none is that close to any."""
+    best, best_t = -1, np.empty(0)
+    for k, (a, b, _) in enumerate(edges):
+        length = float(np.linalg.norm(b - a))
+        u = (b - a) / length
+        rel = points - a
+        t = rel @ u
+        off = np.abs(rel @ np.array([-u[1], u[0]]))
+        near = (off <= tolerance) & (t >= -tolerance) & (t <= length + tolerance)
+        if near.sum() > len(best_t):
+            best, best_t = k, t[near]
+    return best, best_t
+
+
+def ring_runs(flags: np.ndarray) -> list[tuple[int, int]]:
+    """(first index, length) of the runs of True in a cyclic 1D bool array."""
+    n = len(flags)
+    if not flags.any():
+        return []
+    if flags.all():
+        return [(0, n)]
+    shift = int(np.argmin(flags))  # start just after a False, so no run wraps
+    padded = np.r_[False, np.roll(flags, -shift), False]
+    starts = np.flatnonzero(~padded[:-1] & padded[1:])
+    stops = np.flatnonzero(padded[:-1] & ~padded[1:])
+    return [(int((s + shift) % n), int(e - s)) for s, e in zip(starts, stops)]
