@@ -32,7 +32,7 @@ import dataclasses
 import numpy as np
 
 from engine import geometry
-from engine.artifacts import SEM, Opening, SceneData
+from engine.artifacts import SEM, Floorplan, Opening, SceneData
 from engine.errors import DoorwayError, InputError
 from engine.stages import PanoramaSemantics
 from flows.panofloor.artifacts import HomeDepth, HomeFloorplan, HomeLabels
@@ -70,14 +70,20 @@ def place_openings(home: HomeFloorplan, labels: list[HomeLabels], depths: list[H
     if len(lab.labels) != len(dep.ranges):
         return dataclasses.replace(home, error=f"{home.name}: {len(lab.labels)} label maps for "
                                                f"{len(dep.ranges)} depth maps")
-    windows = windows_from_panoramas(home.floorplan, lab.labels, dep.ranges, dep.poses,
+    return dataclasses.replace(home, floorplan=panorama_openings(home.floorplan, lab.labels,
+                                                                 dep.ranges, dep.poses, params))
+
+
+def panorama_openings(floorplan: Floorplan, labels, ranges, poses, params: dict) -> Floorplan:
+    """`floorplan` with its windows placed from the labelled panoramas and only the doors they
+    see (the module's rules; `params` is `panofloor.openings`)."""
+    windows = windows_from_panoramas(floorplan, labels, ranges, poses,
                                      **{k: params[k] for k in ("min_columns", "snap_tolerance",
                                                                "min_length", "merge_gap")})
-    doors = [o for o in home.floorplan.openings if o.kind == "door"]
-    seen = door_evidence(doors, lab.labels, dep.ranges, dep.poses, radius=params["door_radius"])
+    doors = [o for o in floorplan.openings if o.kind == "door"]
+    seen = door_evidence(doors, labels, ranges, poses, radius=params["door_radius"])
     kept = [o for o, n in zip(doors, seen) if n >= params["door_min_pixels"]]
-    return dataclasses.replace(home, floorplan=dataclasses.replace(home.floorplan,
-                                                                   openings=kept + windows))
+    return dataclasses.replace(floorplan, openings=kept + windows)
 
 
 def door_evidence(doors: list[Opening], labels, ranges, poses, *, radius: float) -> list[float]:

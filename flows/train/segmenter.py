@@ -15,7 +15,11 @@ F1's shortfall below 0.95 (a setting that loses rooms is not traded for sharper 
 Search: the plugin's defaults plus `--random` settings drawn uniformly from SPACE, then
 `--rounds` rounds of local search: `--perturb` perturbations of each of the `--keep` best so far
 (each parameter redrawn with probability 0.3: Gaussian steps of 15 % of its range, times 1/round).
-`--start LOG` continues an earlier search from its log (its settings count as evaluated).
+`--start LOG` continues an earlier search from its log (its settings count as evaluated);
+`--include PRESET` adds a preset's settings to the first draws (a local search around it).
+With a `pano_semantics` labeller among the overrides (`pano_semantics=net`) the flow's
+`openings` step (flows/panofloor/openings.py: windows from the panoramas, doors they confirm)
+is applied before scoring, so the thresholds are tuned for the floorplan `doorway run` makes.
 Choice: the `--select-top` best are run on every `--select SPLIT[:SUITE]` (held-out homes) and
 the best there is written; with no --select, the best on the tuning homes. The YAML preset's
 header records the command, seed and figures; `--log` keeps every evaluated setting (JSON lines).
@@ -99,8 +103,12 @@ def draw(rng: random.Random, base: dict | None = None, scale: float = 1.0) -> di
 
 
 def load_maps(split: str, *, suite: str = "homes", overrides=(), cache_dir: str | None = None):
-    """[(density map after the denoiser, GT floorplan)] of a split, through the flow's steps;
-    homes that failed a step are left out (named on stderr)."""
+    """[(density map after the denoiser, GT floorplan, panorama openings or None)] of a split,
+    through the flow's steps; the third item holds what the flow's `openings` step uses (labels,
+    ranges, poses, `panofloor.openings`) when a `pano_semantics` labeller gives labels. Homes
+    that failed a step are left out (named on stderr)."""
+    from omegaconf import OmegaConf
+
     from engine.cache import Cache
     from engine.execute import LocalExecutor, RunState
     from engine.runner import build_flow
@@ -108,14 +116,18 @@ def load_maps(split: str, *, suite: str = "homes", overrides=(), cache_dir: str 
 
     cfg = panofloor_config(split, suite=suite, overrides=overrides, cache_dir=cache_dir)
     state = RunState(build_flow(cfg), Cache(cfg.cache_dir, "on"), seed=int(cfg.seed))
-    LocalExecutor().run(state, ["denoise", "density"])
+    LocalExecutor().run(state, ["denoise", "density", "labels", "depth"])
+    params = OmegaConf.to_container(cfg.panofloor.openings, resolve=True)
     out = []
-    for maps, dens in zip(state.value("denoise"), state.value("density")):
-        if maps.error or dens.reference is None:
-            print(f"warning: home '{maps.name}' left out: {maps.error or 'no GT floorplan'}",
-                  file=sys.stderr)
+    for maps, dens, lab, dep in zip(state.value("denoise"), state.value("density"),
+                                    state.value("labels"), state.value("depth")):
+        error = maps.error or lab.error or ("" if dens.reference is not None else "no GT floorplan")
+        if error:
+            print(f"warning: home '{maps.name}' left out: {error}", file=sys.stderr)
             continue
-        out.append((maps.density, dens.reference))
+        extra = {"labels": lab.labels, "ranges": dep.ranges, "poses": dep.poses,
+                 "params": params} if lab.labels else None
+        out.append((maps.density, dens.reference, extra))
     if not out:
         raise ConfigError(f"no usable homes in split '{split}' of suite '{suite}'")
     return out
@@ -126,11 +138,17 @@ def evaluate(maps, settings: dict) -> dict:
     from engine.registry import registry
     from flows.panofloor.evaluation import to_pixels
 
+    from flows.panofloor.openings import panorama_openings
+
     segmenter = registry().build("segmenter", "classical", settings)
     metric = registry().build("metric", "floorplan")
     preds, refs = [], []
-    for density, reference in maps:
-        preds.append(to_pixels(segmenter.segment(density), density))
+    for density, reference, extra in maps:
+        floorplan = segmenter.segment(density)
+        if extra is not None:  # the flow's `openings` step, as `doorway run` would apply it
+            floorplan = panorama_openings(floorplan, extra["labels"], extra["ranges"],
+                                          extra["poses"], extra["params"])
+        preds.append(to_pixels(floorplan, density))
         refs.append(to_pixels(reference, density))
     return {k: float(v) for k, v in metric.compute(preds, refs).values.items()}
 
@@ -168,10 +186,11 @@ class Evaluator:
 
 
 def search(evaluate_batch, *, random_settings: int, rounds: int, perturb: int, keep: int,
-           seed: int, log=None, start: list[tuple[dict, dict]] = ()) -> list[tuple[dict, dict]]:
+           seed: int, log=None, start: list[tuple[dict, dict]] = (),
+           include: list[dict] = ()) -> list[tuple[dict, dict]]:
     """[(settings, metrics)] of every evaluated setting (and of `start`, the results of an
-    earlier search that this one continues), best score first; the defaults are evaluated
-    first unless `start` holds them."""
+    earlier search that this one continues), best score first; the defaults and the `include`
+    settings are evaluated first unless `start` holds them."""
     rng = random.Random(seed)
     results: list[tuple[dict, dict]] = list(start)
     defaults = default_settings()
@@ -184,7 +203,8 @@ def search(evaluate_batch, *, random_settings: int, rounds: int, perturb: int, k
                 log.write(json.dumps({"settings": settings, "metrics": values}) + "\n")
                 log.flush()
 
-    first = [] if any(s == defaults for s, _ in results) else [defaults]
+    first = [s for i, s in enumerate([defaults, *include])
+             if not any(s == r for r, _ in results) and s not in [defaults, *include][:i]]
     run(first + [draw(rng) for _ in range(random_settings)])
     for r in range(rounds):
         run([draw(rng, s, 1.0 / (r + 1)) for s, _ in ranked()[:keep] for _ in range(perturb)])
@@ -200,6 +220,26 @@ def read_log(path: str) -> list[tuple[dict, dict]]:
         return [({**default_settings(), **r["settings"]}, r["metrics"]) for r in rows]
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise ConfigError(f"--start {path}: not a `doorway train segmenter --log` file ({err})") from None
+
+
+def read_preset(name: str) -> dict:
+    """The full settings of a segmenter preset: conf/segmenter/NAME.yaml or a YAML path."""
+    import importlib.resources
+
+    from omegaconf import OmegaConf
+
+    path = name if name.endswith((".yaml", ".yml")) else \
+        str(importlib.resources.files("conf") / "segmenter" / f"{name}.yaml")
+    try:
+        values = OmegaConf.to_container(OmegaConf.load(path))
+    except (OSError, ValueError) as err:
+        raise ConfigError(f"--include {name}: cannot read {path} ({err})") from None
+    values = {k: v for k, v in (values or {}).items() if k != "defaults"}
+    defaults = default_settings()
+    unknown = sorted(set(values) - set(defaults))
+    if unknown:
+        raise ConfigError(f"--include {name}: not classical settings: {', '.join(unknown)}")
+    return {**defaults, **values}
 
 
 def f1_line(values: dict) -> str:
@@ -237,6 +277,9 @@ def parse(argv: list[str]) -> argparse.Namespace:
     ap.add_argument("--start", action="append", default=[], metavar="LOG",
                     help="continue the search whose --log this is (same maps; repeatable): its "
                          "settings count as evaluated and seed the local search")
+    ap.add_argument("--include", action="append", default=[], metavar="PRESET",
+                    help="a segmenter preset (conf/segmenter/NAME.yaml or a path) evaluated with "
+                         "the first draws, so the local search can start from it (repeatable)")
     ap.add_argument("--cache-dir", default=None)
     args = ap.parse_args(argv)
     if args.split == "test" or any(s.split(":")[0] == "test" for s in args.select):
@@ -249,6 +292,7 @@ def main(argv: list[str]) -> int:
     args = parse(argv)
     started = time.time()
     start = [row for path in args.start for row in read_log(path)]  # a bad log fails first
+    include = [read_preset(name) for name in args.include]
     tuning = load_maps(args.split, suite=args.suite, overrides=args.overrides,
                        cache_dir=args.cache_dir)
     print(f"tuning on {len(tuning)} homes ({args.suite}/{args.split})", file=sys.stderr)
@@ -257,7 +301,7 @@ def main(argv: list[str]) -> int:
     try:
         ranked = search(evaluator, random_settings=args.random, rounds=args.rounds,
                         perturb=args.perturb, keep=args.keep, seed=args.seed, log=log,
-                        start=start)
+                        start=start, include=include)
     finally:
         evaluator.close()
         if log is not None:

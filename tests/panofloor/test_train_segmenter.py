@@ -50,7 +50,7 @@ def test_a_setting_that_loses_rooms_scores_below_one_that_keeps_them():
 def grid_maps():
     home = scene_data(grid_home(cols=3, rows=2), width=512)
     full, _ = density_maps([p.depth for p in home.panoramas], [p.pose for p in home.panoramas])
-    return [(full, home.floorplan)]
+    return [(full, home.floorplan, None)]
 
 
 def test_evaluate_runs_the_classical_segmenter_and_the_flow_metric(grid_maps):
@@ -58,6 +58,26 @@ def test_evaluate_runs_the_classical_segmenter_and_the_flow_metric(grid_maps):
     assert values["room_f1"] == 1.0 and values["corner_f1"] > 0.9
     broken = dict(tune.default_settings(), min_room_area=1000.0)  # every room merged away
     assert tune.evaluate(grid_maps, broken)["room_f1"] < 0.5
+
+
+def test_evaluate_applies_the_flows_panorama_openings_when_the_maps_carry_labels(grid_maps):
+    """With labels (here: none of them a door) the flow's `openings` step drops every door the
+    segmenter found, as `doorway run ... pano_semantics=...` would."""
+    import numpy as np
+
+    from engine.artifacts import SEM
+
+    density, reference, _ = grid_maps[0]
+    home = scene_data(grid_home(cols=3, rows=2), width=512)
+    params = {"min_columns": 3, "snap_tolerance": 0.5, "min_length": 0.3, "merge_gap": 0.1,
+              "door_radius": 0.3, "door_min_pixels": 10}
+    extra = {"labels": [np.full(p.depth.shape, SEM["wall"], np.uint8) for p in home.panoramas],
+             "ranges": [p.depth for p in home.panoramas], "poses": [p.pose for p in home.panoramas],
+             "params": params}
+    plain = tune.evaluate(grid_maps, tune.default_settings())
+    labelled = tune.evaluate([(density, reference, extra)], tune.default_settings())
+    assert plain["opening_recall"] > 0 and labelled["opening_recall"] == 0
+    assert labelled["room_f1"] == plain["room_f1"] and labelled["corner_f1"] == plain["corner_f1"]
 
 
 def test_main_chooses_on_the_selection_homes_and_writes_a_classical_preset(tmp_path, monkeypatch):
@@ -127,3 +147,20 @@ def test_a_search_continues_from_the_log_of_an_earlier_one(tmp_path):
     (tmp_path / "bad.jsonl").write_text("not json\n")
     with pytest.raises(ConfigError, match="--start"):
         tune.read_log(str(tmp_path / "bad.jsonl"))
+
+
+def test_include_reads_a_preset_and_puts_it_in_the_first_draws():
+    preset = tune.read_preset("classical_net")
+    defaults = tune.default_settings()
+    assert preset.keys() == defaults.keys() and preset != defaults
+    first = []
+
+    def evaluate_batch(batch):
+        first.append(batch) if not first else None
+        return [fake_metrics(s) for s in batch]
+
+    tune.search(evaluate_batch, random_settings=3, rounds=0, perturb=1, keep=1, seed=0,
+                include=[preset, defaults])
+    assert first[0][:2] == [defaults, preset] and len(first[0]) == 5  # the defaults only once
+    with pytest.raises(ConfigError, match="cannot read"):
+        tune.read_preset("no_such_preset")
