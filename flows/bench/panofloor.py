@@ -77,12 +77,33 @@ def learned_rows(res: BenchResult, panos, density, repeats: int, width: int) -> 
     t = median_time(lambda: net.estimate(panos[0]), repeats)
     res.add("net depth per panorama", t * 1e3, "ms", "<= 300 ms" if width == 1024 else "",
             t <= 0.3 if width == 1024 else None, f"{width}x{width // 2}, 1 thread")
+    labeller = _plugin("pano_semantics", "net", device="cpu")
+    labeller.labels(panos[0])
+    t = median_time(lambda: labeller.labels(panos[0]), repeats)
+    res.add("net door / window labels per panorama", t * 1e3, "ms", "", None, f"{width}x{width // 2}, 1 thread")
+    openings_row(res, panos, density, [labeller.labels(p) for p in panos], repeats)
     for steps in (100, 1):  # the seed's sampler length; the shipped weights' default (1)
         ldm = _plugin("denoiser", "ldm", device="cpu", steps=steps, threads=1)
         ldm.denoise(density)
         t = median_time(lambda: ldm.denoise(density), max(1, min(repeats, 3)))
         res.add(f"ldm denoising, {steps} step{'s' if steps > 1 else ''}", t * 1e3, "ms", "", None,
                 "256x256 map, CPU, 1 thread")
+
+
+def openings_row(res: BenchResult, panos, density, labels, repeats: int) -> None:
+    """The flow's `openings` step (windows placed from the labels, doors checked) on the
+    classical segmentation of the home, with the panofloor preset's settings."""
+    from omegaconf import OmegaConf
+
+    from flows.panofloor.openings import panorama_openings
+    from flows.train.data import panofloor_config
+
+    params = OmegaConf.to_container(panofloor_config("test").panofloor.openings, resolve=True)
+    floorplan = _plugin("segmenter", "classical").segment(density)
+    ranges, poses = [p.depth for p in panos], [p.pose for p in panos]
+    t = median_time(lambda: panorama_openings(floorplan, labels, ranges, poses, params), repeats)
+    res.add("openings from labelled panoramas per home", t * 1e3, "ms", "", None,
+            f"{len(panos)} panoramas, GT range")
 
 
 def tour_rows(res: BenchResult, home, width: int, repeats: int, quick: bool) -> None:

@@ -21,7 +21,7 @@ These windows replace the segmenter's. The segmenter's doors are kept only where
 panoramas see a door there: at least `door_min_pixels` door-labelled pixels (counted at a
 512-wide panorama), back-projected with their range, lie within `door_radius` metres of the
 door's segment. With `net` depth the map's door candidates include narrowings that are no door
-(precision 0.40 on the training homes); the check keeps 90 of their 95 true doors and drops 88
+(precision 0.40 on the training homes); the check keeps 90 of their 95 true doors and drops 96
 of the 140 others. With `pano_semantics=none` the floorplan is left as the segmenter made it.
 """
 
