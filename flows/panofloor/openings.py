@@ -8,8 +8,9 @@ the panorama's pose and predicted range say where it is. Per panorama (`pano_sem
 
 1. The columns with window pixels are cut into runs around the ring; runs narrower than
    `min_columns` (at a 512-wide panorama) are dropped.
-2. Each column's window pixels give a top-down point: the median range times the cosine of
-   the median latitude, along the column's longitude, moved into the world by the pose.
+2. Each column's window pixels give a top-down point: their median horizontal distance (range
+   x cos latitude) along the column's longitude, moved into the world by the (gravity-aligned)
+   pose.
 3. The run's points go to the floorplan edge (of any room: a window seen through a door lies on
    the next room's wall) that most of them lie within `snap_tolerance` metres of, if at least
    half do; the window is the extent of their projections on that edge, at least `min_length`
@@ -93,15 +94,9 @@ def door_evidence(doors: list[Opening], labels, ranges, poses, *, radius: float)
         return []
     points, weights = [], []
     for lab, rng, pose in zip(labels, ranges, poses):
-        rng = np.asarray(rng)
-        rows, cols = np.nonzero((np.asarray(lab) == SEM["door"]) & np.isfinite(rng) & (rng > 0))
-        h, w = rng.shape
-        lon, lat = geometry.equirect_to_lonlat(cols, rows, w, h)
-        horiz = rng[rows, cols].astype(np.float64) * np.cos(lat)
-        local = np.stack([horiz * np.cos(lon), horiz * np.sin(lon)], 1)
-        pose = np.asarray(pose, np.float64)
-        points.append(local @ pose[:2, :2].T + pose[:2, 3])
-        weights.append(np.full(len(rows), (REFERENCE_WIDTH / w) ** 2))
+        px = labelled_pixels(lab, rng, pose, SEM["door"])
+        points.append(px.xy)
+        weights.append(np.full(len(px.xy), (REFERENCE_WIDTH / np.shape(rng)[1]) ** 2))
     pts, wts = np.concatenate(points), np.concatenate(weights)
     out = []
     for door in doors:
@@ -114,6 +109,28 @@ def door_evidence(doors: list[Opening], labels, ranges, poses, *, radius: float)
     return out
 
 
+@dataclasses.dataclass
+class LabelledPixels:
+    """The pixels of one class with a valid range, back-projected (gravity-aligned pose)."""
+
+    cols: np.ndarray  # N image columns
+    horiz: np.ndarray  # N horizontal distances from the camera (metres)
+    xy: np.ndarray  # N x 2 world top-down points
+    z: np.ndarray  # N world heights
+
+
+def labelled_pixels(labels, range_map, pose, code: int) -> LabelledPixels:
+    rng = np.asarray(range_map)
+    rows, cols = np.nonzero((np.asarray(labels) == code) & np.isfinite(rng) & (rng > 0))
+    h, w = rng.shape
+    lon, lat = geometry.equirect_to_lonlat(cols, rows, w, h)
+    r = rng[rows, cols].astype(np.float64)
+    horiz = r * np.cos(lat)
+    pose = np.asarray(pose, np.float64)
+    xy = np.stack([horiz * np.cos(lon), horiz * np.sin(lon)], 1) @ pose[:2, :2].T + pose[:2, 3]
+    return LabelledPixels(cols, horiz, xy, r * np.sin(lat) + pose[2, 3])
+
+
 def windows_from_panoramas(floorplan, labels, ranges, poses, *, min_columns: int = 3,
                            snap_tolerance: float = 0.5, min_length: float = 0.3,
                            merge_gap: float = 0.1) -> list[Opening]:
@@ -123,23 +140,19 @@ def windows_from_panoramas(floorplan, labels, ranges, poses, *, min_columns: int
         return []
     found = []  # (edge index, t0, t1, z0, z1)
     for lab, rng, pose in zip(labels, ranges, poses):
-        mask = (np.asarray(lab) == SEM["window"]) & np.isfinite(rng) & (rng > 0)
-        h, w = mask.shape
+        px = labelled_pixels(lab, rng, pose, SEM["window"])
+        w = np.shape(rng)[1]
+        lon, _ = geometry.equirect_to_lonlat(np.arange(w), np.zeros(w), w, np.shape(rng)[0])
         pose = np.asarray(pose, np.float64)
-        lon, _ = geometry.equirect_to_lonlat(np.arange(w), np.zeros(w), w, h)
-        _, lat_rows = geometry.equirect_to_lonlat(np.zeros(h), np.arange(h), w, h)
         need = max(1, int(round(min_columns * w / REFERENCE_WIDTH)))
-        for start, length in ring_runs(mask.any(axis=0)):
+        flags = np.zeros(w, bool)
+        flags[px.cols] = True
+        for start, length in ring_runs(flags):
             if length < need:
                 continue
             cols = (start + np.arange(length)) % w
-            horiz, z = [], []
-            for c in cols:
-                rows = np.flatnonzero(mask[:, c])
-                r, la = rng[rows, c].astype(np.float64), lat_rows[rows]
-                horiz.append(np.median(r * np.cos(la)))
-                z.append(r * np.sin(la))
-            horiz = np.asarray(horiz)
+            in_run = np.isin(px.cols, cols)
+            horiz = np.array([np.median(px.horiz[px.cols == c]) for c in cols])
             local = np.stack([horiz * np.cos(lon[cols]), horiz * np.sin(lon[cols])], 1)
             world = local @ pose[:2, :2].T + pose[:2, 3]
             k, t = best_edge(world, edges, snap_tolerance)
@@ -150,8 +163,8 @@ def windows_from_panoramas(floorplan, labels, ranges, poses, *, min_columns: int
             t0, t1 = float(np.clip(t.min(), 0, edge_len)), float(np.clip(t.max(), 0, edge_len))
             if t1 - t0 < min_length:
                 continue
-            heights = np.concatenate(z) + pose[2, 3]  # world z, as Opening.height_range
-            found.append((k, t0, t1, float(np.percentile(heights, 10)), float(np.percentile(heights, 90))))
+            z0, z1 = np.percentile(px.z[in_run], [10, 90])
+            found.append((k, t0, t1, float(z0), float(z1)))
     found.sort()
     merged: list[list] = []
     for k, t0, t1, z0, z1 in found:

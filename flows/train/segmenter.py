@@ -72,6 +72,7 @@ SPACE: dict[str, tuple] = {
     "door_max": ("float", 1.6, 3.0),
     "window_min": ("float", 0.4, 0.9),
     "window_max": ("float", 2.0, 3.5),
+    "spike_turn_deg": ("float", 120.0, 180.0),
 }
 F1S = ("room_f1", "corner_f1", "angle_f1", "opening_f1")
 

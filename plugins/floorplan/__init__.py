@@ -79,6 +79,15 @@ class ClassicalSegmenterConfig:
     homes' shortest true walls are 25 px). Training homes, room / corner / angle F1: oracle
     depth 0.989 / 0.897 / 0.832 (0) -> 0.989 / 0.913 / 0.852 (5); `net` depth 0.947 / 0.596 /
     0.394 -> 0.947 / 0.603 / 0.406 (6 loses a room with `net`)."""
+    spike_turn_deg: float = 180.0
+    """Last, vertices where the outline turns back by more than this many degrees are dropped
+    (one at a time, the sharpest first, down to `min_corners`): a spike is a sliver of
+    spill beyond a broken wall ridge, not a corner (a room's interior angles are not below
+    30 deg). 180 = off. Training homes, room / corner / angle F1: `net` depth with
+    `classical_net` and labelled panoramas 0.971 / 0.712 / 0.563 (off) -> 0.971 / 0.722 / 0.579
+    (150), 135 and 120 lose rooms; oracle depth with the defaults 0.989 / 0.913 / 0.852 ->
+    0.989 / 0.916 / 0.858 (150). Off by default so that the oracle rows of docs/results.md,
+    measured without it, stand; `classical_net` sets 150."""
     snap_deg: float = 8.0
     """After the line fit, edges within this many degrees of a map axis are made axis-aligned
     through the ridge along them (classical_regular; 0 = off). Slants beyond it stay slanted;

@@ -131,6 +131,9 @@ class ClassicalSegmenter(FloorplanSegmenter):
         walls = outlines
         if d is not None and cfg.line_fit:
             outlines, walls = self.fit_walls(outlines, d)
+        if cfg.spike_turn_deg < 180:
+            outlines = [drop_spikes(o, np.radians(cfg.spike_turn_deg), cfg.min_corners)
+                        for o in outlines]
         outlines = [pad_corners(o, cfg.min_corners) for o in outlines]
         walls = [pad_corners(o, cfg.min_corners) for o in walls]
         rooms, wall_lines = [], []
@@ -254,6 +257,23 @@ def world_polygon(outline: np.ndarray, density: DensityMap) -> np.ndarray | None
         if poly.geom_type != "Polygon" or poly.area <= 0:
             return None
     return np.asarray(orient(poly, 1.0).exterior.coords)[:-1]
+
+
+def drop_spikes(poly: np.ndarray, max_turn: float, min_vertices: int) -> np.ndarray:
+    """`poly` without its spikes: while it has more than `min_vertices` vertices, the vertex
+    where the outline turns by more than `max_turn` radians (the sharpest first) is dropped."""
+    pts = np.asarray(poly, float)
+    while len(pts) > max(min_vertices, 3):
+        into = pts - np.roll(pts, 1, axis=0)
+        out = np.roll(pts, -1, axis=0) - pts
+        norms = np.linalg.norm(into, axis=1) * np.linalg.norm(out, axis=1)
+        cos = np.einsum("ij,ij->i", into, out) / np.maximum(norms, 1e-12)
+        turn = np.arccos(np.clip(cos, -1.0, 1.0))
+        i = int(np.argmax(turn))
+        if turn[i] <= max_turn:
+            break
+        pts = np.delete(pts, i, axis=0)
+    return pts
 
 
 def pad_corners(poly: np.ndarray, count: int) -> np.ndarray:
