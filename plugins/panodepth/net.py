@@ -55,31 +55,47 @@ def new_model(arch: dict | None = None):
     return GravityUNet(**{**DEFAULT_ARCH, **(arch or {})})
 
 
-def save_weights(model, path: str, width: int) -> None:
-    """Write `model` (its architecture and float32 tensors) for `weights: path`."""
+def write_checkpoint(model, path: str, fmt: str, **values) -> None:
+    """Write `model`'s architecture, float32 tensors and plain `values` as a `fmt` checkpoint
+    (the format of the project's small trained networks)."""
     torch = import_torch()
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    torch.save({"format": FORMAT, "arch": model.arch, "width": int(width), "state_dict": state}, path)
+    torch.save({"format": fmt, "arch": model.arch, **values, "state_dict": state}, path)
+
+
+def read_checkpoint(path: str, fmt: str, plugin: str, hint: str, build):
+    """`build(checkpoint dict)` of a `fmt` checkpoint read with `weights_only=True`; one
+    InputError line naming `plugin` and `hint` for a missing or unreadable file (one that
+    `build` fails on included)."""
+    torch = import_torch()
+    if not os.path.isfile(path):
+        raise InputError(f"{plugin}: weights file '{path}' does not exist; {hint}")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        if not isinstance(ckpt, dict) or ckpt.get("format") != fmt:
+            raise ValueError(f"not a {fmt} checkpoint")
+        return build(ckpt)
+    except Exception as err:  # noqa: BLE001 - any unreadable file is the same one-line error
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise InputError(f"{plugin}: weights file '{path}' is unreadable ({reason[:120]}); "
+                         f"{hint}") from None
+
+
+def save_weights(model, path: str, width: int) -> None:
+    """Write `model` (its architecture and float32 tensors) for `weights: path`."""
+    write_checkpoint(model, path, FORMAT, width=int(width))
 
 
 def load_weights(path: str, device: str = "cpu"):
     """(model in eval mode on `device`, trained working width); one InputError line for a missing
     or unreadable file."""
-    torch = import_torch()
-    if not os.path.isfile(path):
-        raise InputError(f"pano_depth 'net': weights file '{path}' does not exist; {TRAIN_HINT}")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-        if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
-            raise ValueError(f"not a {FORMAT} checkpoint")
+    def build(ckpt):
         model = new_model(ckpt["arch"])
         model.load_state_dict(ckpt["state_dict"])
-        width = int(ckpt["width"])
-    except Exception as err:  # noqa: BLE001 - any unreadable file is the same one-line error
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise InputError(f"pano_depth 'net': weights file '{path}' is unreadable ({reason[:120]}); "
-                         f"{TRAIN_HINT}") from None
+        return model, int(ckpt["width"])
+
+    model, width = read_checkpoint(path, FORMAT, "pano_depth 'net'", TRAIN_HINT, build)
     return model.to(device).eval(), width
 
 

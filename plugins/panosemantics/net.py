@@ -9,15 +9,15 @@ and plain values ({"format", "arch", "width", "classes", "state_dict"}), read wi
 from __future__ import annotations
 
 import importlib.resources
-import os
 
 import numpy as np
 
 from engine import geometry
 from engine.artifacts import SEM, Panorama
-from engine.errors import InputError
+from engine.errors import ConfigError, InputError
 from engine.stages import PanoramaSemantics
-from plugins.panodepth.net import import_torch, resolve_device, torch_threads, working_image
+from plugins.panodepth.net import (import_torch, read_checkpoint, resolve_device, torch_threads,
+                                   working_image, write_checkpoint)
 from plugins.panosemantics import NetSemanticsConfig
 
 FORMAT = "doorway.panosemantics.net/1"
@@ -39,34 +39,22 @@ def new_model(arch: dict | None = None):
 def save_weights(model, path: str, width: int) -> None:
     from plugins.panosemantics.net_model import CLASSES
 
-    torch = import_torch()
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    torch.save({"format": FORMAT, "arch": model.arch, "width": int(width), "classes": list(CLASSES),
-                "state_dict": state}, path)
+    write_checkpoint(model, path, FORMAT, width=int(width), classes=list(CLASSES))
 
 
 def load_weights(path: str, device: str = "cpu"):
     """(model in eval mode, trained working width, class names); one InputError line for a
     missing or unreadable file."""
-    torch = import_torch()
-    if not os.path.isfile(path):
-        raise InputError(f"pano_semantics 'net': weights file '{path}' does not exist; {TRAIN_HINT}")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-        if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
-            raise ValueError(f"not a {FORMAT} checkpoint")
+    def build(ckpt):
         classes = [str(c) for c in ckpt["classes"]]
         unknown = [c for c in classes if c != "other" and c not in SEM]
         if unknown:
             raise ValueError(f"unknown classes {unknown}")
         model = new_model(ckpt["arch"])
         model.load_state_dict(ckpt["state_dict"])
-        width = int(ckpt["width"])
-    except Exception as err:  # noqa: BLE001 - any unreadable file is the same one-line error
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise InputError(f"pano_semantics 'net': weights file '{path}' is unreadable "
-                         f"({reason[:120]}); {TRAIN_HINT}") from None
+        return model, int(ckpt["width"]), classes
+
+    model, width, classes = read_checkpoint(path, FORMAT, "pano_semantics 'net'", TRAIN_HINT, build)
     return model.to(device).eval(), width, classes
 
 
@@ -86,8 +74,8 @@ class NetSemantics(PanoramaSemantics):
         self.codes = np.array([SEM.get(c, SEM["none"]) for c in classes], np.uint8)
         self.width = int(self.config.width or trained_width)
         if self.width % (2 * self.model.multiple):
-            raise InputError(f"pano_semantics.width={self.width}: must be a multiple of "
-                             f"{2 * self.model.multiple}")
+            raise ConfigError(f"pano_semantics.width={self.width}: must be a multiple of "
+                              f"{2 * self.model.multiple}")
 
     def labels(self, panorama: Panorama) -> np.ndarray:
         name = panorama.name or "panorama"
@@ -100,18 +88,11 @@ class NetSemantics(PanoramaSemantics):
 
     def scores(self, image: np.ndarray) -> np.ndarray:
         """Class scores (C x H x W float32 logits) of an HxWx3 RGB image at its own size."""
-        from plugins.panodepth.net_model import circular_pad_lon
+        from plugins.panodepth.net_model import upsample_range
 
         torch = import_torch()
-        F = torch.nn.functional
         h, w = image.shape[:2]
         with torch.inference_mode(), torch_threads(torch, int(self.config.threads)):
             x = torch.from_numpy(working_image(image, self.width)).permute(2, 0, 1)[None].to(self.device)
-            logits = self.model(x)
-            if logits.shape[-2:] != (h, w):  # one wrapped column each side keeps the seam smooth
-                scale = w / logits.shape[-1]
-                wide = F.interpolate(circular_pad_lon(logits, 1), size=(h, int(round((logits.shape[-1] + 2) * scale))),
-                                     mode="bilinear", align_corners=False)
-                off = int(round(scale))
-                logits = wide[..., off: off + w]
-            return logits[0].float().cpu().numpy()
+            # each class's scores upsampled like a range map (bilinear, wrapping in longitude)
+            return upsample_range(self.model(x)[0], h, w).float().cpu().numpy()
