@@ -30,6 +30,45 @@ def face_rotations() -> dict[str, np.ndarray]:
             for name, axis in AXES.items()}
 
 
+def face_maps(rotation: np.ndarray, n: int, h: int, w: int):
+    """(K, unit-z camera rays n x n x 3, remap maps x and y into a w x h panorama) of the
+    90-degree face with camera-to-panorama `rotation`."""
+    K = geometry.intrinsics_from_fov(n, n, np.pi / 2)
+    u, v = geometry.pixel_grid(n, n)
+    rays_cam = geometry.pixels_to_rays(K, np.stack([u, v], axis=-1))  # unit z
+    uv = geometry.dir_to_equirect(rays_cam @ rotation.T, w, h).astype(np.float32)
+    return K, rays_cam, np.mod(uv[..., 0], w), uv[..., 1]
+
+
+def face_image(image: np.ndarray, mx: np.ndarray, my: np.ndarray) -> np.ndarray:
+    """A face's RGB resampled (bilinear) from the panorama image."""
+    out = cv2.remap(np.asarray(image, np.float32), mx, my, cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_REFLECT)
+    return np.clip(out, 0, 1)
+
+
+def stitch_nearest(faces: dict[str, np.ndarray], rotations: dict[str, np.ndarray], K: np.ndarray,
+                   n: int, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """(h x w values, h x w cosines to the optical axis): every equirect ray takes the face its
+    dominant axis points at and that face's pixel it hits (nearest: nothing blends across an
+    edge)."""
+    d = geometry.equirect_rays(w, h).reshape(-1, 3)
+    first = next(iter(faces.values()))
+    out = np.zeros(len(d), first.dtype)
+    cosines = np.ones(len(d))
+    axes = np.array([AXES[k] for k in faces], float)
+    best = np.argmax(d @ axes.T, axis=1)
+    for i, name in enumerate(faces):
+        sel = best == i
+        cam = d[sel] @ rotations[name]  # panorama -> camera (R^T d)
+        px, cos = geometry.project(K, cam)
+        col = np.clip(np.rint(px[:, 0]), 0, n - 1).astype(int)
+        row = np.clip(np.rint(px[:, 1]), 0, n - 1).astype(int)
+        out[sel] = faces[name][row, col]
+        cosines[sel] = cos
+    return out.reshape(h, w), cosines.reshape(h, w)
+
+
 class CubemapPanoramaDepth(PanoramaDepthEstimator):
     Config = CubemapConfig
 
@@ -46,40 +85,21 @@ class CubemapPanoramaDepth(PanoramaDepthEstimator):
         h, w = panorama.image.shape[:2]
         geometry.check_equirect_shape(h, w, panorama.name or "panorama")
         n = int(self.config.face_size) or max(8, h // 2)
-        K = geometry.intrinsics_from_fov(n, n, np.pi / 2)
-        u, v = geometry.pixel_grid(n, n)
-        rays_cam = geometry.pixels_to_rays(K, np.stack([u, v], axis=-1))  # unit z
         faces = {}
         for name, R in self.rotations.items():
-            uv = geometry.dir_to_equirect(rays_cam @ R.T, w, h).astype(np.float32)
-            mx, my = np.mod(uv[..., 0], w), uv[..., 1]
-            image = cv2.remap(panorama.image.astype(np.float32), mx, my, cv2.INTER_LINEAR,
-                              borderMode=cv2.BORDER_REFLECT)
+            K, rays_cam, mx, my = face_maps(R, n, h, w)
             depth = None
             if panorama.depth is not None:
                 rng = cv2.remap(panorama.depth.astype(np.float32), mx, my, cv2.INTER_NEAREST,
                                 borderMode=cv2.BORDER_REFLECT)
                 depth = (rng / np.linalg.norm(rays_cam, axis=-1)).astype(np.float32)  # range -> z
             pose = geometry.compose(np.asarray(panorama.pose, float), geometry.make_pose(R, np.zeros(3)))
-            frame = Frame(np.clip(image, 0, 1), PinholeCamera(K, n, n), pose, depth=depth,
-                          name=f"{panorama.name}/{name}")
+            frame = Frame(face_image(panorama.image, mx, my), PinholeCamera(K, n, n), pose,
+                          depth=depth, name=f"{panorama.name}/{name}")
             z = np.asarray(self.inner.estimate(frame), np.float32)
             if z.shape != (n, n):
                 raise InputError(f"{frame.name}: depth plugin '{self.config.depth}' returned "
                                  f"{z.shape}, expected {(n, n)}")
             faces[name] = z
-        return self._stitch(faces, K, n, h, w)
-
-    def _stitch(self, faces: dict[str, np.ndarray], K: np.ndarray, n: int, h: int, w: int) -> np.ndarray:
-        d = geometry.equirect_rays(w, h).reshape(-1, 3)
-        out = np.zeros(len(d), np.float32)
-        axes = np.array([AXES[k] for k in faces], float)
-        best = np.argmax(d @ axes.T, axis=1)
-        for i, name in enumerate(faces):
-            sel = best == i
-            cam = d[sel] @ self.rotations[name]  # panorama -> camera (R^T d)
-            px, cos = geometry.project(K, cam)
-            col = np.clip(np.rint(px[:, 0]), 0, n - 1).astype(int)
-            row = np.clip(np.rint(px[:, 1]), 0, n - 1).astype(int)
-            out[sel] = faces[name][row, col] / np.maximum(cos, 1e-6)
-        return out.reshape(h, w)
+        z, cos = stitch_nearest(faces, self.rotations, K, n, h, w)
+        return (z / np.maximum(cos, 1e-6)).astype(np.float32)  # z-depth -> range along the ray

@@ -2,9 +2,10 @@
 submodules. The panofloor flow places the windows they label on the floorplan's walls
 (flows/panofloor/openings.py)."""
 
-from dataclasses import dataclass
-from typing import Optional
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional
 
+from engine.models import ModelLoadConfig
 from engine.registry import PluginSpec
 
 
@@ -36,6 +37,24 @@ class NetSemanticsConfig:
     """CPU threads torch uses while this plugin infers (0: torch's setting as it is)."""
 
 
+@dataclass
+class HFSegmentationConfig(ModelLoadConfig):
+    """transformers semantic-segmentation models (AutoModelForSemanticSegmentation +
+    AutoImageProcessor: SegFormer, UperNet, DPT, BEiT, ... trained on ADE20K, whose classes
+    include door, windowpane and floor) run on the panorama's six 90-degree cube faces and
+    stitched back. Needs `pip install 'doorway[transformers]'`."""
+
+    model: str = "nvidia/segformer-b0-finetuned-ade-512-512"
+    """Local folder (save_pretrained layout: config.json, weights, preprocessor_config.json) or a
+    hub id (from the local hub cache unless local_files_only=false)."""
+    classes: Dict[str, List[str]] = field(default_factory=lambda: {
+        "door": ["door"], "window": ["window"], "floor": ["floor"]})
+    """Which of the model's labels (config.id2label, matched by these words, case-insensitive,
+    within `;`-separated names) become which engine SEM class; the rest is `none`."""
+    face_size: int = 0
+    """Cube face size in pixels; 0 = panorama height / 2."""
+
+
 SPECS = [
     PluginSpec(
         name="none", stage="pano_semantics", config=NoSemanticsConfig,
@@ -53,5 +72,14 @@ SPECS = [
         description="gravity-aware U-Net labelling doors and windows, trained by `doorway train semantics`",
         data_files=("weights/net.pt",), path_settings=("weights",),
         test_overrides={"device": "cpu"},
+    ),
+    PluginSpec(
+        name="hf_segmentation", stage="pano_semantics", config=HFSegmentationConfig,
+        target="plugins.panosemantics.hf_segmentation.HFSegmentationSemantics",
+        description="transformers semantic segmentation (SegFormer ADE20K, ...) on cube faces: "
+                    "doors, windows, floor",
+        test_overrides={"device": "cpu"},
+        fixture="plugins.panosemantics.hf_segmentation.write_tiny_model",
+        path_settings=("model",),
     ),
 ]

@@ -18,6 +18,14 @@ def tiny_depth(models_dir):
 
 
 @pytest.fixture(scope="session")
+def tiny_segmentation(models_dir):
+    pytest.importorskip("transformers")
+    from plugins.panosemantics.hf_segmentation import write_tiny_model
+
+    return write_tiny_model(models_dir)
+
+
+@pytest.fixture(scope="session")
 def tiny_inpaint(models_dir):
     pytest.importorskip("diffusers")
     from plugins.inpaint.diffusers_inpaint import write_tiny_model
