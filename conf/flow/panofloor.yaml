@@ -60,6 +60,7 @@ panofloor:
     merge_gap: 0.1          # metres between two panoramas' windows on one edge that still merge
     door_radius: 0.3        # metres around a door's segment its labelled pixels are counted in
     door_min_pixels: 10     # door pixels (at a 512-wide panorama) that confirm a door
+    door_keep_connected: true  # keep unconfirmed doors a capture room needs to stay reachable
   clutter:
     threshold: 0.1          # the seed's 10 % occurrence threshold on the below-horizon map
     wall_margin: 0.15       # metres along room outlines that are wall, not clutter

@@ -23,7 +23,10 @@ panoramas see a door there: at least `door_min_pixels` door-labelled pixels (cou
 512-wide panorama), back-projected with their range, lie within `door_radius` metres of the
 door's segment. With `net` depth the map's door candidates include narrowings that are no door
 (precision 0.40 on the training homes); the check keeps 90 of their 95 true doors and drops 96
-of the 140 others. With `pano_semantics=none` the floorplan is left as the segmenter made it.
+of the 140 others. With `door_keep_connected` (default) it never cuts a room with a capture off
+from the rooms the segmenter's doors joined it to (a tour must reach every node): such doors
+stay, even unseen (`checked_doors`). With `pano_semantics=none` the floorplan is left as the
+segmenter made it.
 """
 
 from __future__ import annotations
@@ -81,10 +84,50 @@ def panorama_openings(floorplan: Floorplan, labels, ranges, poses, params: dict)
     windows = windows_from_panoramas(floorplan, labels, ranges, poses,
                                      **{k: params[k] for k in ("min_columns", "snap_tolerance",
                                                                "min_length", "merge_gap")})
+    from flows.panofloor.graph import room_of
+
     doors = [o for o in floorplan.openings if o.kind == "door"]
     seen = door_evidence(doors, labels, ranges, poses, radius=params["door_radius"])
-    kept = [o for o, n in zip(doors, seen) if n >= params["door_min_pixels"]]
+    captures = {room_of(floorplan, np.asarray(T, float)[:2, 3], 0.3) for T in poses} - {None} \
+        if params["door_keep_connected"] else set()
+    kept = checked_doors(doors, seen, params["door_min_pixels"], captures)
     return dataclasses.replace(floorplan, openings=kept + windows)
+
+
+def checked_doors(doors: list[Opening], seen: list[float], min_pixels: float,
+                  capture_rooms: set[int]) -> list[Opening]:
+    """The doors with at least `min_pixels` of evidence, plus the unconfirmed ones the tour
+    needs: the check never cuts a room with a capture (`capture_rooms`) off from another that the
+    segmenter's doors connected. Unconfirmed doors that join rooms the confirmed ones leave apart
+    are kept, the best seen first; then those of them that no capture room needs are dropped
+    again, the least seen first."""
+    import networkx as nx
+
+    pair = [tuple(sorted(set(int(r) for r in d.rooms))) for d in doors]
+    keep = [n >= min_pixels for n in seen]
+    joined = nx.utils.UnionFind()
+    for p, ok in zip(pair, keep):
+        if ok and len(p) == 2:
+            joined.union(*p)
+    added = []
+    for i in sorted(range(len(doors)), key=lambda i: -seen[i]):
+        if not keep[i] and len(pair[i]) == 2 and joined[pair[i][0]] != joined[pair[i][1]]:
+            joined.union(*pair[i])
+            keep[i] = True
+            added.append(i)
+
+    def capture_groups(kept):
+        g = nx.Graph()
+        g.add_nodes_from(capture_rooms)
+        g.add_edges_from(pair[i] for i in range(len(doors)) if kept[i] and len(pair[i]) == 2)
+        return {frozenset(c & capture_rooms) for c in nx.connected_components(g)} - {frozenset()}
+
+    groups = capture_groups(keep)
+    for i in sorted(added, key=lambda i: seen[i]):
+        trial = keep[:i] + [False] + keep[i + 1:]
+        if capture_groups(trial) == groups:
+            keep = trial
+    return [d for d, ok in zip(doors, keep) if ok]
 
 
 def door_evidence(doors: list[Opening], labels, ranges, poses, *, radius: float) -> list[float]:

@@ -61,8 +61,9 @@ def test_evaluate_runs_the_classical_segmenter_and_the_flow_metric(grid_maps):
 
 
 def test_evaluate_applies_the_flows_panorama_openings_when_the_maps_carry_labels(grid_maps):
-    """With labels (here: none of them a door) the flow's `openings` step drops every door the
-    segmenter found, as `doorway run ... pano_semantics=...` would."""
+    """With labels (here: none of them a door, and no door kept for the tour's sake) the flow's
+    `openings` step drops every door the segmenter found, as `doorway run ... pano_semantics=...`
+    would."""
     import numpy as np
 
     from engine.artifacts import SEM
@@ -70,7 +71,7 @@ def test_evaluate_applies_the_flows_panorama_openings_when_the_maps_carry_labels
     density, reference, _ = grid_maps[0]
     home = scene_data(grid_home(cols=3, rows=2), width=512)
     params = {"min_columns": 3, "snap_tolerance": 0.5, "min_length": 0.3, "merge_gap": 0.1,
-              "door_radius": 0.3, "door_min_pixels": 10}
+              "door_radius": 0.3, "door_min_pixels": 10, "door_keep_connected": False}
     extra = {"labels": [np.full(p.depth.shape, SEM["wall"], np.uint8) for p in home.panoramas],
              "ranges": [p.depth for p in home.panoramas], "poses": [p.pose for p in home.panoramas],
              "params": params}

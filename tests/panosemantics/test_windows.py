@@ -86,7 +86,7 @@ def test_the_step_places_windows_keeps_seen_doors_drops_unseen_ones_and_passes_t
     labels[door_px] = SEM["door"]
     depth = HomeDepth("h", ranges=[pano.depth], poses=[pano.pose])
     params = {"min_columns": 3, "snap_tolerance": 0.5, "min_length": 0.3, "merge_gap": 0.1,
-              "door_radius": 0.3, "door_min_pixels": 10}
+              "door_radius": 0.3, "door_min_pixels": 10, "door_keep_connected": True}
     out = place_openings(home, [HomeLabels("h", [labels])], [depth], Ctx(), params)
     kinds = [o.kind for o in out.floorplan.openings]
     assert kinds == ["door", "window"] and out.floorplan.openings[0] is seen
@@ -98,3 +98,18 @@ def test_the_step_places_windows_keeps_seen_doors_drops_unseen_ones_and_passes_t
     short = place_openings(home, [HomeLabels("h", [labels] * 2)], [depth], Ctx(), params)
     assert "2 label maps for 1 depth maps" in short.error
     assert [o.kind for o in home.floorplan.openings] == ["door", "door", "window"]  # not changed in place
+
+
+def test_the_door_check_never_cuts_a_capture_room_off():
+    from flows.panofloor.openings import checked_doors
+
+    seg = np.array([[0.0, 0.0], [1.0, 0.0]])
+    a, b, c, d = (Opening(seg, "door", rooms) for rooms in ([0, 1], [1, 2], [1, 3], [0, 1]))
+    seen = [50.0, 0.0, 2.0, 5.0]  # only a is seen
+    # captures in rooms 0 and 2: b is the only way to 2; c leads to a room without a capture; d
+    # doubles a
+    assert checked_doors([a, b, c, d], seen, 10, {0, 2}) == [a, b]
+    assert checked_doors([a, b, c, d], seen, 10, set()) == [a]  # door_keep_connected: false
+    # of two unseen ways into room 2, the better seen one stays
+    e = Opening(seg, "door", [0, 2])
+    assert checked_doors([a, b, e], [50.0, 1.0, 3.0], 10, {0, 2}) == [a, e]
