@@ -24,7 +24,7 @@ from flows.panofloor.export import export
 from flows.panofloor.floorplan import record_floorplans, segment_home, world_floorplan
 from flows.panofloor.graph import graph_home
 from flows.panofloor.inputs import list_homes, load_home
-from flows.panofloor.openings import label_home, place_openings
+from flows.panofloor.openings import label_home, place_openings, record_labels
 from flows.panofloor.paths import plan_home
 from flows.panofloor.stereo import stereo_home
 from flows.panofloor.tour import export_tour
@@ -61,7 +61,7 @@ def build(cfg) -> Flow:
     segmented = flow.map("segment", segment_home, over=denoised, item="home",
                          plugins={"segmenter": "segmenter"})
     labels = flow.map("labels", label_home, over=scenes, item="scene",
-                      plugins={"labeller": "pano_semantics"})
+                      plugins={"labeller": "pano_semantics"}, record=record_labels)
     segmented = flow.map("openings", place_openings, over=segmented, item="home",
                          inputs={"labels": labels, "depths": depth}, params=p.openings)
     clutter = flow.map("clutter", clutter_home, over=density, item="home",

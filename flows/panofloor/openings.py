@@ -64,6 +64,19 @@ def label_home(scene: SceneData, labeller: PanoramaSemantics) -> HomeLabels:
     return HomeLabels(name, labels=out)
 
 
+LABEL_COLOURS = {"door": (0.95, 0.55, 0.1), "window": (0.2, 0.5, 1.0), "floor": (0.35, 0.35, 0.35)}
+
+
+def record_labels(recorder, topic: str, homes) -> None:
+    """Each panorama's door / window / floor labels as a colour image (the rest black)."""
+    for h in homes:
+        for i, labels in enumerate(h.labels):
+            image = np.zeros(labels.shape + (3,), np.float32)
+            for name, colour in LABEL_COLOURS.items():
+                image[labels == SEM[name]] = colour
+            recorder.log_image(f"{topic}/{h.name}/{i}", image)
+
+
 def place_openings(home: HomeFloorplan, labels: list[HomeLabels], depths: list[HomeDepth], ctx,
                    params: dict) -> HomeFloorplan:
     lab, dep = labels[ctx.index], depths[ctx.index]

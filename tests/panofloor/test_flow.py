@@ -134,7 +134,7 @@ def test_labelled_panoramas_place_windows_and_change_nothing_upstream(tmp_path):
     labelled panoramas and lie on its walls; depth, density and segmentation are reused from the
     `none` run's cache."""
     base = ["panofloor.homes.seeds=[3000]", "panofloor.homes.set.panoramas.width=256",
-            "panofloor.tour.enabled=false", "record.images=false", f"cache_dir={tmp_path / 'cache'}",
+            "panofloor.tour.enabled=false", f"cache_dir={tmp_path / 'cache'}",
             "quiet=true"]
     plain = run_flow(compose(base + ["pano_semantics=none"]), str(tmp_path / "a"))
     labelled = run_flow(compose(base + ["pano_semantics=oracle"]), str(tmp_path / "b"))
@@ -156,6 +156,8 @@ def test_labelled_panoramas_place_windows_and_change_nothing_upstream(tmp_path):
         z0, z1 = w["height_range"]
         assert 0.3 < z0 < z1 < 2.8  # between a sill and the ceiling
     assert labelled["metrics"]["floorplan/opening_recall"] > plain["metrics"]["floorplan/opening_recall"]
+    topics = summarize(str(tmp_path / "b" / "run.mcap"))["topics"]
+    assert "/labels/seed3000/0" in topics  # what the labeller saw, per panorama
 
 
 def test_the_learned_experiment_preset_selects_net_depth_labels_and_the_net_segmenter_preset():
