@@ -72,12 +72,17 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str]) -> int:
-    args = parser().parse_args(argv)
+def check_sizes(args) -> None:
+    """One ConfigError line for a working width or step/batch count the trainers cannot use."""
     if args.width < 32 or args.width % 32:
         raise ConfigError(f"--width {args.width}: must be a positive multiple of 32")
     if args.steps < 1 or args.batch < 1:
         raise ConfigError("--steps and --batch must be at least 1")
+
+
+def main(argv: list[str]) -> int:
+    args = parser().parse_args(argv)
+    check_sizes(args)
     t_start = time.perf_counter()
 
     from engine.registry import registry

@@ -30,7 +30,7 @@ import cv2
 import numpy as np
 
 from engine.errors import ConfigError
-from flows.train.depth import batch, mean_terms, to_uint8
+from flows.train.depth import batch, check_sizes, mean_terms, to_uint8
 
 
 def parser() -> argparse.ArgumentParser:
@@ -79,10 +79,7 @@ def class_labels(semantic: np.ndarray, width: int) -> np.ndarray:
 
 def main(argv: list[str]) -> int:
     args = parser().parse_args(argv)
-    if args.width < 32 or args.width % 32:
-        raise ConfigError(f"--width {args.width}: must be a positive multiple of 32")
-    if args.steps < 1 or args.batch < 1:
-        raise ConfigError("--steps and --batch must be at least 1")
+    check_sizes(args)
     t_start = time.perf_counter()
 
     from engine.registry import registry

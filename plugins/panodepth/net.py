@@ -141,6 +141,16 @@ def torch_threads(torch, threads: int):
                 torch.set_num_threads(before)
 
 
+def panorama_image(panorama: Panorama) -> np.ndarray:
+    """The panorama's HxWx3 RGB image, checked (one InputError line naming the panorama)."""
+    name = panorama.name or "panorama"
+    image = np.asarray(panorama.image)
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise InputError(f"{name}: expected an HxWx3 RGB image, got shape {image.shape}")
+    geometry.check_equirect_shape(*image.shape[:2], name)
+    return image
+
+
 def working_image(image: np.ndarray, width: int) -> np.ndarray:
     """float32 RGB resized to width x width/2 (area averaging when shrinking)."""
     image = np.clip(np.asarray(image, np.float32), 0.0, 1.0)
@@ -174,13 +184,7 @@ class NetPanoramaDepth(PanoramaDepthEstimator):
                               f"{2 * self.model.multiple} (the network halves it {self.model.levels} times)")
 
     def estimate(self, panorama: Panorama) -> np.ndarray:
-        name = panorama.name or "panorama"
-        image = np.asarray(panorama.image)
-        if image.ndim != 3 or image.shape[2] != 3:
-            raise InputError(f"{name}: expected an HxWx3 RGB image, got shape {image.shape}")
-        h, w = image.shape[:2]
-        geometry.check_equirect_shape(h, w, name)
-        range_map = self.predict([image])[0]
+        range_map = self.predict([panorama_image(panorama)])[0]
         return self.snap(range_map, panorama) if self.config.layout else range_map
 
     def snap(self, range_map: np.ndarray, panorama: Panorama) -> np.ndarray:

@@ -12,12 +12,11 @@ import importlib.resources
 
 import numpy as np
 
-from engine import geometry
 from engine.artifacts import SEM, Panorama
-from engine.errors import ConfigError, InputError
+from engine.errors import ConfigError
 from engine.stages import PanoramaSemantics
-from plugins.panodepth.net import (import_torch, read_checkpoint, resolve_device, torch_threads,
-                                   working_image, write_checkpoint)
+from plugins.panodepth.net import (import_torch, panorama_image, read_checkpoint, resolve_device,
+                                   torch_threads, working_image, write_checkpoint)
 from plugins.panosemantics import NetSemanticsConfig
 
 FORMAT = "doorway.panosemantics.net/1"
@@ -78,13 +77,7 @@ class NetSemantics(PanoramaSemantics):
                               f"{2 * self.model.multiple}")
 
     def labels(self, panorama: Panorama) -> np.ndarray:
-        name = panorama.name or "panorama"
-        image = np.asarray(panorama.image)
-        if image.ndim != 3 or image.shape[2] != 3:
-            raise InputError(f"{name}: expected an HxWx3 RGB image, got shape {image.shape}")
-        h, w = image.shape[:2]
-        geometry.check_equirect_shape(h, w, name)
-        return self.codes[self.scores(image).argmax(0)]
+        return self.codes[self.scores(panorama_image(panorama)).argmax(0)]
 
     def scores(self, image: np.ndarray) -> np.ndarray:
         """Class scores (C x H x W float32 logits) of an HxWx3 RGB image at its own size."""
