@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import networkx as nx
 import numpy as np
 
 from engine import geometry
@@ -40,8 +41,10 @@ from engine.artifacts import SEM, Floorplan, Opening, SceneData
 from engine.errors import DoorwayError, InputError
 from engine.stages import PanoramaSemantics
 from flows.panofloor.artifacts import HomeDepth, HomeFloorplan, HomeLabels
+from flows.panofloor.graph import room_of
 
 REFERENCE_WIDTH = 512  # the panorama width `min_columns` is given for
+CAPTURE_TOLERANCE = 0.3  # metres outside a room a capture still counts as in it (the tour's default)
 
 
 def label_home(scene: SceneData, labeller: PanoramaSemantics) -> HomeLabels:
@@ -97,12 +100,10 @@ def panorama_openings(floorplan: Floorplan, labels, ranges, poses, params: dict)
     windows = windows_from_panoramas(floorplan, labels, ranges, poses,
                                      **{k: params[k] for k in ("min_columns", "snap_tolerance",
                                                                "min_length", "merge_gap")})
-    from flows.panofloor.graph import room_of
-
     doors = [o for o in floorplan.openings if o.kind == "door"]
     seen = door_evidence(doors, labels, ranges, poses, radius=params["door_radius"])
-    captures = {room_of(floorplan, np.asarray(T, float)[:2, 3], 0.3) for T in poses} - {None} \
-        if params["door_keep_connected"] else set()
+    captures = {room_of(floorplan, np.asarray(T, float)[:2, 3], CAPTURE_TOLERANCE)
+                for T in poses} - {None} if params["door_keep_connected"] else set()
     kept = checked_doors(doors, seen, params["door_min_pixels"], captures)
     return dataclasses.replace(floorplan, openings=kept + windows)
 
@@ -114,8 +115,6 @@ def checked_doors(doors: list[Opening], seen: list[float], min_pixels: float,
     segmenter's doors connected. Unconfirmed doors that join rooms the confirmed ones leave apart
     are kept, the best seen first; then those of them that no capture room needs are dropped
     again, the least seen first."""
-    import networkx as nx
-
     pair = [tuple(sorted(set(int(r) for r in d.rooms))) for d in doors]
     keep = [n >= min_pixels for n in seen]
     joined = nx.utils.UnionFind()
