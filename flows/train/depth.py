@@ -171,9 +171,7 @@ def main(argv: list[str]) -> int:
                                       layout=False)), val_homes)
         val["split"] = args.val_homes
         log("val " + "  ".join(f"{k} {v}" for k, v in val.items()))
-    with open(weights, "rb") as f:
-        sha = hashlib.sha256(f.read()).hexdigest()
-    card = {
+    card = write_card({
         "command": "doorway train depth " + shlex.join(argv),
         "seed": args.seed,
         "settings": vars(args),
@@ -194,17 +192,28 @@ def main(argv: list[str]) -> int:
                       "batch": args.batch},
         "steps": args.steps, "steps_done": stopped_at, "init": init,
         "val": val,
-        "model": {"arch": model.arch, "parameters": int(sum(p.numel() for p in model.parameters())),
-                  "weights_bytes": os.path.getsize(weights), "weights_sha256": sha},
-        "versions": {"torch": torch.__version__, "numpy": np.__version__},
-        "wall_s": round(time.perf_counter() - t_start, 1), "data_s": round(data_s, 1),
-        "train_s": round(train_s, 1), "threads": args.threads,
-    }
-    with open(os.path.join(args.out, "net.json"), "w") as f:
-        json.dump(card, f, indent=2)
+    }, args.out, "net.json", model, weights, torch, t_start=t_start, data_s=data_s,
+        train_s=train_s, threads=args.threads)
     log(f"wrote {weights} ({card['model']['weights_bytes'] / 1e6:.2f} MB) and net.json "
         f"in {card['wall_s']:.0f} s")
     return 0
+
+
+def write_card(card: dict, out: str, name: str, model, weights: str, torch, *, t_start: float,
+               data_s: float, train_s: float, threads: int) -> dict:
+    """`card` completed with what every weights card holds (model size and hash, versions,
+    timings) and written as OUT/NAME."""
+    with open(weights, "rb") as f:
+        sha = hashlib.sha256(f.read()).hexdigest()
+    card = {**card,
+            "model": {"arch": model.arch, "parameters": int(sum(p.numel() for p in model.parameters())),
+                      "weights_bytes": os.path.getsize(weights), "weights_sha256": sha},
+            "versions": {"torch": torch.__version__, "numpy": np.__version__},
+            "wall_s": round(time.perf_counter() - t_start, 1), "data_s": round(data_s, 1),
+            "train_s": round(train_s, 1), "threads": threads}
+    with open(os.path.join(out, name), "w") as f:
+        json.dump(card, f, indent=2)
+    return card
 
 
 def _torch():

@@ -19,8 +19,6 @@ card DIR/semantics.json: command, seed, data, losses, validation IoU per class o
 from __future__ import annotations
 
 import argparse
-import hashlib
-import json
 import os
 import shlex
 import sys
@@ -30,7 +28,7 @@ import cv2
 import numpy as np
 
 from engine.errors import ConfigError
-from flows.train.depth import batch, check_sizes, mean_terms, to_uint8
+from flows.train.depth import batch, check_sizes, mean_terms, to_uint8, write_card
 
 
 def parser() -> argparse.ArgumentParser:
@@ -154,9 +152,7 @@ def main(argv: list[str]) -> int:
         val = validate(net(net.Config(weights=weights, device="cpu", threads=args.threads)), val_homes)
         val["split"] = args.val_homes
         log("val " + "  ".join(f"{k} {v}" for k, v in val.items()))
-    with open(weights, "rb") as f:
-        sha = hashlib.sha256(f.read()).hexdigest()
-    card = {
+    card = write_card({
         "command": "doorway train semantics " + shlex.join(argv),
         "seed": args.seed,
         "settings": vars(args),
@@ -169,14 +165,8 @@ def main(argv: list[str]) -> int:
                  "final": mean_terms(history[-50:]), "first": mean_terms(history[:10])},
         "optimizer": {"name": "Adam", "lr": args.lr, "schedule": "cosine", "batch": args.batch},
         "steps": args.steps, "val": val,
-        "model": {"arch": model.arch, "parameters": int(sum(p.numel() for p in model.parameters())),
-                  "weights_bytes": os.path.getsize(weights), "weights_sha256": sha},
-        "versions": {"torch": torch.__version__, "numpy": np.__version__},
-        "wall_s": round(time.perf_counter() - t_start, 1), "data_s": round(data_s, 1),
-        "train_s": round(train_s, 1), "threads": args.threads,
-    }
-    with open(os.path.join(args.out, "semantics.json"), "w") as f:
-        json.dump(card, f, indent=2)
+    }, args.out, "semantics.json", model, weights, torch, t_start=t_start, data_s=data_s,
+        train_s=train_s, threads=args.threads)
     log(f"wrote {weights} ({card['model']['weights_bytes'] / 1e6:.2f} MB) and semantics.json "
         f"in {card['wall_s']:.0f} s")
     return 0
