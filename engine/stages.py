@@ -109,6 +109,13 @@ class PanoramaDepthEstimator(Plugin):
     @abstractmethod
     def estimate(self, panorama: Panorama) -> np.ndarray: ...
 
+    def estimate_for_map(self, panorama: Panorama) -> tuple[np.ndarray, np.ndarray | None]:
+        """(the range of `estimate`, HxW bool of the pixels the floor-plane density map should
+        leave out, or None). A plugin that knows a pixel shows another room through an opening,
+        at a range it guessed, can say so; the depth metrics still score every pixel. Default:
+        nothing left out."""
+        return self.estimate(panorama), None
+
 
 class PanoramaSemantics(Plugin):
     """Per-pixel semantic labels of an equirectangular panorama: HxW uint8 codes of

@@ -182,6 +182,11 @@ def check_pano_depth(spec, tmp_dir) -> None:
     pano = samples.panorama(32)
     d = p.estimate(pano)
     _check_depth(spec, d, pano.image.shape[:2])
+    mapped, unmapped = p.estimate_for_map(pano)
+    expect(np.array_equal(mapped, d), spec, "estimate_for_map must return estimate's range")
+    expect(unmapped is None or (isinstance(unmapped, np.ndarray) and unmapped.dtype == bool
+                                and unmapped.shape == pano.image.shape[:2]), spec,
+           "estimate_for_map's mask must be None or an HxW bool array of the panorama's size")
 
 
 def check_pano_semantics(spec, tmp_dir) -> None:

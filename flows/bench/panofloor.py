@@ -64,7 +64,7 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
 
 def learned_rows(res: BenchResult, panos, density, repeats: int, width: int) -> None:
     """The trained defaults on one CPU thread each: `net` depth per panorama (resize, network,
-    upsample; target <= 300 ms at 1024x512) and one `ldm` denoising of the 256x256 map at the
+    upsample; target <= 300 ms at 1024x512), also with its wall head, and one `ldm` denoising of the 256x256 map at the
     seed's 100 steps. Without torch (the core install) the rows say so."""
     import importlib.util
 
@@ -77,6 +77,14 @@ def learned_rows(res: BenchResult, panos, density, repeats: int, width: int) -> 
     t = median_time(lambda: net.estimate(panos[0]), repeats)
     res.add("net depth per panorama", t * 1e3, "ms", "<= 300 ms" if width == 1024 else "",
             t <= 0.3 if width == 1024 else None, f"{width}x{width // 2}, 1 thread")
+    # as +experiment=panofloor_net runs it: the wall head and the two map clean-ups
+    walls = _plugin("pano_depth", "net", device="cpu", wall_head=True, flatten_floor=True,
+                    drop_beyond=0.2)
+    walls.estimate(panos[0])
+    t = median_time(lambda: walls.estimate(panos[0]), repeats)
+    res.add("net depth with the wall head per panorama", t * 1e3, "ms",
+            "<= 300 ms" if width == 1024 else "", t <= 0.3 if width == 1024 else None,
+            f"{width}x{width // 2}, 1 thread")
     labeller = _plugin("pano_semantics", "net", device="cpu")
     labeller.labels(panos[0])
     t = median_time(lambda: labeller.labels(panos[0]), repeats)

@@ -35,6 +35,16 @@ class HomeDepth:
     gt_ranges: list[np.ndarray] = field(default_factory=list)
     gt_floorplan: Floorplan | None = None
     error: str = ""
+    unmapped: list = field(default_factory=list)
+    """Per panorama, None or HxW bool: pixels the density map and the openings step leave out
+    (the plugin's `estimate_for_map`: another room seen through an opening)."""
+
+    def mapped_ranges(self) -> list[np.ndarray]:
+        """The ranges with the `unmapped` pixels set to 0 (invalid): what is placed on the floor
+        plan; the depth metrics score `ranges` itself."""
+        masks = self.unmapped or [None] * len(self.ranges)
+        return [r if m is None else np.where(m, 0.0, r).astype(np.float32)
+                for r, m in zip(self.ranges, masks)]
 
 
 @artifact

@@ -334,7 +334,7 @@ def build_density(home, params: dict):
     if home.error:
         return HomeDensity(home.name, error=home.error)
     try:
-        full, below = density_maps(home.ranges, home.poses, name=home.name,
+        full, below = density_maps(home.mapped_ranges(), home.poses, name=home.name,
                                    size=int(params.get("size", 256)),
                                    min_range=float(params.get("min_range", 0.5)),
                                    xy_step=float(params.get("xy_step", 0.01)),

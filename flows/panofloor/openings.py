@@ -91,7 +91,8 @@ def place_openings(home: HomeFloorplan, labels: list[HomeLabels], depths: list[H
         return dataclasses.replace(home, error=f"{home.name}: {len(lab.labels)} label maps for "
                                                f"{len(dep.ranges)} depth maps")
     return dataclasses.replace(home, floorplan=panorama_openings(home.floorplan, lab.labels,
-                                                                 dep.ranges, dep.poses, params))
+                                                                 dep.mapped_ranges(), dep.poses,
+                                                                 params))
 
 
 def panorama_openings(floorplan: Floorplan, labels, ranges, poses, params: dict) -> Floorplan:

@@ -3,6 +3,7 @@
     doorway train depth [OPTIONS]     the `net` panoramic depth network (plugins/panodepth)
     doorway train density [OPTIONS]   the `ldm` density-map denoiser (plugins/density)
     doorway train semantics [OPTIONS] the `net` door / window labeller (plugins/panosemantics)
+    doorway train walls [OPTIONS]     the `net` depth plugin's wall head (plugins/panodepth)
     doorway train segmenter [OVERRIDES] --out FILE   the `classical` segmenter's thresholds for
                                       one kind of map, as a segmenter preset (conf/segmenter)
 
@@ -22,6 +23,7 @@ TRAINERS = {
     "density": "flows.train.density:main",
     "segmenter": "flows.train.segmenter:main",
     "semantics": "flows.train.semantics:main",
+    "walls": "flows.train.walls:main",
 }
 
 

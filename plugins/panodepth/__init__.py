@@ -107,10 +107,28 @@ class NetConfig:
     """`polygon`: fraction of those rows that must agree (see `vote_band`). Training homes,
     room / corner / angle F1: every foot votes 0.902 / 0.504 / 0.252, 0.5 0.912 / 0.567 / 0.328,
     0.6 0.909 / 0.563 / 0.305, 0.7 0.947 / 0.592 / 0.351, 0.85 0.904 / 0.563 / 0.318."""
+    wall_head: bool = False
+    """Correct each column's wall distance with the wall head (net_walls_model.py, trained by
+    `doorway train walls`) before snapping: it reads the network's features and the floor-
+    boundary geometry per column and learned where that geometry misses (a foot hidden by
+    furniture, a door). `+experiment=panofloor_net` turns it on with `flatten_floor` and
+    `drop_beyond` (figures: docs/panofloor.md, "Wall head"; docs/results.md)."""
+    wall_weights: Optional[str] = None
+    """Wall-head weights (DIR/walls.pt of `doorway train walls`); None = the file shipped in the
+    package (plugins/panodepth/weights/walls.pt, with its card walls.json). It must have been
+    trained on the depth `weights` in use."""
+    drop_beyond: float = 0.0
+    """Drop (range 0) the points above a column's wall foot that lie farther than
+    (1 + drop_beyond) x its wall distance: the next room seen through an opening, at the range
+    the network guessed (that room's own panorama sees it better). 0 = keep them. Pays only
+    with the wall head (0.2 in `+experiment=panofloor_net`): with the fitted walls alone,
+    training homes room / corner F1 0.971 / 0.722 -> 0.894 / 0.630 at 0.1 (a wall placed too
+    near cuts the room)."""
     flatten_floor: bool = False
     """Put each column's floor run (below the wall's foot) on the floor plane (range
-    h / sin(-lat)): the floor ends at the wall. Training homes: depth MAE 0.107 -> 0.096 m, but
-    room / openings F1 0.869 / 0.183 -> 0.833 / 0.155, hence off."""
+    h / sin(-lat)): the floor ends at the wall. With the fitted walls alone it costs (training
+    homes: depth MAE 0.107 -> 0.096 m, but room / openings F1 0.869 / 0.183 -> 0.833 / 0.155),
+    hence off by default; with `wall_head` it pays (on in `+experiment=panofloor_net`)."""
 
 
 SPECS = [
@@ -130,7 +148,7 @@ SPECS = [
         name="net", stage="pano_depth", config=NetConfig,
         target="plugins.panodepth.net.NetPanoramaDepth",
         description="small gravity-aware U-Net (asymmetric convs), trained by `doorway train depth`",
-        data_files=("weights/net.pt",), path_settings=("weights",),
+        data_files=("weights/net.pt", "weights/walls.pt"), path_settings=("weights", "wall_weights"),
         test_overrides={"device": "cpu"},
     ),
 ]

@@ -59,10 +59,16 @@ def snap_walls(range_map: np.ndarray, camera_height: float | None, *, tolerance:
                max_distance: float = 20.0, image: np.ndarray | None = None,
                edge_window: float = 0.0, median_columns: int = 0,
                flatten_floor: bool = False, fit: str = "columns",
-               fit_settings: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+               fit_settings: dict | None = None, drop_beyond: float = 0.0,
+               refine=None) -> tuple[np.ndarray, np.ndarray]:
     """(snapped range HxW float32, per-column wall distance W float64, NaN where a column was
     left as predicted). `camera_height` is metres above the floor; None = the predicted floor
-    level's depth below the camera. Invalid (0) pixels stay 0."""
+    level's depth below the camera. Invalid (0) pixels stay 0. `refine(boundary, fitted)`, if
+    given, maps the per-column boundary distances and the fitted walls' distances (W, NaN where
+    unknown) to the wall distances used for snapping (the wall head, net_walls_model.py).
+    `drop_beyond` > 0 drops (sets to 0) the points above a column's wall foot that lie more
+    than (1 + drop_beyond) x D away: seen through an opening, with the range the network
+    guessed for the next room."""
     r = np.asarray(range_map, np.float64)
     h_img, w_img = r.shape
     lat = row_latitudes(h_img)[:, None]
@@ -104,6 +110,7 @@ def snap_walls(range_map: np.ndarray, camera_height: float | None, *, tolerance:
         wall = np.where(has_floor, nan_median_wrap(wall, median_columns), np.nan)
     has_floor &= (wall >= min_distance) & (wall <= max_distance)
     wall = np.where(has_floor, wall, np.nan)
+    boundary = wall.copy()  # per-column distances before any fit
     if fit == "polygon":
         from plugins.panodepth.net_polygon import layout_distances, vertical_votes
 
@@ -113,6 +120,10 @@ def snap_walls(range_map: np.ndarray, camera_height: float | None, *, tolerance:
             vertical_votes(horiz, lat, valid, wall, h, **vote_settings)
         fitted, _ = layout_distances(wall, vote, **settings)
         wall = np.where(np.isfinite(fitted), fitted, wall)
+        has_floor = np.isfinite(wall) & (wall >= min_distance) & (wall <= max_distance)
+        wall = np.where(has_floor, wall, np.nan)
+    if refine is not None:
+        wall = np.asarray(refine(boundary, wall), np.float64)
         has_floor = np.isfinite(wall) & (wall >= min_distance) & (wall <= max_distance)
         wall = np.where(has_floor, wall, np.nan)
 
@@ -133,6 +144,10 @@ def snap_walls(range_map: np.ndarray, camera_height: float | None, *, tolerance:
         & (np.abs(horiz - np.where(has_floor, wall, 0.0)[None, :]) <= band)
     fill = np.broadcast_to(np.where(has_floor, wall, 0.0)[None, :] / np.cos(lat), r.shape)
     out[near] = fill[near]
+    if drop_beyond > 0:
+        far = has_floor[None, :] & valid & (lat > foot[None, :]) \
+            & (horiz > np.where(has_floor, wall, np.inf)[None, :] * (1.0 + drop_beyond))
+        out[far] = 0.0
     if flatten_floor:
         # the floor run below the wall's foot lies on the floor plane: range h / sin(-lat)
         floor = has_floor[None, :] & valid & (rows > k[None, :]) & (lat < foot[None, :])

@@ -114,3 +114,20 @@ def test_below_horizon_map_shows_clutter_not_floor():
 def test_non_equirect_depth_is_rejected():
     with pytest.raises(InputError, match="twice as wide"):
         D.density_maps([np.ones((32, 32), np.float32)], [np.eye(4)])
+
+
+def test_the_density_step_leaves_out_the_pixels_the_depth_plugin_names(box_pano):
+    from flows.panofloor.artifacts import HomeDepth
+
+    rng, pose = box_pano
+    h, w = rng.shape
+    unmapped = np.zeros(rng.shape, bool)
+    unmapped[: h // 2, : w // 4] = True  # a quarter turn of wall above the horizon
+    plain = D.build_density(HomeDepth("box", ranges=[rng], poses=[pose]), {})
+    masked = D.build_density(HomeDepth("box", ranges=[rng], poses=[pose], unmapped=[unmapped]), {})
+    expected, _ = D.density_maps([np.where(unmapped, 0.0, rng).astype(np.float32)], [pose], name="box")
+    np.testing.assert_array_equal(masked.density.density, expected.density)
+    assert not np.array_equal(masked.density.density, plain.density.density)
+    # a plugin that names nothing: the same map as before
+    none = D.build_density(HomeDepth("box", ranges=[rng], poses=[pose], unmapped=[None]), {})
+    np.testing.assert_array_equal(none.density.density, plain.density.density)

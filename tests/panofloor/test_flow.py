@@ -160,8 +160,11 @@ def test_labelled_panoramas_place_windows_and_change_nothing_upstream(tmp_path):
     assert "/labels/seed3000/0" in topics  # what the labeller saw, per panorama
 
 
-def test_the_learned_experiment_preset_selects_net_depth_labels_and_the_net_segmenter_preset():
+def test_the_learned_experiment_preset_selects_net_depth_with_its_wall_head_labels_and_its_preset():
     cfg = compose(["+experiment=panofloor_net"])
     assert cfg.pano_depth._target_ == registry().get("pano_depth", "net").target_path
+    assert cfg.pano_depth.wall_head and cfg.pano_depth.flatten_floor and cfg.pano_depth.drop_beyond > 0
     assert cfg.pano_semantics._target_ == registry().get("pano_semantics", "net").target_path
+    walls, net = compose(["segmenter=classical_walls"]).segmenter, compose(["segmenter=classical_net"]).segmenter
+    assert cfg.segmenter == walls and walls != net
     assert cfg.segmenter.wall_contrast != registry().get("segmenter", "classical").config().wall_contrast

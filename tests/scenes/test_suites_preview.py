@@ -38,6 +38,22 @@ def test_homes_has_disjoint_splits_of_at_least_fifty_homes():
     assert all(e["scenes"]["scene"]["kind"] == "home" for e in entries.values())
 
 
+def test_selection_suites_are_new_homes_made_like_the_homes_suite():
+    homes = {s for split in ("train", "val", "test") for s in scenes.split_seeds("homes", split)}
+    dev, dev2 = set(scenes.split_seeds("homes_dev", "dev")), set(scenes.split_seeds("homes_dev2", "dev2"))
+    assert len(dev) == len(dev2) == 24 and not (dev & homes or dev2 & homes or dev & dev2)
+
+    def settings(suite):
+        return [{k: v for k, v in e["scenes"]["scene"].items() if k != "seed"}
+                for e in scenes.suite_entries(suite).values()]
+
+    # per-home settings (rooms, style) vary with the seed; the generator's kind and sizes do not
+    made = {k: {str(s[k]) for s in settings("homes")} for k in ("kind", "room_size", "clutter", "panoramas")}
+    for suite in ("homes_dev", "homes_dev2"):
+        for s in settings(suite):
+            assert all(str(s[k]) in made[k] for k in made)
+
+
 def test_suite_configs_build_valid_generators():
     from scenekit_helpers import synthetic
 
