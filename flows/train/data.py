@@ -41,6 +41,25 @@ class TrainHome:
         return self.data.floorplan
 
 
+def add_data_arguments(p, *, views_per_room: int, render_width: int,
+                       render_help: str = "width of those renders") -> None:
+    """The options every `doorway train` network trainer shares: which homes (`load_split`),
+    extra views per room (`random_panoramas`), the step cache, data overrides, threads."""
+    p.add_argument("--suite", default="homes", help="scene suite (conf/suite/NAME.yaml)")
+    p.add_argument("--homes", default="train", help="training split of the suite")
+    p.add_argument("--val-homes", default="val", help="validation split ('' to skip)")
+    p.add_argument("--limit", type=int, default=0, help="first N homes of the training split (0: all)")
+    p.add_argument("--val-limit", type=int, default=0, help="first N validation homes (0: all)")
+    p.add_argument("--views-per-room", type=int, default=views_per_room,
+                   help="extra panoramas rendered at random positions in each room")
+    p.add_argument("--render-width", type=int, default=render_width, help=render_help)
+    p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
+    p.add_argument("--cache-dir", default=None, help="step cache (default: the config's cache_dir)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="Hydra override of the data config (the panofloor preset), repeatable, "
+                        "e.g. panofloor.homes.set.panoramas.width=64")
+
+
 def panofloor_config(split: str, *, suite: str = "homes", overrides: Sequence[str] = (),
                      cache_dir: str | None = None):
     """The composed `flow=panofloor` config that `doorway run` would use for this split."""

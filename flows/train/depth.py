@@ -31,6 +31,7 @@ import cv2
 import numpy as np
 
 from engine.errors import ConfigError
+from flows.train.data import add_data_arguments
 
 
 def parser() -> argparse.ArgumentParser:
@@ -42,29 +43,17 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--lr", type=float, default=2e-3, help="initial learning rate (cosine decay)")
     p.add_argument("--width", type=int, default=128,
                    help="working width (height = width/2), a multiple of 32")
-    p.add_argument("--suite", default="homes", help="scene suite (conf/suite/NAME.yaml)")
-    p.add_argument("--homes", default="train", help="training split of the suite")
-    p.add_argument("--val-homes", default="val", help="validation split ('' to skip)")
-    p.add_argument("--limit", type=int, default=0, help="first N homes of the training split (0: all)")
-    p.add_argument("--val-limit", type=int, default=0, help="first N validation homes (0: all)")
-    p.add_argument("--views-per-room", type=int, default=2,
-                   help="extra panoramas rendered at random positions in each room")
-    p.add_argument("--render-width", type=int, default=0,
-                   help="width of those renders before resizing (0: twice --width)")
+    add_data_arguments(p, views_per_room=2, render_width=0,
+                       render_help="width of those renders before resizing (0: twice --width)")
     p.add_argument("--ssim-weight", type=float, default=0.5, help="weight of -SSIM (seed: 0.5)")
     p.add_argument("--density-weight", type=float, default=1.0,
                    help="weight of the density-map term (seed: 1)")
     p.add_argument("--density-size", type=int, default=64, help="density-map size of that term")
-    p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
     p.add_argument("--time-limit", type=float, default=0.0,
                    help="stop training after this many minutes (0: none); the card says where")
     p.add_argument("--stop-after", type=int, default=0, metavar="N",
                    help="end after N steps while the learning-rate schedule still spans --steps "
                         "(replays a run that --time-limit cut at step N; 0: run all steps)")
-    p.add_argument("--cache-dir", default=None, help="step cache (default: the config's cache_dir)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="Hydra override of the data config (the panofloor preset), repeatable, "
-                        "e.g. panofloor.homes.set.panoramas.width=64")
     p.add_argument("--log-every", type=int, default=25, help="log the loss every N steps")
     p.add_argument("--init", default=None, metavar="WEIGHTS",
                    help="start from these weights (a net.pt) instead of a fresh network: "

@@ -28,6 +28,7 @@ import cv2
 import numpy as np
 
 from engine.errors import ConfigError
+from flows.train.data import add_data_arguments
 from flows.train.depth import batch, check_sizes, mean_terms, to_uint8, write_card
 
 
@@ -42,18 +43,7 @@ def parser() -> argparse.ArgumentParser:
                    help="working width (height = width/2), a multiple of 32")
     p.add_argument("--class-weights", type=float, nargs=3, default=[1.0, 3.0, 3.0],
                    metavar=("OTHER", "DOOR", "WINDOW"), help="cross-entropy class weights")
-    p.add_argument("--suite", default="homes", help="scene suite (conf/suite/NAME.yaml)")
-    p.add_argument("--homes", default="train", help="training split of the suite")
-    p.add_argument("--val-homes", default="val", help="validation split ('' to skip)")
-    p.add_argument("--limit", type=int, default=0, help="first N homes of the training split (0: all)")
-    p.add_argument("--val-limit", type=int, default=0, help="first N validation homes (0: all)")
-    p.add_argument("--views-per-room", type=int, default=2,
-                   help="extra panoramas rendered at random positions in each room")
-    p.add_argument("--render-width", type=int, default=512, help="width of those renders")
-    p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
-    p.add_argument("--cache-dir", default=None, help="step cache (default: the config's cache_dir)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="Hydra override of the data config (the panofloor preset), repeatable")
+    add_data_arguments(p, views_per_room=2, render_width=512)
     p.add_argument("--log-every", type=int, default=50, help="log the loss every N steps")
     return p
 

@@ -29,6 +29,7 @@ import time
 import numpy as np
 
 from engine.errors import ConfigError
+from flows.train.data import add_data_arguments
 from flows.train.depth import mean_terms, write_card
 
 
@@ -41,18 +42,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--lr", type=float, default=2e-3, help="initial learning rate (cosine decay)")
     p.add_argument("--depth-weights", default=None,
                    help="the depth network whose features the head reads (default: shipped net.pt)")
-    p.add_argument("--suite", default="homes", help="scene suite (conf/suite/NAME.yaml)")
-    p.add_argument("--homes", default="train", help="training split of the suite")
-    p.add_argument("--val-homes", default="val", help="validation split ('' to skip)")
-    p.add_argument("--limit", type=int, default=0, help="first N homes of the training split (0: all)")
-    p.add_argument("--val-limit", type=int, default=0, help="first N validation homes (0: all)")
-    p.add_argument("--views-per-room", type=int, default=6,
-                   help="extra panoramas rendered at random positions in each room")
-    p.add_argument("--render-width", type=int, default=512, help="width of those renders")
-    p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
-    p.add_argument("--cache-dir", default=None, help="step cache (default: the config's cache_dir)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="Hydra override of the data config (the panofloor preset), repeatable")
+    add_data_arguments(p, views_per_room=6, render_width=512)
     p.add_argument("--log-every", type=int, default=250, help="log the loss every N steps")
     return p
 
