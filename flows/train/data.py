@@ -60,6 +60,26 @@ def add_data_arguments(p, *, views_per_room: int, render_width: int,
                         "e.g. panofloor.homes.set.panoramas.width=64")
 
 
+def training_homes(args, log) -> list[TrainHome]:
+    """The `--homes` split as `add_data_arguments` options name it; a ConfigError when none is
+    usable."""
+    log(f"loading split '{args.homes}' of suite '{args.suite}'")
+    homes = load_split(args.homes, suite=args.suite, limit=args.limit or None, overrides=args.set,
+                       cache_dir=args.cache_dir)
+    if not homes:
+        raise ConfigError(f"suite '{args.suite}' split '{args.homes}': no usable homes to train on")
+    return homes
+
+
+def validation_homes(args, log) -> list[TrainHome]:
+    """The `--val-homes` split ([] when it is '')."""
+    if not args.val_homes:
+        return []
+    log(f"validating on split '{args.val_homes}'")
+    return load_split(args.val_homes, suite=args.suite, limit=args.val_limit or None,
+                      overrides=args.set, cache_dir=args.cache_dir)
+
+
 def panofloor_config(split: str, *, suite: str = "homes", overrides: Sequence[str] = (),
                      cache_dir: str | None = None):
     """The composed `flow=panofloor` config that `doorway run` would use for this split."""

@@ -75,7 +75,7 @@ def main(argv: list[str]) -> int:
     t_start = time.perf_counter()
 
     from engine.registry import registry
-    from flows.train.data import load_split, random_panoramas
+    from flows.train.data import random_panoramas, training_homes, validation_homes
 
     net = registry().get("pano_depth", "net").load_class()
     torch = _torch()
@@ -93,11 +93,7 @@ def main(argv: list[str]) -> int:
     else:
         model = net.new_model()
 
-    log(f"loading split '{args.homes}' of suite '{args.suite}'")
-    homes = load_split(args.homes, suite=args.suite, limit=args.limit or None, overrides=overrides,
-                       cache_dir=args.cache_dir)
-    if not homes:
-        raise ConfigError(f"suite '{args.suite}' split '{args.homes}': no usable homes to train on")
+    homes = training_homes(args, log)
     renderer = registry().build("renderer", "raycast") if args.views_per_room > 0 else None
     render_width = args.render_width or 2 * args.width
     images, ranges, n_captured, n_random = [], [], 0, 0
@@ -127,10 +123,7 @@ def main(argv: list[str]) -> int:
         x, y = batch(images_np, ranges_np, args.batch, rng)
         pred = model(torch.from_numpy(x))
         loss, terms = _loss(pred, torch.from_numpy(y), args)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
+        optimiser_step(opt, sched, loss)
         history.append(terms)
         if step % args.log_every == 0 or step == 1 or step == args.steps:
             recent = mean_terms(history[-args.log_every:])
@@ -151,10 +144,8 @@ def main(argv: list[str]) -> int:
     model.eval()
     net.save_weights(model, weights, args.width)
     val = {}
-    if args.val_homes:
-        log(f"validating on split '{args.val_homes}'")
-        val_homes = load_split(args.val_homes, suite=args.suite, limit=args.val_limit or None,
-                               overrides=overrides, cache_dir=args.cache_dir)
+    val_homes = validation_homes(args, log)
+    if val_homes:
         # the network alone: the plugin's geometric post-processing is measured in the flow
         val = validate(net(net.Config(weights=weights, device="cpu", threads=args.threads,
                                       layout=False)), val_homes)
@@ -257,6 +248,14 @@ def batch(images: np.ndarray, ranges: np.ndarray, size: int, rng: np.random.Gene
         xs.append(np.ascontiguousarray(img.transpose(2, 0, 1)))
         ys.append(np.ascontiguousarray(rng_map))
     return np.stack(xs).astype(np.float32), np.stack(ys).astype(np.float32)
+
+
+def optimiser_step(opt, sched, loss) -> None:
+    """One step of the trainers' optimiser and learning-rate schedule on `loss`."""
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    opt.step()
+    sched.step()
 
 
 def mean_terms(history: list[dict[str, float]]) -> dict[str, float]:

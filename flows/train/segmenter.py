@@ -78,9 +78,9 @@ F1S = ("room_f1", "corner_f1", "angle_f1", "opening_f1")
 
 
 def default_settings() -> dict:
-    from plugins.floorplan import ClassicalSegmenterConfig
+    from engine.registry import registry
 
-    return dataclasses.asdict(ClassicalSegmenterConfig())
+    return dataclasses.asdict(registry().get("segmenter", "classical").config())
 
 
 def score(values: dict) -> float:

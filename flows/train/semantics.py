@@ -29,7 +29,7 @@ import numpy as np
 
 from engine.errors import ConfigError
 from flows.train.data import add_data_arguments
-from flows.train.depth import batch, check_sizes, mean_terms, to_uint8, write_card
+from flows.train.depth import batch, check_sizes, mean_terms, optimiser_step, to_uint8, write_card
 
 
 def parser() -> argparse.ArgumentParser:
@@ -52,14 +52,14 @@ def log(msg: str) -> None:
     print(f"[train semantics] {msg}", file=sys.stderr, flush=True)
 
 
-def class_labels(semantic: np.ndarray, width: int) -> np.ndarray:
-    """SEM codes -> class indices of plugins/panosemantics/net_model.CLASSES at the working size."""
+def class_labels(semantic: np.ndarray, width: int, classes) -> np.ndarray:
+    """SEM codes -> indices into the labeller's `classes` (its `class_names()`) at the working
+    size."""
     from engine.artifacts import SEM
-    from plugins.panosemantics.net_model import CLASSES
 
     sem = np.asarray(semantic)
     out = np.zeros(sem.shape, np.uint8)
-    for i, name in enumerate(CLASSES):
+    for i, name in enumerate(classes):
         if name in SEM:
             out[sem == SEM[name]] = i
     return cv2.resize(out, (width, width // 2), interpolation=cv2.INTER_NEAREST)
@@ -71,7 +71,7 @@ def main(argv: list[str]) -> int:
     t_start = time.perf_counter()
 
     from engine.registry import registry
-    from flows.train.data import load_split, random_panoramas
+    from flows.train.data import random_panoramas, training_homes, validation_homes
 
     net = registry().get("pano_semantics", "net").load_class()
     import torch
@@ -81,11 +81,7 @@ def main(argv: list[str]) -> int:
     rng = np.random.default_rng(args.seed)
     model = net.new_model()
 
-    log(f"loading split '{args.homes}' of suite '{args.suite}'")
-    homes = load_split(args.homes, suite=args.suite, limit=args.limit or None, overrides=args.set,
-                       cache_dir=args.cache_dir)
-    if not homes:
-        raise ConfigError(f"suite '{args.suite}' split '{args.homes}': no usable homes to train on")
+    homes = training_homes(args, log)
     renderer = registry().build("renderer", "raycast") if args.views_per_room > 0 else None
     images, labels, n_captured, n_random = [], [], 0, 0
 
@@ -93,7 +89,7 @@ def main(argv: list[str]) -> int:
         if pano.semantic is None:
             raise ConfigError(f"{pano.name}: no ground-truth labels to train on")
         images.append(to_uint8(net.working_image(pano.image, args.width)))
-        labels.append(class_labels(pano.semantic, args.width))
+        labels.append(class_labels(pano.semantic, args.width, net.class_names()))
 
     for home in homes:
         for pano in home.data.panoramas:
@@ -120,10 +116,7 @@ def main(argv: list[str]) -> int:
         x, y = batch(images_np, labels_np, args.batch, rng)
         logits = model(torch.from_numpy(x))
         loss = torch.nn.functional.cross_entropy(logits, torch.from_numpy(y).long(), weight=weights_t)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
+        optimiser_step(opt, sched, loss)
         history.append({"ce": float(loss.detach())})
         if step % args.log_every == 0 or step == 1 or step == args.steps:
             log(f"step {step}/{args.steps}  ce {mean_terms(history[-args.log_every:])['ce']:.4f}"
@@ -135,10 +128,8 @@ def main(argv: list[str]) -> int:
     model.eval()
     net.save_weights(model, weights, args.width)
     val = {}
-    if args.val_homes:
-        log(f"validating on split '{args.val_homes}'")
-        val_homes = load_split(args.val_homes, suite=args.suite, limit=args.val_limit or None,
-                               overrides=args.set, cache_dir=args.cache_dir)
+    val_homes = validation_homes(args, log)
+    if val_homes:
         val = validate(net(net.Config(weights=weights, device="cpu", threads=args.threads)), val_homes)
         val["split"] = args.val_homes
         log("val " + "  ".join(f"{k} {v}" for k, v in val.items()))

@@ -30,7 +30,7 @@ import numpy as np
 
 from engine.errors import ConfigError
 from flows.train.data import add_data_arguments
-from flows.train.depth import mean_terms, write_card
+from flows.train.depth import mean_terms, optimiser_step, write_card
 
 
 def parser() -> argparse.ArgumentParser:
@@ -130,27 +130,21 @@ def main(argv: list[str]) -> int:
     t_start = time.perf_counter()
 
     from engine.registry import registry
-    from flows.train.data import load_split, random_panoramas
+    from flows.train.data import random_panoramas, training_homes, validation_homes
 
     net = registry().get("pano_depth", "net").load_class()
     import torch
     import torch.nn.functional as F
 
-    from plugins.panodepth.net import default_weights, file_sha256
-
     torch.set_num_threads(max(1, args.threads))
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
-    depth_weights = os.path.abspath(args.depth_weights) if args.depth_weights else default_weights()
+    depth_weights = os.path.abspath(args.depth_weights) if args.depth_weights else net.default_weights()
     estimator = net(net.Config(weights=depth_weights, device="cpu", threads=args.threads,
                                wall_head=False))
     head = net.new_wall_head()
 
-    log(f"loading split '{args.homes}' of suite '{args.suite}'")
-    homes = load_split(args.homes, suite=args.suite, limit=args.limit or None, overrides=args.set,
-                       cache_dir=args.cache_dir)
-    if not homes:
-        raise ConfigError(f"suite '{args.suite}' split '{args.homes}': no usable homes to train on")
+    homes = training_homes(args, log)
     renderer = registry().build("renderer", "raycast") if args.views_per_room > 0 else None
     counts = {"captured": 0, "random": 0}
 
@@ -185,10 +179,7 @@ def main(argv: list[str]) -> int:
             x, g, y = (v[..., ::-1] for v in (x, g, y))
         x, g, y = (torch.from_numpy(np.ascontiguousarray(v)) for v in (x, g, y))
         loss = F.smooth_l1_loss(head(x, g), torch.log(y), beta=0.02)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
+        optimiser_step(opt, sched, loss)
         history.append({"smooth_l1_log": float(loss.detach())})
         if step % args.log_every == 0 or step == 1 or step == args.steps:
             log(f"step {step}/{args.steps}  loss {mean_terms(history[-args.log_every:])['smooth_l1_log']:.4f}"
@@ -198,12 +189,10 @@ def main(argv: list[str]) -> int:
     os.makedirs(args.out, exist_ok=True)
     weights = os.path.join(args.out, "walls.pt")
     head.eval()
-    net.save_wall_head(head, weights, estimator.width, file_sha256(depth_weights))
+    net.save_wall_head(head, weights, estimator.width, net.file_sha256(depth_weights))
     val = {}
-    if args.val_homes:
-        log(f"validating on split '{args.val_homes}'")
-        val_homes = load_split(args.val_homes, suite=args.suite, limit=args.val_limit or None,
-                               overrides=args.set, cache_dir=args.cache_dir)
+    val_homes = validation_homes(args, log)
+    if val_homes:
         val = validate(head, estimator, val_homes, torch)
         val["split"] = args.val_homes
         log("val " + "  ".join(f"{k} {v}" for k, v in val.items()))
@@ -212,7 +201,7 @@ def main(argv: list[str]) -> int:
         "seed": args.seed,
         "settings": vars(args),
         "depth_weights": {"path": os.path.relpath(depth_weights) if args.depth_weights else "shipped net.pt",
-                          "sha256": file_sha256(depth_weights)},
+                          "sha256": net.file_sha256(depth_weights)},
         "data": {"suite": args.suite, "split": args.homes, "homes": [h.name for h in homes],
                  "captured_panoramas": counts["captured"], "random_panoramas": counts["random"],
                  "examples": int(len(x_np)), "skipped": int(skipped),

@@ -123,7 +123,7 @@ class NetConfig:
     the network guessed (that room's own panorama sees it better). 0 = keep them. Pays only
     with the wall head (0.2 in `+experiment=panofloor_net`): with the fitted walls alone,
     training homes room / corner F1 0.971 / 0.722 -> 0.894 / 0.630 at 0.1 (a wall placed too
-    near cuts the room)."""
+    near cuts the room; a scratch evaluation, docs/panofloor.md)."""
     flatten_floor: bool = False
     """Put each column's floor run (below the wall's foot) on the floor plane (range
     h / sin(-lat)): the floor ends at the wall. With the fitted walls alone it costs (training

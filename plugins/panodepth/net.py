@@ -209,6 +209,8 @@ class NetPanoramaDepth(PanoramaDepthEstimator):
     working_image = staticmethod(working_image)
     new_wall_head = staticmethod(new_wall_head)
     save_wall_head = staticmethod(save_wall_head)
+    default_weights = staticmethod(default_weights)
+    file_sha256 = staticmethod(file_sha256)
 
     def __init__(self, config=None, **fields):
         super().__init__(config, **fields)
@@ -259,17 +261,7 @@ class NetPanoramaDepth(PanoramaDepthEstimator):
     def predict_with_inputs(self, image: np.ndarray):
         """(range HxW float32 at the image's size, the wall head's image inputs 1 x C x h x w at
         the working size) from one pass of the network."""
-        from plugins.panodepth.net_model import upsample_range
-        from plugins.panodepth.net_walls_model import head_inputs
-
-        torch = import_torch()
-        h, w = image.shape[:2]
-        with torch.inference_mode(), torch_threads(torch, int(self.config.threads)):
-            x = working_image(image, self.width)
-            t = torch.from_numpy(x).permute(2, 0, 1)[None].to(self.device)
-            lowres, inputs = head_inputs(self.model, t)
-            r = upsample_range(lowres, h, w)[0].float().cpu().numpy().astype(np.float32)
-        return r, inputs
+        return self._infer(image, with_inputs=True)
 
     def wall_geometry(self, boundary: np.ndarray, fitted: np.ndarray,
                       range_map: np.ndarray) -> np.ndarray:
@@ -327,19 +319,22 @@ class NetPanoramaDepth(PanoramaDepthEstimator):
 
     def predict(self, images: list[np.ndarray]) -> list[np.ndarray]:
         """Range (HxW float32 metres) of each HxWx3 float32 RGB equirect image (any sizes)."""
+        return [self._infer(image, with_inputs=False)[0] for image in images]
+
+    def _infer(self, image: np.ndarray, with_inputs: bool):
+        """The network on one image at its working size, the range upsampled back (and the wall
+        head's inputs, or None)."""
         from plugins.panodepth.net_model import upsample_range
+        from plugins.panodepth.net_walls_model import head_inputs
 
         torch = import_torch()
-        out = []
+        h, w = image.shape[:2]
         with torch.inference_mode(), torch_threads(torch, int(self.config.threads)):
-            for image in images:
-                h, w = image.shape[:2]
-                x = working_image(image, self.width)
-                t = torch.from_numpy(x).permute(2, 0, 1)[None].to(self.device)
-                r = upsample_range(self.model(t), h, w)[0]
-                out.append(r.float().cpu().numpy().astype(np.float32))
-        return out
-
+            x = working_image(image, self.width)
+            t = torch.from_numpy(x).permute(2, 0, 1)[None].to(self.device)
+            lowres, inputs = head_inputs(self.model, t) if with_inputs else (self.model(t), None)
+            r = upsample_range(lowres, h, w)[0].float().cpu().numpy().astype(np.float32)
+        return r, inputs
 
 def upsample_columns(log_values: np.ndarray, width: int) -> np.ndarray:
     """exp of per-column log values (n) linearly interpolated to `width` columns, wrapping in

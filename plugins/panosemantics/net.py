@@ -35,6 +35,13 @@ def new_model(arch: dict | None = None):
     return GravitySegNet(**{**DEFAULT_ARCH, **(arch or {})})
 
 
+def class_names() -> tuple[str, ...]:
+    """The network's classes, in output order (SEM names, plus `other`)."""
+    from plugins.panosemantics.net_model import CLASSES
+
+    return tuple(CLASSES)
+
+
 def save_weights(model, path: str, width: int) -> None:
     from plugins.panosemantics.net_model import CLASSES
 
@@ -60,6 +67,7 @@ def load_weights(path: str, device: str = "cpu"):
 class NetSemantics(PanoramaSemantics):
     Config = NetSemanticsConfig
     new_model = staticmethod(new_model)
+    class_names = staticmethod(class_names)
     save_weights = staticmethod(save_weights)
     load_weights = staticmethod(load_weights)
     working_image = staticmethod(working_image)
