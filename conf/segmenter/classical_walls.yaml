@@ -44,3 +44,6 @@ door_min: 0.466  # classical: 0.6
 door_max: 2.144  # classical: 2.2
 window_min: 0.517  # classical: 0.6
 window_max: 2.0  # classical: 2.5
+# Added after the search (session 9), chosen by hand on val, homes_dev2 and homes_dev among 0.85 /
+# 1.0 / 1.2 (docs/panofloor.md, "Support snap"):
+support_snap_ratio: 1.0  # classical: 0 (off)

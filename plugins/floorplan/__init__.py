@@ -101,6 +101,15 @@ class ClassicalSegmenterConfig:
     `snap_deg` of an axis turn from it by more than this on average (length-weighted), the
     home is rotated in its map (not the case for the synthetic homes' RoomFormer/HEAT maps) and
     no edge is snapped; 90 = always snap."""
+    support_snap_ratio: float = 0.0
+    """After the axis snap, an edge further than `snap_deg` from the axes is made axis-aligned
+    when the best axis-aligned line across its span runs along at least this many times its
+    ridge density (`snap_supported` in classical_regular), and vertices left on a straight wall
+    (turns under `corner_min_turn_deg`) are dropped; 0 = off. For maps from predicted depth,
+    where a faint wall lets a room leak into a slant that follows no ridge. Off by default so
+    the recorded rows stand; `classical_walls` sets 1.0. With `+experiment=panofloor_net`,
+    corner / angle F1 on val + homes_dev2: 0.825 / 0.713 (off) -> 0.857 / 0.788 (1.0); on
+    homes_dev 0.773 / 0.656 -> 0.812 / 0.723 (docs/panofloor.md, "Support snap")."""
     wall_window_px: int = 2
     """Half size (pixels) of the window that measures wall evidence across a boundary."""
     wall_reach: float = 1.5

@@ -34,7 +34,7 @@ from engine.stages import FloorplanSegmenter
 from plugins.floorplan import ClassicalSegmenterConfig
 from plugins.floorplan.classical_openings import window_segments
 from plugins.floorplan.classical_lines import drop_small_turns, refine_polygon_ridges
-from plugins.floorplan.classical_regular import home_off_axes_deg, snap_axes
+from plugins.floorplan.classical_regular import home_off_axes_deg, snap_axes, snap_supported
 
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
@@ -174,6 +174,10 @@ class ClassicalSegmenter(FloorplanSegmenter):
             regular = [snap_axes(f, d, cfg.snap_deg, band_px=cfg.line_band_px,
                                  inward_px=cfg.ridge_inward_px, outward_px=cfg.ridge_outward_px,
                                  max_shift_px=cfg.line_max_shift_px) for f in regular]
+            if cfg.support_snap_ratio > 0:
+                # a slant turned onto an axis leaves its neighbours' vertices on a straight wall
+                regular = [drop_collinear(snap_supported(f, d, cfg.snap_deg, cfg.support_snap_ratio),
+                                          np.radians(cfg.corner_min_turn_deg)) for f in regular]
         regular = [repair_outline(r, f) for r, f in zip(regular, fitted)]
         for fallback in (fitted, outlines):
             clash = clashes(regular, d.shape)

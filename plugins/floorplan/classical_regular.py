@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from scipy.ndimage import map_coordinates
+
 from plugins.floorplan.classical_lines import intersect, ridge_points
 
 
@@ -91,5 +93,78 @@ def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px
         (c0, d0), (c1, d1) = lines[i - 1], lines[i]
         p = intersect(c0, d0, c1, d1) if abs(d0 @ d1) < np.cos(np.radians(5.0)) else None
         if p is not None and np.linalg.norm(p - pts[i]) <= max_shift_px:
+            out[i] = p
+    return out
+
+
+def line_support(density: np.ndarray, a: np.ndarray, b: np.ndarray, *, end_px: float = 5.0,
+                 half_width_px: float = 1.0) -> float:
+    """How much wall ridge a segment runs along: the mean, over samples one pixel apart (all
+    but `end_px` at either end, where the neighbouring walls' ridges cross it), of the highest
+    density within `half_width_px` across the segment."""
+    length = float(np.linalg.norm(b - a))
+    u = (b - a) / max(length, 1e-9)
+    ts = np.arange(end_px, length - end_px + 1e-9, 1.0)
+    if len(ts) < 2:
+        return 0.0
+    offs = np.arange(-half_width_px, half_width_px + 1e-9, 0.5)
+    grid = a[None, None] + ts[:, None, None] * u + offs[None, :, None] * np.array([-u[1], u[0]])
+    vals = map_coordinates(density, [grid[..., 1].ravel(), grid[..., 0].ravel()], order=1,
+                           mode="constant").reshape(len(ts), len(offs))
+    return float(vals.max(1).mean())
+
+
+def snap_supported(poly: np.ndarray, density: np.ndarray, snap_deg: float, ratio: float) -> np.ndarray:
+    """Slanted edges (further than `snap_deg` from a map axis) made axis-aligned where the map
+    supports that: the best axis-aligned line across the edge's span (the offsets between its
+    endpoints, half a pixel apart, over the same extent along the axis) has at least `ratio`
+    times the edge's own `line_support`. Vertices next to a changed edge move to the
+    intersections of the neighbouring lines, however far (the caller's clash check is the
+    guard).
+
+    Why: with predicted depth a wall the map shows faintly (a wall seen from one panorama, or
+    behind furniture) lets the room region leak past it, and the outline closes with a slant
+    that follows no ridge; a real slanted wall has its ridge along it and keeps it. On the
+    selection homes the slants this changes are mostly 6-20 deg off an axis, with one or two
+    45 deg corner cuts per home (docs/panofloor.md, "Support snap")."""
+    pts = np.asarray(poly, float)
+    n = len(pts)
+    if n < 3 or ratio <= 0:
+        return pts
+    lines, changed = [], []
+    for i in range(n):
+        a, b = pts[i], pts[(i + 1) % n]
+        length = float(np.linalg.norm(b - a))
+        u = (b - a) / max(length, 1e-9)
+        angle = np.degrees(np.arctan2(u[1], u[0])) % 90.0
+        line = (0.5 * (a + b), u)
+        if min(angle, 90.0 - angle) > snap_deg and length > 0:
+            along = 0 if abs(u[0]) >= abs(u[1]) else 1  # the axis the edge runs closest to
+            lo, hi = sorted((a[1 - along], b[1 - along]))
+            t0, t1 = sorted((a[along], b[along]))
+            best, offset = -1.0, lo
+            for o in np.arange(lo, hi + 1e-9, 0.5):
+                p, q = np.empty(2), np.empty(2)
+                p[along], q[along], p[1 - along], q[1 - along] = t0, t1, o, o
+                s = line_support(density, p, q)
+                if s > best:
+                    best, offset = s, o
+            if best >= ratio * line_support(density, a, b):
+                centre, axis = np.empty(2), np.zeros(2)
+                centre[along], centre[1 - along] = 0.5 * (t0 + t1), offset
+                axis[along] = 1.0 if u[along] >= 0 else -1.0
+                line = (centre, axis)
+                changed.append(True)
+                lines.append(line)
+                continue
+        lines.append(line)
+        changed.append(False)
+    out = pts.copy()
+    for i in range(n):
+        if not (changed[i - 1] or changed[i]):
+            continue
+        (c0, d0), (c1, d1) = lines[i - 1], lines[i]
+        p = intersect(c0, d0, c1, d1) if abs(d0 @ d1) < np.cos(np.radians(5.0)) else None
+        if p is not None:
             out[i] = p
     return out

@@ -6,7 +6,8 @@ import numpy as np
 from engine.artifacts import DensityMap
 from plugins.floorplan import ClassicalSegmenterConfig
 from plugins.floorplan.classical import ClassicalSegmenter, clashes, simplify_closed
-from plugins.floorplan.classical_regular import home_off_axes_deg, snap_axes
+from plugins.floorplan.classical_regular import (home_off_axes_deg, line_support, snap_axes,
+                                                 snap_supported)
 from seg_maps import SIZE, MapBuilder, interior_angles, match_corners
 
 
@@ -70,6 +71,35 @@ def test_snapping_is_the_same_on_any_pixel_aspect():
     a = segment(DensityMap(d, [0.0, 0.0], [0.04, 0.03], "a"))[0]
     b = segment(DensityMap(d, [1.0, -2.0], [0.02, 0.05], "b"))[0]
     np.testing.assert_allclose(np.sort(a, axis=0), np.sort(b, axis=0), atol=1e-6)
+
+
+def test_a_slant_that_follows_no_ridge_is_turned_onto_the_faint_wall_beside_it():
+    # a room whose west wall the map shows faintly (0.3 of the other walls): the outline leaked
+    # past it and closed with a 10 deg slant through the floor; the ridge is at column 60
+    room = np.array([[60.0, 40.0], [200.0, 40.0], [200.0, 190.0], [60.0, 190.0]])
+    b = MapBuilder(3).floor(room)
+    b.ridge(room[0], room[1]).ridge(room[1], room[2]).ridge(room[2], room[3])
+    d = b.ridge(room[3], room[0], level=0.3).density().density
+    leak = np.array([[66.0, 40.0], [200.0, 40.0], [200.0, 190.0],
+                     [66.0 - 150.0 * np.tan(np.radians(10.0)), 190.0]])
+    assert line_support(d, leak[3], leak[0]) < line_support(d, room[3], room[0])
+    snapped = snap_supported(leak, d, 8.0, 1.0)
+    np.testing.assert_allclose(edge_axis_offsets(snapped), 0.0, atol=1e-9)
+    dist, _ = match_corners(snapped, room)
+    assert dist.max() <= 1.0
+    # a ratio above what the faint wall gives, or 0, leaves the slant
+    np.testing.assert_allclose(snap_supported(leak, d, 8.0, 0.0), leak)
+    ratio = line_support(d, room[3], room[0]) / line_support(d, leak[3], leak[0])
+    np.testing.assert_allclose(snap_supported(leak, d, 8.0, 1.1 * ratio), leak)
+
+
+def test_a_slanted_wall_with_its_ridge_stays_slanted():
+    # a 15 deg wall the map shows along its whole length: no axis-aligned line across its span
+    # runs along as much ridge
+    room = np.array([[60.0, 40.0], [200.0, 40.0], [200.0, 190.0],
+                     [60.0 + 150.0 * np.tan(np.radians(15.0)), 190.0]])
+    d = MapBuilder(4).floor(room).outline(room).density().density
+    np.testing.assert_allclose(snap_supported(room, d, 8.0, 1.0), room)
 
 
 def test_a_notch_along_a_wall_is_no_corner_but_a_jog_is():
