@@ -90,9 +90,14 @@ def place_openings(home: HomeFloorplan, labels: list[HomeLabels], depths: list[H
     if len(lab.labels) != len(dep.ranges):
         return dataclasses.replace(home, error=f"{home.name}: {len(lab.labels)} label maps for "
                                                f"{len(dep.ranges)} depth maps")
-    return dataclasses.replace(home, floorplan=panorama_openings(home.floorplan, lab.labels,
-                                                                 dep.mapped_ranges(), dep.poses,
-                                                                 params))
+    return dataclasses.replace(home, floorplan=labelled_openings(home.floorplan, lab, dep, params))
+
+
+def labelled_openings(floorplan: Floorplan, labels: HomeLabels, depth: HomeDepth,
+                      params: dict) -> Floorplan:
+    """`panorama_openings` on one home's labels and depth, the range as the density map placed
+    it (`mapped_ranges`); `doorway train segmenter` scores its settings through this too."""
+    return panorama_openings(floorplan, labels.labels, depth.mapped_ranges(), depth.poses, params)
 
 
 def panorama_openings(floorplan: Floorplan, labels, ranges, poses, params: dict) -> Floorplan:

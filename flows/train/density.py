@@ -32,6 +32,7 @@ import os
 import platform
 import sys
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -211,16 +212,35 @@ def moved_panoramas(scene: SceneData, panos: list, renderer, rng: np.random.Gene
     return [moved.pop(p.room_id, p) for p in panos] + list(moved.values())
 
 
+def flow_estimator(name: str, overrides: Sequence[str] = ()):
+    """The pano_depth plugin `name` configured as the panofloor flow configures it with
+    `overrides` (`--override +experiment=panofloor_net` gives that experiment's `net`)."""
+    from engine.registry import instantiate
+
+    cfg = compose_panofloor([f"pano_depth={name}", *overrides])
+    return instantiate(cfg.pano_depth, slot="pano_depth")
+
+
+def map_ranges(estimator, panorama) -> np.ndarray:
+    """The range the flow's density step places on the floor plan: the plugin's
+    `estimate_for_map`, with the pixels it leaves out set to 0 (flows/panofloor/depth.py)."""
+    pred, leave_out = estimator.estimate_for_map(panorama)
+    pred = np.asarray(pred, np.float32)
+    return pred if leave_out is None else np.where(leave_out, 0.0, pred).astype(np.float32)
+
+
 def make_pairs(scenes: list[SceneData], params: dict, variants: int, depth_names: list[str],
-               rng: np.random.Generator, net_views: int = 0,
-               renderer=None) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+               rng: np.random.Generator, net_views: int = 0, renderer=None,
+               overrides: Sequence[str] = ()) -> tuple[np.ndarray, np.ndarray, list[dict]]:
     """(noisy N x S x S, GT N x S x S, per-pair info) for every home x variant x depth plugin:
-    `variants` error-model draws for oracle; for the other (deterministic) plugins the captured
-    panoramas and `net_views` sets of panoramas rendered at random poses (needs `renderer`)."""
+    `variants` error-model draws for oracle; for the other (deterministic) plugins, configured
+    as the flow configures them with `overrides`, the captured panoramas and `net_views` sets of
+    panoramas rendered at random poses (needs `renderer`)."""
     from engine.registry import registry
     from flows.panofloor.density import density_maps
 
     noisy, gt, info = [], [], []
+    built = {name: flow_estimator(name, overrides) for name in depth_names if name != "oracle"}
     for scene in scenes:
         captured = [p for p in scene.panoramas if p.depth is not None and p.pose is not None]
         if not captured:
@@ -228,7 +248,7 @@ def make_pairs(scenes: list[SceneData], params: dict, variants: int, depth_names
         for name in depth_names:
             cls = registry().get("pano_depth", name).load_class()
             count = variants if name == "oracle" else 1 + (net_views if renderer is not None else 0)
-            est = None if name == "oracle" else cls(cls.Config())
+            est = built.get(name)
             for v in range(count):
                 if name == "oracle":
                     settings, panos = oracle_settings(rng, default=(v == 0)), captured
@@ -242,7 +262,7 @@ def make_pairs(scenes: list[SceneData], params: dict, variants: int, depth_names
                 ranges = [np.asarray(p.depth, np.float32) for p in panos]
                 poses = [np.asarray(p.pose, float) for p in panos]
                 try:
-                    pred = [est.estimate(p) for p in panos]
+                    pred = [map_ranges(est, p) for p in panos]
                     full, _ = density_maps(pred, poses, name=scene.name, **params)
                 except DoorwayError as err:
                     print(f"  skip {scene.name} ({name} {v}): {err}", file=sys.stderr)
@@ -460,11 +480,13 @@ def pairs(opts, gen: np.random.Generator, log):
 
         renderer = registry().build("renderer", "raycast")
     noisy, gt, info = make_pairs(train_scenes, params, opts.variants, depth_names, gen,
-                                 net_views=opts.net_views, renderer=renderer)
+                                 net_views=opts.net_views, renderer=renderer,
+                                 overrides=opts.override)
     log(f"train pairs: {len(noisy)} of {noisy.shape[-1]}x{noisy.shape[-1]}")
     if opts.val_seeds or not opts.train_seeds:
         val_scenes, _ = load_scenes(opts, opts.val_split, opts.val_seeds)
-        vnoisy, vgt, vinfo = make_pairs(val_scenes, params, 1, depth_names, gen)
+        vnoisy, vgt, vinfo = make_pairs(val_scenes, params, 1, depth_names, gen,
+                                        overrides=opts.override)
     else:
         vnoisy, vgt, vinfo = noisy[:0], gt[:0], []
     log(f"val pairs: {len(vnoisy)}")

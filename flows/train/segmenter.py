@@ -73,6 +73,7 @@ SPACE: dict[str, tuple] = {
     "window_min": ("float", 0.4, 0.9),
     "window_max": ("float", 2.0, 3.5),
     "spike_turn_deg": ("float", 120.0, 180.0),
+    "support_snap_ratio": ("float", 0.6, 1.5),  # 0 (off, the default) is not searched
 }
 F1S = ("room_f1", "corner_f1", "angle_f1", "opening_f1")
 
@@ -105,9 +106,9 @@ def draw(rng: random.Random, base: dict | None = None, scale: float = 1.0) -> di
 
 def load_maps(split: str, *, suite: str = "homes", overrides=(), cache_dir: str | None = None):
     """[(density map after the denoiser, GT floorplan, panorama openings or None)] of a split,
-    through the flow's steps; the third item holds what the flow's `openings` step uses (labels,
-    ranges, poses, `panofloor.openings`) when a `pano_semantics` labeller gives labels. Homes
-    that failed a step are left out (named on stderr)."""
+    through the flow's steps; the third item holds what the flow's `openings` step uses (the
+    home's labels and depth, `panofloor.openings`) when a `pano_semantics` labeller gives labels.
+    Homes that failed a step are left out (named on stderr)."""
     from omegaconf import OmegaConf
 
     from engine.cache import Cache
@@ -126,8 +127,7 @@ def load_maps(split: str, *, suite: str = "homes", overrides=(), cache_dir: str 
         if error:
             print(f"warning: home '{maps.name}' left out: {error}", file=sys.stderr)
             continue
-        extra = {"labels": lab.labels, "ranges": dep.ranges, "poses": dep.poses,
-                 "params": params} if lab.labels else None
+        extra = {"labels": lab, "depth": dep, "params": params} if lab.labels else None
         out.append((maps.density, dens.reference, extra))
     if not out:
         raise ConfigError(f"no usable homes in split '{split}' of suite '{suite}'")
@@ -139,7 +139,7 @@ def evaluate(maps, settings: dict) -> dict:
     from engine.registry import registry
     from flows.panofloor.evaluation import to_pixels
 
-    from flows.panofloor.openings import panorama_openings
+    from flows.panofloor.openings import labelled_openings
 
     segmenter = registry().build("segmenter", "classical", settings)
     metric = registry().build("metric", "floorplan")
@@ -147,8 +147,8 @@ def evaluate(maps, settings: dict) -> dict:
     for density, reference, extra in maps:
         floorplan = segmenter.segment(density)
         if extra is not None:  # the flow's `openings` step, as `doorway run` would apply it
-            floorplan = panorama_openings(floorplan, extra["labels"], extra["ranges"],
-                                          extra["poses"], extra["params"])
+            floorplan = labelled_openings(floorplan, extra["labels"], extra["depth"],
+                                          extra["params"])
         preds.append(to_pixels(floorplan, density))
         refs.append(to_pixels(reference, density))
     return {k: float(v) for k, v in metric.compute(preds, refs).values.items()}

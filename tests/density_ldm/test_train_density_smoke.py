@@ -135,3 +135,29 @@ def test_net_views_add_maps_from_moved_cameras_with_their_own_gt():
     assert np.allclose(noisy, gt, atol=1e-6)
     assert not np.allclose(noisy[0], noisy[1]) and not np.allclose(noisy[1], noisy[2])
     assert all(n.max() == 1.0 for n in noisy)
+
+
+def test_pairs_use_the_flows_plugin_settings_and_leave_out_what_the_plugin_leaves_out():
+    """A deterministic plugin is configured as the flow configures it with --override, and the
+    pixels its `estimate_for_map` leaves out do not reach the noisy map (as in the flow's
+    density step); the GT map keeps the whole exact range."""
+    from synthhome import LeaveOutRowsConfig, grid_home, scene_data
+
+    from flows.train.density import make_pairs
+
+    spec = PluginSpec("testrows_ldm", "pano_depth", LeaveOutRowsConfig, "synthhome.LeaveOutRows",
+                      "exact range with rows left out (density_ldm tests)")
+    registry().add(spec)
+    try:
+        scene = scene_data(grid_home(cols=2, rows=1, window=0.0, clutter=False), width=64)
+        params = {"size": 64, "min_range": 0.5, "xy_step": 0.01, "z_step": 0.1, "pad": 0.1,
+                  "floor_band": 0.1}
+        whole, gt, _ = make_pairs([scene], params, 1, [spec.name], np.random.default_rng(0))
+        upper, gt2, _ = make_pairs([scene], params, 1, [spec.name], np.random.default_rng(0),
+                                   overrides=["pano_depth.rows=12"])
+    finally:
+        registry().remove("pano_depth", spec.name)
+    assert np.allclose(whole, gt, atol=1e-6)  # nothing left out: the exact range's own map
+    assert np.allclose(gt2, gt, atol=1e-6)
+    # the top rows (the upper walls) are gone: less wall density, so the map differs from GT
+    assert not np.allclose(upper, gt, atol=1e-3)

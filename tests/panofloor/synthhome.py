@@ -188,3 +188,18 @@ class CastRenderer:
         rng = cast(self.home, pose[:3, 3], width, yaw)
         image = np.repeat((rng / max(rng.max(), 1e-6))[..., None], 3, axis=2).astype(np.float32)
         return Panorama(image, geometry.yaw_pose(pose[:3, 3], yaw), depth=rng)
+
+
+@_dataclass
+class LeaveOutRowsConfig:
+    """The exact range, with the top `rows` image rows left out of the density map (tests only)."""
+    rows: int = 0
+
+
+class LeaveOutRows(ExactRange):
+    Config = LeaveOutRowsConfig
+
+    def estimate_for_map(self, panorama: Panorama):
+        out = np.zeros(np.shape(panorama.depth), bool)
+        out[:self.config.rows] = True
+        return self.estimate(panorama), (out if self.config.rows else None)

@@ -8,6 +8,7 @@ from omegaconf import OmegaConf
 from engine.errors import ConfigError
 from flows.panofloor.density import density_maps
 from flows.train import segmenter as tune
+from flows.panofloor.artifacts import HomeDepth, HomeLabels
 from synthhome import grid_home, scene_data
 
 
@@ -72,9 +73,10 @@ def test_evaluate_applies_the_flows_panorama_openings_when_the_maps_carry_labels
     home = scene_data(grid_home(cols=3, rows=2), width=512)
     params = {"min_columns": 3, "snap_tolerance": 0.5, "min_length": 0.3, "merge_gap": 0.1,
               "door_radius": 0.3, "door_min_pixels": 10, "door_keep_connected": False}
-    extra = {"labels": [np.full(p.depth.shape, SEM["wall"], np.uint8) for p in home.panoramas],
-             "ranges": [p.depth for p in home.panoramas], "poses": [p.pose for p in home.panoramas],
-             "params": params}
+    labels = HomeLabels(home.name, [np.full(p.depth.shape, SEM["wall"], np.uint8)
+                                    for p in home.panoramas])
+    depth = HomeDepth(home.name, [p.depth for p in home.panoramas], [p.pose for p in home.panoramas])
+    extra = {"labels": labels, "depth": depth, "params": params}
     plain = tune.evaluate(grid_maps, tune.default_settings())
     labelled = tune.evaluate([(density, reference, extra)], tune.default_settings())
     assert plain["opening_recall"] > 0 and labelled["opening_recall"] == 0

@@ -9,7 +9,8 @@ from engine import geometry
 from engine.artifacts import SEM, Floorplan, Opening, Room
 from engine.testing import samples
 from flows.panofloor.artifacts import HomeDepth, HomeFloorplan, HomeLabels
-from flows.panofloor.openings import place_openings, ring_runs, windows_from_panoramas
+from flows.panofloor.openings import (labelled_openings, place_openings, ring_runs,
+                                      windows_from_panoramas)
 
 H = 128  # panorama height; width 256
 SQUARE = np.array([[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]])  # the sample room
@@ -113,3 +114,20 @@ def test_the_door_check_never_cuts_a_capture_room_off():
     # of two unseen ways into room 2, the better seen one stays
     e = Opening(seg, "door", [0, 2])
     assert checked_doors([a, b, e], [50.0, 1.0, 3.0], 10, {0, 2}) == [a, e]
+
+
+def test_pixels_left_out_of_the_map_place_no_window():
+    """The openings step (and `doorway train segmenter`, through the same `labelled_openings`)
+    reads the range as the density map placed it: pixels the depth plugin left out of the map
+    place nothing."""
+    pano = samples.panorama(H)
+    labels = window_labels((-10, 10))
+    params = {"min_columns": 3, "snap_tolerance": 0.5, "min_length": 0.3, "merge_gap": 0.1,
+              "door_radius": 0.3, "door_min_pixels": 10, "door_keep_connected": False}
+    floorplan = _home([]).floorplan
+    seen = labelled_openings(floorplan, HomeLabels("h", [labels]),
+                             HomeDepth("h", ranges=[pano.depth], poses=[pano.pose]), params)
+    hidden = labelled_openings(floorplan, HomeLabels("h", [labels]),
+                               HomeDepth("h", ranges=[pano.depth], poses=[pano.pose],
+                                         unmapped=[labels == SEM["window"]]), params)
+    assert [o.kind for o in seen.openings] == ["window"] and hidden.openings == []
