@@ -110,6 +110,12 @@ class ClassicalSegmenterConfig:
     the recorded rows stand; `classical_walls` sets 1.0. With `+experiment=panofloor_net`,
     corner / angle F1 on val + homes_dev2: 0.825 / 0.713 (off) -> 0.857 / 0.788 (1.0); on
     homes_dev 0.773 / 0.656 -> 0.812 / 0.723 (docs/panofloor.md, "Support snap")."""
+    corner_cut_px: float = 0.0
+    """After the snaps, an edge shorter than this (pixels) and further than `snap_deg` from the
+    axes, between two axis-aligned walls at right angles, is a corner the outline cut where the
+    ridges fade: its two vertices become the walls' intersection (`cut_corner_cuts`); 0 = off.
+    Off by default so the recorded rows stand; `classical_walls` sets 40 (docs/panofloor.md,
+    "Corner cuts")."""
     wall_window_px: int = 2
     """Half size (pixels) of the window that measures wall evidence across a boundary."""
     wall_reach: float = 1.5

@@ -34,7 +34,8 @@ from engine.stages import FloorplanSegmenter
 from plugins.floorplan import ClassicalSegmenterConfig
 from plugins.floorplan.classical_openings import window_segments
 from plugins.floorplan.classical_lines import drop_small_turns, refine_polygon_ridges
-from plugins.floorplan.classical_regular import home_off_axes_deg, snap_axes, snap_supported
+from plugins.floorplan.classical_regular import (cut_corner_cuts, home_off_axes_deg, snap_axes,
+                                                 snap_supported)
 
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
@@ -175,9 +176,12 @@ class ClassicalSegmenter(FloorplanSegmenter):
                                  inward_px=cfg.ridge_inward_px, outward_px=cfg.ridge_outward_px,
                                  max_shift_px=cfg.line_max_shift_px) for f in regular]
             if cfg.support_snap_ratio > 0:
+                regular = [snap_supported(f, d, cfg.snap_deg, cfg.support_snap_ratio)
+                           for f in regular]
+            regular = [cut_corner_cuts(f, cfg.corner_cut_px, cfg.snap_deg) for f in regular]
+            if cfg.support_snap_ratio > 0 or cfg.corner_cut_px > 0:
                 # a slant turned onto an axis leaves its neighbours' vertices on a straight wall
-                regular = [drop_collinear(snap_supported(f, d, cfg.snap_deg, cfg.support_snap_ratio),
-                                          np.radians(cfg.corner_min_turn_deg)) for f in regular]
+                regular = [drop_collinear(f, np.radians(cfg.corner_min_turn_deg)) for f in regular]
         regular = [repair_outline(r, f) for r, f in zip(regular, fitted)]
         for fallback in (fitted, outlines):
             clash = clashes(regular, d.shape)

@@ -168,3 +168,34 @@ def snap_supported(poly: np.ndarray, density: np.ndarray, snap_deg: float, ratio
         if p is not None:
             out[i] = p
     return out
+
+
+def cut_corner_cuts(poly: np.ndarray, max_px: float, snap_deg: float) -> np.ndarray:
+    """Short slanted edges between two axis-aligned walls at right angles (a corner the outline
+    cut: the map's ridge fades where two walls meet) replaced by those walls' intersection,
+    one at a time, down to 4 vertices: an edge shorter than `max_px` and further than
+    `snap_deg` from the axes, whose neighbours lie within 1 deg of perpendicular axes."""
+    pts = [p for p in np.asarray(poly, float)]
+    if max_px <= 0:
+        return np.asarray(pts)
+    offsets = lambda e: min(np.degrees(np.arctan2(e[1], e[0])) % 90.0,  # noqa: E731
+                            90.0 - np.degrees(np.arctan2(e[1], e[0])) % 90.0)
+    changed = True
+    while changed and len(pts) > 4:
+        changed = False
+        n = len(pts)
+        for i in range(n):
+            a, b = pts[i], pts[(i + 1) % n]
+            before, after = a - pts[i - 1], pts[(i + 2) % n] - b
+            if np.linalg.norm(b - a) >= max_px or offsets(b - a) <= snap_deg or \
+                    offsets(before) > 1.0 or offsets(after) > 1.0:
+                continue
+            u, v = before / np.linalg.norm(before), after / np.linalg.norm(after)
+            corner = intersect(a, u, b, v) if abs(u @ v) < 0.1 else None
+            if corner is None:
+                continue
+            pts[i] = corner
+            del pts[(i + 1) % n]
+            changed = True
+            break
+    return np.asarray(pts)

@@ -6,8 +6,8 @@ import numpy as np
 from engine.artifacts import DensityMap
 from plugins.floorplan import ClassicalSegmenterConfig
 from plugins.floorplan.classical import ClassicalSegmenter, clashes, simplify_closed
-from plugins.floorplan.classical_regular import (home_off_axes_deg, line_support, snap_axes,
-                                                 snap_supported)
+from plugins.floorplan.classical_regular import (cut_corner_cuts, home_off_axes_deg, line_support,
+                                                 snap_axes, snap_supported)
 from seg_maps import SIZE, MapBuilder, interior_angles, match_corners
 
 
@@ -100,6 +100,21 @@ def test_a_slanted_wall_with_its_ridge_stays_slanted():
                      [60.0 + 150.0 * np.tan(np.radians(15.0)), 190.0]])
     d = MapBuilder(4).floor(room).outline(room).density().density
     np.testing.assert_allclose(snap_supported(room, d, 8.0, 1.0), room)
+
+
+def test_a_short_cut_across_a_right_angle_corner_is_closed_and_longer_or_odd_ones_stay():
+    # the outline of a 100 x 80 rectangle whose north-east corner was cut by a 45 deg edge
+    cut = np.array([[0.0, 0.0], [88.0, 0.0], [100.0, 12.0], [100.0, 80.0], [0.0, 80.0]])
+    np.testing.assert_allclose(cut_corner_cuts(cut, 40.0, 8.0),
+                               [[0, 0], [100, 0], [100, 80], [0, 80]], atol=1e-9)
+    np.testing.assert_allclose(cut_corner_cuts(cut, 15.0, 8.0), cut)  # the cut is 17 px long
+    np.testing.assert_allclose(cut_corner_cuts(cut, 0.0, 8.0), cut)  # off
+    # a cut between walls that do not meet at a right angle is a wall of its own
+    slanted = np.array([[0.0, 0.0], [88.0, 0.0], [100.0, 12.0], [130.0, 80.0], [0.0, 80.0]])
+    np.testing.assert_allclose(cut_corner_cuts(slanted, 40.0, 8.0), slanted)
+    # a quadrilateral keeps its four corners
+    square_cut = np.array([[0.0, 0.0], [88.0, 0.0], [100.0, 12.0], [0.0, 80.0]])
+    np.testing.assert_allclose(cut_corner_cuts(square_cut, 40.0, 8.0), square_cut)
 
 
 def test_a_notch_along_a_wall_is_no_corner_but_a_jog_is():
