@@ -166,15 +166,18 @@ class ClassicalSegmenter(FloorplanSegmenter):
         # a fit that reshapes a room (a jagged outline whose walls are not its edges) is not trusted
         fitted = [f if outline_iou(f, o) >= cfg.line_fit_min_iou else o for f, o in zip(fitted, outlines)]
         # regularised outlines (classical_regular); a room whose regularised outline clashes with
-        # a neighbour falls back to its fitted one, then to its contour
+        # a neighbour falls back to its outline before the support snap and corner cuts (which
+        # move vertices furthest), then to its fitted one, then to its contour
         regular = fitted
         if cfg.fitted_tolerance_px > 0:
             regular = [f if len(f) <= 4 else fit(simplify_closed(f, cfg.fitted_tolerance_px))
                        for f in regular]
+        axis_only = regular
         if abs(home_off_axes_deg(regular, cfg.snap_deg)) <= cfg.snap_align_deg:
             regular = [snap_axes(f, d, cfg.snap_deg, band_px=cfg.line_band_px,
                                  inward_px=cfg.ridge_inward_px, outward_px=cfg.ridge_outward_px,
                                  max_shift_px=cfg.line_max_shift_px) for f in regular]
+            axis_only = regular
             if cfg.support_snap_ratio > 0:
                 regular = [snap_supported(f, d, cfg.snap_deg, cfg.support_snap_ratio)
                            for f in regular]
@@ -183,7 +186,8 @@ class ClassicalSegmenter(FloorplanSegmenter):
                 # a slant turned onto an axis leaves its neighbours' vertices on a straight wall
                 regular = [drop_collinear(f, np.radians(cfg.corner_min_turn_deg)) for f in regular]
         regular = [repair_outline(r, f) for r, f in zip(regular, fitted)]
-        for fallback in (fitted, outlines):
+        axis_only = [repair_outline(r, f) for r, f in zip(axis_only, fitted)]
+        for fallback in (axis_only, fitted, outlines):
             clash = clashes(regular, d.shape)
             if not clash:
                 break
