@@ -3,11 +3,12 @@
 One synthetic home (suite `homes` style, 6 rooms, one 1024x512 panorama per room) is generated,
 then each stage is timed on it: the density map from the 6 panoramas (target <= 100 ms), the
 `oracle` depth per panorama, the `classical` denoiser, the trained `net` depth per panorama
-(target <= 300 ms) and a 100-step `ldm` denoising, and the `classical` segmenter (target <= 1 s
-per home); then the tour half: a `forward_warp` of one panorama to a pose 0.25 m away (z-buffer
-only, target <= 30 ms at 1024x512, and with crack filling + inpainting), `hermite_annealing` per
-arc on the ground-truth doors (target <= 2 s), an MCOP stereo pair per node and transition-video
-frames per second (two syntheses, blend, 2x bicubic, H.264) at 512x256 synthesis.
+(target <= 300 ms) and a 100-step `ldm` denoising, and the `classical` segmenter with its
+defaults and with the `classical_walls` preset (target <= 1 s per home); then the tour half:
+a `forward_warp` of one panorama to a pose 0.25 m away (z-buffer only, target <= 30 ms at
+1024x512, and with crack filling + inpainting), `hermite_annealing` per arc on the
+ground-truth doors (target <= 2 s), an MCOP stereo pair per node and transition-video frames per
+second (two syntheses, blend, 2x bicubic, H.264) at 512x256 synthesis.
 `--quick` uses 3 rooms at 512x256 (smoke runs).
 """
 
@@ -58,6 +59,12 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     clean = denoiser.denoise(full)
     t = median_time(lambda: segmenter.segment(clean), repeats)
     res.add("classical segmentation per home", t, "s", "<= 1 s", t <= 1.0, f"{rooms} rooms, oracle depth")
+    from flows.train.segmenter import read_preset
+
+    walls = _plugin("segmenter", "classical", **read_preset("classical_walls"))
+    t = median_time(lambda: walls.segment(clean), repeats)
+    res.add("segmentation per home, preset `classical_walls` (support snap, corner cuts)", t, "s",
+            "<= 1 s", t <= 1.0, f"{rooms} rooms, oracle depth")
     tour_rows(res, home, width, repeats, quick)
     return res
 

@@ -21,12 +21,14 @@ every wall turned onto the axes. So a home whose near-axis walls turn from the a
 Tried on the training homes and dropped (net depth gained < 0.01 corner F1, oracle depth lost up
 to 0.01): replacing short corner-cutting edges (chamfers) by their neighbours' intersection, and
 removing vertices whose edges follow no wall while the shortcut between their neighbours does.
+On the cleaner maps of `net` depth with its wall head the first of these pays, and so does
+turning slants that follow no ridge onto the axes: `cut_corner_cuts` and `snap_supported`
+(off by default; the `classical_walls` preset sets them).
 """
 
 from __future__ import annotations
 
 import numpy as np
-
 from scipy.ndimage import map_coordinates
 
 from plugins.floorplan.classical_lines import intersect, ridge_points
@@ -114,6 +116,12 @@ def line_support(density: np.ndarray, a: np.ndarray, b: np.ndarray, *, end_px: f
     return float(vals.max(1).mean())
 
 
+def off_axis_deg(edge: np.ndarray) -> float:
+    """Degrees between a direction vector and the nearest map axis, in [0, 45]."""
+    angle = float(np.degrees(np.arctan2(edge[1], edge[0]))) % 90.0
+    return min(angle, 90.0 - angle)
+
+
 def snap_supported(poly: np.ndarray, density: np.ndarray, snap_deg: float, ratio: float) -> np.ndarray:
     """Slanted edges (further than `snap_deg` from a map axis) made axis-aligned where the map
     supports that: the best axis-aligned line across the edge's span (the offsets between its
@@ -124,9 +132,8 @@ def snap_supported(poly: np.ndarray, density: np.ndarray, snap_deg: float, ratio
 
     Why: with predicted depth a wall the map shows faintly (a wall seen from one panorama, or
     behind furniture) lets the room region leak past it, and the outline closes with a slant
-    that follows no ridge; a real slanted wall has its ridge along it and keeps it. On the
-    selection homes the slants this changes are mostly 6-20 deg off an axis, with one or two
-    45 deg corner cuts per home (docs/panofloor.md, "Support snap")."""
+    that follows no ridge; a real slanted wall has its ridge along it and keeps it
+    (docs/panofloor.md, "Support snap")."""
     pts = np.asarray(poly, float)
     n = len(pts)
     if n < 3 or ratio <= 0:
@@ -134,31 +141,10 @@ def snap_supported(poly: np.ndarray, density: np.ndarray, snap_deg: float, ratio
     lines, changed = [], []
     for i in range(n):
         a, b = pts[i], pts[(i + 1) % n]
-        length = float(np.linalg.norm(b - a))
-        u = (b - a) / max(length, 1e-9)
-        angle = np.degrees(np.arctan2(u[1], u[0])) % 90.0
-        line = (0.5 * (a + b), u)
-        if min(angle, 90.0 - angle) > snap_deg and length > 0:
-            along = 0 if abs(u[0]) >= abs(u[1]) else 1  # the axis the edge runs closest to
-            lo, hi = sorted((a[1 - along], b[1 - along]))
-            t0, t1 = sorted((a[along], b[along]))
-            best, offset = -1.0, lo
-            for o in np.arange(lo, hi + 1e-9, 0.5):
-                p, q = np.empty(2), np.empty(2)
-                p[along], q[along], p[1 - along], q[1 - along] = t0, t1, o, o
-                s = line_support(density, p, q)
-                if s > best:
-                    best, offset = s, o
-            if best >= ratio * line_support(density, a, b):
-                centre, axis = np.empty(2), np.zeros(2)
-                centre[along], centre[1 - along] = 0.5 * (t0 + t1), offset
-                axis[along] = 1.0 if u[along] >= 0 else -1.0
-                line = (centre, axis)
-                changed.append(True)
-                lines.append(line)
-                continue
-        lines.append(line)
-        changed.append(False)
+        u = (b - a) / max(float(np.linalg.norm(b - a)), 1e-9)
+        line = axis_line(density, a, b, ratio) if off_axis_deg(b - a) > snap_deg else None
+        changed.append(line is not None)
+        lines.append(line or (0.5 * (a + b), u))
     out = pts.copy()
     for i in range(n):
         if not (changed[i - 1] or changed[i]):
@@ -170,25 +156,43 @@ def snap_supported(poly: np.ndarray, density: np.ndarray, snap_deg: float, ratio
     return out
 
 
+def axis_line(density: np.ndarray, a: np.ndarray, b: np.ndarray, ratio: float):
+    """The axis-aligned line (point, direction) across the span of segment a-b with the most
+    `line_support`, if that is at least `ratio` times the segment's own; else None."""
+    u = b - a
+    along = 0 if abs(u[0]) >= abs(u[1]) else 1  # the axis the edge runs closest to
+    lo, hi = sorted((a[1 - along], b[1 - along]))
+    t0, t1 = sorted((a[along], b[along]))
+    best, offset = -1.0, lo
+    for o in np.arange(lo, hi + 1e-9, 0.5):
+        p, q = np.empty(2), np.empty(2)
+        p[along], q[along], p[1 - along], q[1 - along] = t0, t1, o, o
+        support = line_support(density, p, q)
+        if support > best:
+            best, offset = support, o
+    if best < ratio * line_support(density, a, b):
+        return None
+    centre, axis = np.empty(2), np.zeros(2)
+    centre[along], centre[1 - along] = 0.5 * (t0 + t1), offset
+    axis[along] = 1.0 if u[along] >= 0 else -1.0
+    return centre, axis
+
+
 def cut_corner_cuts(poly: np.ndarray, max_px: float, snap_deg: float) -> np.ndarray:
     """Short slanted edges between two axis-aligned walls at right angles (a corner the outline
     cut: the map's ridge fades where two walls meet) replaced by those walls' intersection,
     one at a time, down to 4 vertices: an edge shorter than `max_px` and further than
     `snap_deg` from the axes, whose neighbours lie within 1 deg of perpendicular axes."""
     pts = [p for p in np.asarray(poly, float)]
-    if max_px <= 0:
-        return np.asarray(pts)
-    offsets = lambda e: min(np.degrees(np.arctan2(e[1], e[0])) % 90.0,  # noqa: E731
-                            90.0 - np.degrees(np.arctan2(e[1], e[0])) % 90.0)
-    changed = True
+    changed = max_px > 0
     while changed and len(pts) > 4:
         changed = False
         n = len(pts)
         for i in range(n):
             a, b = pts[i], pts[(i + 1) % n]
             before, after = a - pts[i - 1], pts[(i + 2) % n] - b
-            if np.linalg.norm(b - a) >= max_px or offsets(b - a) <= snap_deg or \
-                    offsets(before) > 1.0 or offsets(after) > 1.0:
+            if np.linalg.norm(b - a) >= max_px or off_axis_deg(b - a) <= snap_deg or \
+                    off_axis_deg(before) > 1.0 or off_axis_deg(after) > 1.0:
                 continue
             u, v = before / np.linalg.norm(before), after / np.linalg.norm(after)
             corner = intersect(a, u, b, v) if abs(u @ v) < 0.1 else None
