@@ -255,6 +255,10 @@ def _explain_compose_error(err: Exception, overrides: list[str] = (),
         kind = "plugin or preset" if group in _stages() else "option"
         return (f"no {group} {kind} named '{name}'{did_you_mean(name, options)}; "
                 f"available: {', '.join(options) or 'none'} (`doorway plugins` lists the plugins)")
+    merging = re.match(r"Error merging override (\S+)", str(err))
+    if merging and err.__cause__ is not None:  # a value of the wrong type: say which and why
+        return (f"bad value in '{merging.group(1)}': {str(err.__cause__).splitlines()[0]}; "
+                "`doorway plugins show NAME` lists a plugin's settings and their types")
     if "Could not override" in str(err) or "not in struct" in str(err):
         key = str(err).split("'")[1] if "'" in str(err) else "?"
         missing, beside = siblings

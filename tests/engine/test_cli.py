@@ -164,6 +164,13 @@ def test_plain_flow_settings_are_typed_by_their_defaults(tmp_path, capsys):
     assert run(tmp_path, "toy.gain=2") == 0  # an int where a float is expected is fine
 
 
+def test_a_value_of_the_wrong_type_is_one_line_naming_the_override_and_the_type(capsys):
+    assert main(["run", "flow=panofloor", "segmenter.corner_cut_px=abc"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "bad value in 'segmenter.corner_cut_px=abc'" in err and "Float" in err
+
+
 def test_a_misspelt_config_key_gets_the_closest_neighbouring_key(capsys):
     assert main(["run", "anchoring.blendin=false"]) == 2
     err = capsys.readouterr().err
