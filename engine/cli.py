@@ -261,11 +261,32 @@ def _explain_compose_error(err: Exception, overrides: list[str] = (),
                 "`doorway plugins show NAME` lists a plugin's settings and their types")
     if "Could not override" in str(err) or "not in struct" in str(err):
         key = str(err).split("'")[1] if "'" in str(err) else "?"
+        stage = key.lstrip("+~").split(".")[0]
+        flows = _flows_with_stage(stage) if stage in _stages() and siblings[0] == stage else []
+        if flows:  # a stage this flow lacks and another has: name that flow, guess no key
+            flow = next((o.split("=", 1)[1] for o in overrides if o.startswith("flow=")),
+                        "transition (the default)")
+            return (f"'{key}': flow {flow} has no '{stage}' stage; it belongs to "
+                    f"{' and '.join(f'flow={f}' for f in flows)} (add that override)")
         missing, beside = siblings
         hint = did_you_mean(missing, beside) if beside else ""
         return (f"unknown config key '{key}'{hint} ({text}); `doorway run --cfg job` shows the keys, "
                 "`doorway plugins show NAME` a plugin's settings")
     return text
+
+
+def _flows_with_stage(stage: str) -> list[str]:
+    """The flows (conf/flow/NAME.yaml) whose defaults list chooses a plugin for `stage`."""
+    import importlib.resources
+    import re
+
+    found = []
+    for entry in sorted(importlib.resources.files(CONFIG_MODULE).joinpath("flow").iterdir(),
+                        key=lambda e: e.name):
+        if entry.name.endswith(".yaml") and re.search(
+                rf"^\s*-\s*/{re.escape(stage)}(@\S+)?\s*:", entry.read_text(), flags=re.M):
+            found.append(entry.name[:-len(".yaml")])
+    return found
 
 
 def _stages():

@@ -171,6 +171,16 @@ def test_a_value_of_the_wrong_type_is_one_line_naming_the_override_and_the_type(
     assert "bad value in 'segmenter.corner_cut_px=abc'" in err and "Float" in err
 
 
+def test_a_stage_of_another_flow_names_that_flow(capsys):
+    assert main(["run", "segmenter=classical"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "flow transition (the default) has no 'segmenter' stage; it belongs to flow=panofloor" in err
+    assert main(["run", "flow=panofloor", "inpainter.radius=3"]) == 2
+    assert "flow panofloor has no 'inpainter' stage; it belongs to flow=transition" in \
+        capsys.readouterr().err
+
+
 def test_a_misspelt_config_key_gets_the_closest_neighbouring_key(capsys):
     assert main(["run", "anchoring.blendin=false"]) == 2
     err = capsys.readouterr().err
