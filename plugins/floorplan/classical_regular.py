@@ -42,6 +42,12 @@ def axis_offsets(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return (angle + 45.0) % 90.0 - 45.0, np.hypot(e[:, 0], e[:, 1])
 
 
+def off_axis_deg(edge: np.ndarray) -> float:
+    """Degrees between a direction vector and the nearest map axis, in [0, 45]."""
+    angle = float(np.degrees(np.arctan2(edge[1], edge[0]))) % 90.0
+    return min(angle, 90.0 - angle)
+
+
 def home_off_axes_deg(polys: list[np.ndarray], snap_deg: float) -> float:
     """How far the home's near-axis walls turn from the map axes on average (degrees; the
     length-weighted mean signed offset of the edges within `snap_deg` of an axis; 0 without
@@ -76,9 +82,7 @@ def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px
     for i in range(n):
         a, b = pts[i], pts[(i + 1) % n]
         d = (b - a) / max(float(np.linalg.norm(b - a)), 1e-9)
-        angle = np.degrees(np.arctan2(d[1], d[0])) % 90.0
-        off = min(angle, 90.0 - angle)
-        if off > snap_deg:
+        if off_axis_deg(d) > snap_deg:
             lines.append((0.5 * (a + b), d))
             snapped.append(False)
             continue
@@ -88,9 +92,17 @@ def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px
         centre = (ridge * w[:, None]).sum(0) / w.sum() if len(ridge) >= 3 else 0.5 * (a + b)
         lines.append((centre, axis))
         snapped.append(True)
+    return to_intersections(pts, lines, snapped, max_shift_px)
+
+
+def to_intersections(pts: np.ndarray, lines: list, changed: list[bool],
+                     max_shift_px: float = np.inf) -> np.ndarray:
+    """Each vertex next to a changed edge moved to the intersection of its two edges' lines
+    (point, direction), when they are not within 5 deg of parallel and the move is at most
+    `max_shift_px`; the other vertices stay."""
     out = pts.copy()
-    for i in range(n):
-        if not (snapped[i - 1] or snapped[i]):
+    for i in range(len(pts)):
+        if not (changed[i - 1] or changed[i]):
             continue
         (c0, d0), (c1, d1) = lines[i - 1], lines[i]
         p = intersect(c0, d0, c1, d1) if abs(d0 @ d1) < np.cos(np.radians(5.0)) else None
@@ -116,12 +128,6 @@ def line_support(density: np.ndarray, a: np.ndarray, b: np.ndarray, *, end_px: f
     return float(vals.max(1).mean())
 
 
-def off_axis_deg(edge: np.ndarray) -> float:
-    """Degrees between a direction vector and the nearest map axis, in [0, 45]."""
-    angle = float(np.degrees(np.arctan2(edge[1], edge[0]))) % 90.0
-    return min(angle, 90.0 - angle)
-
-
 def snap_supported(poly: np.ndarray, density: np.ndarray, snap_deg: float, ratio: float) -> np.ndarray:
     """Slanted edges (further than `snap_deg` from a map axis) made axis-aligned where the map
     supports that: the best axis-aligned line across the edge's span (the offsets between its
@@ -145,15 +151,7 @@ def snap_supported(poly: np.ndarray, density: np.ndarray, snap_deg: float, ratio
         line = axis_line(density, a, b, ratio) if off_axis_deg(b - a) > snap_deg else None
         changed.append(line is not None)
         lines.append(line or (0.5 * (a + b), u))
-    out = pts.copy()
-    for i in range(n):
-        if not (changed[i - 1] or changed[i]):
-            continue
-        (c0, d0), (c1, d1) = lines[i - 1], lines[i]
-        p = intersect(c0, d0, c1, d1) if abs(d0 @ d1) < np.cos(np.radians(5.0)) else None
-        if p is not None:
-            out[i] = p
-    return out
+    return to_intersections(pts, lines, changed)
 
 
 def axis_line(density: np.ndarray, a: np.ndarray, b: np.ndarray, ratio: float):
