@@ -48,3 +48,4 @@ window_max: 2.0  # classical: 2.5
 # 1.0 / 1.2 (docs/panofloor.md, "Support snap"):
 support_snap_ratio: 1.0  # classical: 0 (off)
 corner_cut_px: 40.0  # classical: 0 (off); chosen the same way among 30 / 40 / 50 / 80
+corner_cut_edges: 2  # classical: 1; chosen on val, homes_dev2 and homes_dev among 1 / 2 / 3 (2 and 3 tie)

@@ -116,6 +116,10 @@ class ClassicalSegmenterConfig:
     ridges fade: its two vertices become the walls' intersection (`cut_corner_cuts`); 0 = off.
     Off by default so the recorded rows stand; `classical_walls` sets 40 (docs/panofloor.md,
     "Corner cuts")."""
+    corner_cut_edges: int = 1
+    """The longest chain of slanted edges (together shorter than `corner_cut_px`) taken as one
+    corner cut. 1 is session 9's rule; `classical_walls` sets 2: on homes_dev2 corner / angle F1
+    0.866 / 0.811 -> 0.872 / 0.819, val and homes_dev unchanged (3 gives the same)."""
     wall_window_px: int = 2
     """Half size (pixels) of the window that measures wall evidence across a boundary."""
     wall_reach: float = 1.5

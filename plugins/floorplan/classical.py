@@ -181,7 +181,8 @@ class ClassicalSegmenter(FloorplanSegmenter):
             if cfg.support_snap_ratio > 0:
                 regular = [snap_supported(f, d, cfg.snap_deg, cfg.support_snap_ratio)
                            for f in regular]
-            regular = [cut_corner_cuts(f, cfg.corner_cut_px, cfg.snap_deg) for f in regular]
+            regular = [cut_corner_cuts(f, cfg.corner_cut_px, cfg.snap_deg, cfg.corner_cut_edges)
+                       for f in regular]
             if cfg.support_snap_ratio > 0 or cfg.corner_cut_px > 0:
                 # a slant turned onto an axis leaves its neighbours' vertices on a straight wall
                 regular = [drop_collinear(f, np.radians(cfg.corner_min_turn_deg)) for f in regular]

@@ -176,28 +176,38 @@ def axis_line(density: np.ndarray, a: np.ndarray, b: np.ndarray, ratio: float):
     return centre, axis
 
 
-def cut_corner_cuts(poly: np.ndarray, max_px: float, snap_deg: float) -> np.ndarray:
-    """Short slanted edges between two axis-aligned walls at right angles (a corner the outline
+def cut_corner_cuts(poly: np.ndarray, max_px: float, snap_deg: float, max_edges: int = 1) -> np.ndarray:
+    """Short slanted cuts between two axis-aligned walls at right angles (a corner the outline
     cut: the map's ridge fades where two walls meet) replaced by those walls' intersection,
-    one at a time, down to 4 vertices: an edge shorter than `max_px` and further than
-    `snap_deg` from the axes, whose neighbours lie within 1 deg of perpendicular axes."""
+    one at a time, down to 4 vertices: a chain of 1 to `max_edges` edges, together shorter
+    than `max_px`, each further than `snap_deg` from the axes, whose neighbours lie within 1 deg
+    of perpendicular axes (a rounded corner often comes out as two or three such edges)."""
     pts = [p for p in np.asarray(poly, float)]
     changed = max_px > 0
     while changed and len(pts) > 4:
         changed = False
         n = len(pts)
         for i in range(n):
-            a, b = pts[i], pts[(i + 1) % n]
-            before, after = a - pts[i - 1], pts[(i + 2) % n] - b
-            if np.linalg.norm(b - a) >= max_px or off_axis_deg(b - a) <= snap_deg or \
-                    off_axis_deg(before) > 1.0 or off_axis_deg(after) > 1.0:
-                continue
-            u, v = before / np.linalg.norm(before), after / np.linalg.norm(after)
-            corner = intersect(a, u, b, v) if abs(u @ v) < 0.1 else None
-            if corner is None:
-                continue
-            pts[i] = corner
-            del pts[(i + 1) % n]
-            changed = True
-            break
+            for k in range(1, max(1, int(max_edges)) + 1):
+                if n - k < 4:
+                    break
+                idx = [(i + j) % n for j in range(k + 1)]
+                chain = [pts[idx[j + 1]] - pts[idx[j]] for j in range(k)]
+                if sum(float(np.linalg.norm(e)) for e in chain) >= max_px:
+                    break
+                before, after = pts[i] - pts[i - 1], pts[(idx[-1] + 1) % n] - pts[idx[-1]]
+                if any(off_axis_deg(e) <= snap_deg for e in chain) or \
+                        off_axis_deg(before) > 1.0 or off_axis_deg(after) > 1.0:
+                    continue
+                u, v = before / np.linalg.norm(before), after / np.linalg.norm(after)
+                corner = intersect(pts[i], u, pts[idx[-1]], v) if abs(u @ v) < 0.1 else None
+                if corner is None:
+                    continue
+                pts[i] = corner
+                for j in sorted(idx[1:], reverse=True):
+                    del pts[j]
+                changed = True
+                break
+            if changed:
+                break
     return np.asarray(pts)

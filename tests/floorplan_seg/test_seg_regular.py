@@ -117,6 +117,20 @@ def test_a_short_cut_across_a_right_angle_corner_is_closed_and_longer_or_odd_one
     np.testing.assert_allclose(cut_corner_cuts(square_cut, 40.0, 8.0), square_cut)
 
 
+def test_a_corner_rounded_by_two_slanted_edges_is_closed_when_chains_are_allowed():
+    # the north-east corner of a 100 x 80 rectangle rounded by two edges (30 and 60 deg)
+    rounded = np.array([[0.0, 0.0], [86.0, 0.0], [96.0, 6.0], [100.0, 14.0], [100.0, 80.0],
+                        [0.0, 80.0]])
+    np.testing.assert_allclose(cut_corner_cuts(rounded, 40.0, 8.0), rounded)  # one edge at a time
+    np.testing.assert_allclose(cut_corner_cuts(rounded, 40.0, 8.0, max_edges=2),
+                               [[0, 0], [100, 0], [100, 80], [0, 80]], atol=1e-9)
+    np.testing.assert_allclose(cut_corner_cuts(rounded, 20.0, 8.0, max_edges=2), rounded)  # 20.6 px
+    # a chain between walls that do not meet at a right angle stays
+    slanted = rounded.copy()
+    slanted[4] = [130.0, 80.0]
+    np.testing.assert_allclose(cut_corner_cuts(slanted, 40.0, 8.0, max_edges=2), slanted)
+
+
 def test_a_notch_along_a_wall_is_no_corner_but_a_jog_is():
     # the fitted outline of a rectangle with a 3 px deep, 12 px wide notch in its south wall
     # (furniture, a door's jambs): its four vertices turn by ~90 deg, so only the distance to the
