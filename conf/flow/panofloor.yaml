@@ -61,6 +61,11 @@ panofloor:
     door_radius: 0.3        # metres around a door's segment its labelled pixels are counted in
     door_min_pixels: 10     # door pixels (at a 512-wide panorama) that confirm a door
     door_keep_connected: true  # keep unconfirmed doors a capture room needs to stay reachable
+    doors_from_labels: false  # also place doors from the labelled door pixels (flows/panofloor/openings.py, 5-7)
+    door_gap: 0.9           # metres: door pixels along an edge closer than this are one door (jamb to jamb)
+    door_min_length: 0.6    # metres, narrowest door placed from labels
+    door_max_length: 2.2    # metres, widest
+    door_merge: 0.6         # metres between midpoints: a labelled door replaces the segmenter's door
   clutter:
     threshold: 0.1          # the seed's 10 % occurrence threshold on the below-horizon map
     wall_margin: 0.15       # metres along room outlines that are wall, not clutter

@@ -27,6 +27,25 @@ of the 140 others. With `door_keep_connected` (default) it never cuts a room wit
 from the rooms the segmenter's doors joined it to (a tour must reach every node): such doors
 stay, even unseen (`checked_doors`). With `pano_semantics=none` the floorplan is left as the
 segmenter made it.
+
+Doors from the labels (`doors_from_labels`, on in `+experiment=panofloor_net`). With the wall
+head's maps a door leaves almost no gap in the density map: the columns that look through it get
+the fitted wall's distance, and the next room's floor just behind the opening is snapped onto
+the wall. The segmenter's door candidates then miss about half the doors (door F1 0.51 / 0.56 /
+0.60 on val / homes_dev2 / homes_dev). A door's labelled pixels are its reveal: the jambs and the
+lintel's soffit, each panorama seeing mostly the far jamb. Back-projected, they lie on the wall
+at the door's ends:
+
+5. All panoramas' door pixels within `door_radius` of a floorplan edge are projected onto it;
+   along the edge, points less than `door_gap` metres apart form one group (the two jambs of
+   one door are a door's width apart). A group with at least `door_min_pixels` pixels spanning
+   `door_min_length` to `door_max_length` metres is a sighting of a door.
+6. Sightings on the facing edges of two rooms (parallel, less than `DOOR_ACROSS` apart,
+   overlapping) are one door, on the wall's centre line, spanning both; a door seen from one
+   room only joins the room across its wall, if any.
+7. These doors replace the segmenter's doors less than `door_merge` metres (between midpoints)
+   away, taking over their rooms; the other segmenter doors go through the check above, which
+   counts the labelled doors as seen.
 """
 
 from __future__ import annotations
@@ -107,11 +126,106 @@ def panorama_openings(floorplan: Floorplan, labels, ranges, poses, params: dict)
                                      **{k: params[k] for k in ("min_columns", "snap_tolerance",
                                                                "min_length", "merge_gap")})
     doors = [o for o in floorplan.openings if o.kind == "door"]
+    labelled = []
+    if params.get("doors_from_labels", False):
+        labelled = doors_from_panoramas(floorplan, labels, ranges, poses,
+                                        radius=params["door_radius"], gap=params["door_gap"],
+                                        min_pixels=params["door_min_pixels"],
+                                        min_length=params["door_min_length"],
+                                        max_length=params["door_max_length"])
+        labelled, doors = replace_doors(labelled, doors, params["door_merge"])
     seen = door_evidence(doors, labels, ranges, poses, radius=params["door_radius"])
     captures = {room_of(floorplan, np.asarray(T, float)[:2, 3], CAPTURE_TOLERANCE)
                 for T in poses} - {None} if params["door_keep_connected"] else set()
-    kept = checked_doors(doors, seen, params["door_min_pixels"], captures)
+    kept = checked_doors(labelled + doors, [np.inf] * len(labelled) + seen,
+                         params["door_min_pixels"], captures)
     return dataclasses.replace(floorplan, openings=kept + windows)
+
+
+DOOR_ACROSS = 0.4  # metres between the two rooms' edges of one wall (its thickness and more)
+DOOR_ANGLE = np.radians(15.0)  # facing edges of one wall are parallel within this
+DOOR_OVERLAP = 0.2  # metres two rooms' sightings of one door overlap at least
+
+
+def doors_from_panoramas(floorplan, labels, ranges, poses, *, radius: float, gap: float,
+                         min_pixels: float, min_length: float,
+                         max_length: float) -> list[Opening]:
+    """Door openings (metres) from the door-labelled pixels of the panoramas (module, 5-6)."""
+    points, weights = [], []
+    for lab, rng, pose in zip(labels, ranges, poses):
+        px = labelled_pixels(lab, rng, pose, SEM["door"])
+        points.append(px.xy)
+        weights.append(np.full(len(px.xy), (REFERENCE_WIDTH / np.shape(rng)[1]) ** 2))
+    pts, wts = np.concatenate(points), np.concatenate(weights)
+    sightings = []  # (2x2 segment, room id)
+    for a, b, room_id in wall_edges(floorplan):
+        length = float(np.linalg.norm(b - a))
+        u = (b - a) / length
+        t = (pts - a) @ u
+        near = (np.abs((pts - a) @ np.array([-u[1], u[0]])) <= radius) & (t >= 0) & (t <= length)
+        if not near.any():
+            continue
+        order = np.argsort(t[near])
+        ts, ws = t[near][order], wts[near][order]
+        cuts = np.flatnonzero(np.diff(ts) > gap) + 1
+        for group_t, group_w in zip(np.split(ts, cuts), np.split(ws, cuts)):
+            t0, t1 = float(group_t[0]), float(group_t[-1])
+            if group_w.sum() >= min_pixels and min_length <= t1 - t0 <= max_length:
+                sightings.append((np.stack([a + t0 * u, a + t1 * u]), int(room_id)))
+    return [Opening(seg, "door", rooms) for seg, rooms in
+            _joined_sightings(sightings, floorplan)]
+
+
+def _joined_sightings(sightings, floorplan) -> list[tuple[np.ndarray, list[int]]]:
+    """One door per pair of facing sightings from two rooms; a lone sighting joins the room
+    across its wall (module, 6)."""
+    out, used = [], [False] * len(sightings)
+    for x, (seg, room) in enumerate(sightings):
+        if used[x]:
+            continue
+        u = (seg[1] - seg[0]) / np.linalg.norm(seg[1] - seg[0])
+        n = np.array([-u[1], u[0]])
+        rooms = [room]
+        for y in range(x + 1, len(sightings)):
+            other, other_room = sightings[y]
+            if used[y] or other_room in rooms:
+                continue
+            v = (other[1] - other[0]) / np.linalg.norm(other[1] - other[0])
+            ta, tb = np.sort(seg @ u), np.sort(other @ u)
+            if abs(float(u @ v)) < np.cos(DOOR_ANGLE) or \
+                    np.max(np.abs((other - seg[0]) @ n)) > DOOR_ACROSS or \
+                    min(ta[1], tb[1]) - max(ta[0], tb[0]) < DOOR_OVERLAP:
+                continue
+            used[y] = True
+            rooms.append(other_room)
+            middle = 0.5 * (float(seg[0] @ n) + float(np.mean(other @ n)))
+            seg = np.stack([min(ta[0], tb[0]) * u + middle * n, max(ta[1], tb[1]) * u + middle * n])
+            break
+        if len(rooms) == 1:
+            centre = seg.mean(axis=0)
+            for side in (n, -n):
+                across = room_of(floorplan, centre + DOOR_ACROSS * side, 0.0)
+                if across is not None and across != room:
+                    rooms.append(across)
+                    break
+        out.append((seg, sorted(rooms)))
+    return out
+
+
+def replace_doors(labelled: list[Opening], doors: list[Opening],
+                  distance: float) -> tuple[list[Opening], list[Opening]]:
+    """(the labelled doors, each with the rooms of the segmenter doors it replaces; the segmenter
+    doors no labelled door lies within `distance` metres of, midpoint to midpoint)."""
+    kept, rooms = [], [set(o.rooms) for o in labelled]
+    for door in doors:
+        centre = np.mean(np.asarray(door.segment, float), axis=0)
+        gaps = [float(np.linalg.norm(np.mean(np.asarray(o.segment, float), axis=0) - centre))
+                for o in labelled]
+        if gaps and min(gaps) < distance:
+            rooms[int(np.argmin(gaps))] |= set(int(r) for r in door.rooms)
+        else:
+            kept.append(door)
+    return [dataclasses.replace(o, rooms=sorted(r)) for o, r in zip(labelled, rooms)], kept
 
 
 def checked_doors(doors: list[Opening], seen: list[float], min_pixels: float,
