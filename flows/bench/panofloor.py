@@ -63,7 +63,7 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
 
     walls = _plugin("segmenter", "classical", **read_preset("classical_walls"))
     t = median_time(lambda: walls.segment(clean), repeats)
-    res.add("segmentation per home, preset `classical_walls` (support snap, corner cuts)", t, "s",
+    res.add("segmentation per home, preset `classical_walls` (support snap, corner cuts and their chains)", t, "s",
             "<= 1 s", t <= 1.0, f"{rooms} rooms, oracle depth")
     tour_rows(res, home, width, repeats, quick)
     return res
@@ -118,6 +118,10 @@ def openings_row(res: BenchResult, panos, density, labels, repeats: int) -> None
     ranges, poses = [p.depth for p in panos], [p.pose for p in panos]
     t = median_time(lambda: panorama_openings(floorplan, labels, ranges, poses, params), repeats)
     res.add("openings from labelled panoramas per home", t * 1e3, "ms", "", None,
+            f"{len(panos)} panoramas, GT range")
+    with_doors = {**params, "doors_from_labels": True}  # as +experiment=panofloor_net runs it
+    t = median_time(lambda: panorama_openings(floorplan, labels, ranges, poses, with_doors), repeats)
+    res.add("openings per home, doors from the labels too", t * 1e3, "ms", "", None,
             f"{len(panos)} panoramas, GT range")
 
 
