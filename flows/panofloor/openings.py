@@ -151,12 +151,7 @@ def doors_from_panoramas(floorplan, labels, ranges, poses, *, radius: float, gap
                          min_pixels: float, min_length: float,
                          max_length: float) -> list[Opening]:
     """Door openings (metres) from the door-labelled pixels of the panoramas (module, 5-6)."""
-    points, weights = [], []
-    for lab, rng, pose in zip(labels, ranges, poses):
-        px = labelled_pixels(lab, rng, pose, SEM["door"])
-        points.append(px.xy)
-        weights.append(np.full(len(px.xy), (REFERENCE_WIDTH / np.shape(rng)[1]) ** 2))
-    pts, wts = np.concatenate(points), np.concatenate(weights)
+    pts, wts = door_pixels(labels, ranges, poses)
     sightings = []  # (2x2 segment, room id)
     for a, b, room_id in wall_edges(floorplan):
         length = float(np.linalg.norm(b - a))
@@ -267,12 +262,7 @@ def door_evidence(doors: list[Opening], labels, ranges, poses, *, radius: float)
     back-projected top-down point lies within `radius` metres of its segment."""
     if not doors:
         return []
-    points, weights = [], []
-    for lab, rng, pose in zip(labels, ranges, poses):
-        px = labelled_pixels(lab, rng, pose, SEM["door"])
-        points.append(px.xy)
-        weights.append(np.full(len(px.xy), (REFERENCE_WIDTH / np.shape(rng)[1]) ** 2))
-    pts, wts = np.concatenate(points), np.concatenate(weights)
+    pts, wts = door_pixels(labels, ranges, poses)
     out = []
     for door in doors:
         a, b = np.asarray(door.segment, np.float64)
@@ -282,6 +272,17 @@ def door_evidence(doors: list[Opening], labels, ranges, poses, *, radius: float)
         off = np.abs((pts - a) @ np.array([-u[1], u[0]]))
         out.append(float(wts[(off <= radius) & (t >= -radius) & (t <= length + radius)].sum()))
     return out
+
+
+def door_pixels(labels, ranges, poses) -> tuple[np.ndarray, np.ndarray]:
+    """(N x 2 world top-down points of every panorama's door-labelled pixels, N weights that
+    count each as its share of a 512-wide panorama's pixels)."""
+    points, weights = [], []
+    for lab, rng, pose in zip(labels, ranges, poses):
+        px = labelled_pixels(lab, rng, pose, SEM["door"])
+        points.append(px.xy)
+        weights.append(np.full(len(px.xy), (REFERENCE_WIDTH / np.shape(rng)[1]) ** 2))
+    return np.concatenate(points), np.concatenate(weights)
 
 
 @dataclasses.dataclass
