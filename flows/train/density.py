@@ -95,6 +95,10 @@ def parse(argv: list[str]) -> argparse.Namespace:
     ap.add_argument("--val-steps", type=int, default=100, help="sampler steps for the val figures")
     ap.add_argument("--override", action="append", default=[],
                     help="extra Hydra override for the panofloor config the homes come from")
+    ap.add_argument("--target-drop-beyond", type=float, default=0.0,
+                    help="drop from the GT maps' exact range what lies above a column's wall foot "
+                         "beyond (1 + X) x its true wall distance (the next room seen through a "
+                         "door), as `pano_depth.drop_beyond` does for `net`; 0: keep it")
     ap.add_argument("--time-limit", type=float, default=0.0,
                     help="minutes for the whole run (0: none): after 10 timed steps each phase caps "
                          "its step count to its share; the card records the steps actually run, "
@@ -200,6 +204,33 @@ def gt_on_grid(ranges, poses, grid: DensityMap, params: dict) -> np.ndarray:
     return counts / max(float(counts.max()), 1.0)
 
 
+def beyond_walls_dropped(scene: SceneData, ranges, poses, drop_beyond: float) -> list[np.ndarray]:
+    """The exact `ranges` with the points above each column's wall foot that lie beyond (1 +
+    `drop_beyond`) x the true distance to the wall of the camera's room set to 0: the GT map the
+    flow would build from perfect depth with `pano_depth.drop_beyond` (the floor at z = 0, as in
+    the synthetic homes). Panoramas outside every room, and `drop_beyond` <= 0, keep all."""
+    from engine.geometry import equirect_to_lonlat
+    from flows.train.walls import camera_room, column_distances
+
+    if drop_beyond <= 0:
+        return list(ranges)
+    out = []
+    for rng_map, pose in zip(ranges, poses):
+        room = camera_room(scene, pose)
+        if room is None:
+            out.append(rng_map)
+            continue
+        h, w = np.shape(rng_map)
+        wall = column_distances(room, pose, w)
+        lat = equirect_to_lonlat(0, np.arange(h), 1, h)[1][:, None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            foot = -np.arctan(float(pose[2, 3]) / wall)
+            far = np.isfinite(wall)[None] & (lat > foot[None]) & \
+                (rng_map * np.cos(lat) > (1.0 + drop_beyond) * wall[None])
+        out.append(np.where(far, 0.0, rng_map).astype(np.float32))
+    return out
+
+
 def moved_panoramas(scene: SceneData, panos: list, renderer, rng: np.random.Generator) -> list:
     """The home seen from elsewhere: per room one panorama rendered at a random pose
     (flows.train.data.random_panoramas, the captured width); a room where no pose fits keeps its
@@ -231,7 +262,8 @@ def map_ranges(estimator, panorama) -> np.ndarray:
 
 def make_pairs(scenes: list[SceneData], params: dict, variants: int, depth_names: list[str],
                rng: np.random.Generator, net_views: int = 0, renderer=None,
-               overrides: Sequence[str] = ()) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+               overrides: Sequence[str] = (),
+               target_drop_beyond: float = 0.0) -> tuple[np.ndarray, np.ndarray, list[dict]]:
     """(noisy N x S x S, GT N x S x S, per-pair info) for every home x variant x depth plugin:
     `variants` error-model draws for oracle; for the other (deterministic) plugins, configured
     as the flow configures them with `overrides`, the captured panoramas and `net_views` sets of
@@ -268,7 +300,8 @@ def make_pairs(scenes: list[SceneData], params: dict, variants: int, depth_names
                     print(f"  skip {scene.name} ({name} {v}): {err}", file=sys.stderr)
                     continue
                 noisy.append(full.density.astype(np.float32))
-                gt.append(gt_on_grid(ranges, poses, full, params))
+                gt.append(gt_on_grid(beyond_walls_dropped(scene, ranges, poses, target_drop_beyond),
+                                     poses, full, params))
                 info.append({"home": scene.meta.get("home", scene.name), "depth": name, **settings})
     if not noisy:
         raise ConfigError("train density: no usable (noisy, GT) pairs; check the homes' depth")
@@ -463,7 +496,7 @@ def pairs(opts, gen: np.random.Generator, log):
     depth_names = [d for d in opts.depth.split(",") if d]
     key = json.dumps({k: getattr(opts, k) for k in (
         "seed", "variants", "net_views", "depth", "suite", "train_split", "val_split", "train_seeds",
-        "val_seeds", "limit", "map_size", "override")})
+        "val_seeds", "limit", "map_size", "override", "target_drop_beyond")})
     if opts.pairs_cache and os.path.isfile(opts.pairs_cache):
         with np.load(opts.pairs_cache, allow_pickle=False) as f:
             meta = json.loads(str(f["meta"]))
@@ -481,12 +514,14 @@ def pairs(opts, gen: np.random.Generator, log):
         renderer = registry().build("renderer", "raycast")
     noisy, gt, info = make_pairs(train_scenes, params, opts.variants, depth_names, gen,
                                  net_views=opts.net_views, renderer=renderer,
-                                 overrides=opts.override)
+                                 overrides=opts.override,
+                                 target_drop_beyond=opts.target_drop_beyond)
     log(f"train pairs: {len(noisy)} of {noisy.shape[-1]}x{noisy.shape[-1]}")
     if opts.val_seeds or not opts.train_seeds:
         val_scenes, _ = load_scenes(opts, opts.val_split, opts.val_seeds)
         vnoisy, vgt, vinfo = make_pairs(val_scenes, params, 1, depth_names, gen,
-                                        overrides=opts.override)
+                                        overrides=opts.override,
+                                        target_drop_beyond=opts.target_drop_beyond)
     else:
         vnoisy, vgt, vinfo = noisy[:0], gt[:0], []
     log(f"val pairs: {len(vnoisy)}")

@@ -161,3 +161,31 @@ def test_pairs_use_the_flows_plugin_settings_and_leave_out_what_the_plugin_leave
     assert np.allclose(gt2, gt, atol=1e-6)
     # the top rows (the upper walls) are gone: less wall density, so the map differs from GT
     assert not np.allclose(upper, gt, atol=1e-3)
+
+
+def test_gt_targets_can_drop_what_lies_beyond_the_true_walls():
+    """`--target-drop-beyond`: the GT map's exact range loses what lies past the camera room's
+    walls, as the experiment's `net` range does (pano_depth.drop_beyond)."""
+    from engine.artifacts import Floorplan, Room, SceneData
+    from engine.geometry import equirect_to_lonlat
+    from engine.testing import samples
+    from flows.train.density import beyond_walls_dropped
+
+    pano = samples.panorama(64)  # exact range of a 4 x 4 m room, camera at its centre, 1.6 m up
+    rng, pose = np.asarray(pano.depth, np.float32), np.asarray(pano.pose)
+    room = np.array([[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]])
+    scene = SceneData("s", floorplan=Floorplan([Room(room, 0)]))
+    np.testing.assert_array_equal(beyond_walls_dropped(scene, [rng], [pose], 0.2)[0], rng)
+    np.testing.assert_array_equal(beyond_walls_dropped(scene, [rng], [pose], 0.0)[0], rng)
+    # a floorplan whose room ends at x = 1: what the camera sees past it (x > 1.2) is dropped
+    near = SceneData("s", floorplan=Floorplan([Room(room * [0.75, 1.0] - [0.5, 0.0], 0)]))
+    out = beyond_walls_dropped(near, [rng], [pose], 0.2)[0]
+    h, w = rng.shape
+    lon, lat = equirect_to_lonlat(*np.meshgrid(np.arange(w), np.arange(h)), w, h)
+    x = rng * np.cos(lat) * np.cos(lon)
+    foot = -np.arctan(1.6 / 1.0)
+    past = (x > 1.25) & (np.abs(lon) < np.radians(30)) & (lat > foot)
+    assert past.any() and (out[past] == 0).all()
+    assert (out[x < 0] == rng[x < 0]).all()  # the other half of the room is kept
+    outside = SceneData("s", floorplan=Floorplan([Room(room + [10.0, 0.0], 0)]))
+    np.testing.assert_array_equal(beyond_walls_dropped(outside, [rng], [pose], 0.2)[0], rng)
