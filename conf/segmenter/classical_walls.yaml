@@ -49,3 +49,8 @@ window_max: 2.0  # classical: 2.5
 support_snap_ratio: 1.0  # classical: 0 (off)
 corner_cut_px: 40.0  # classical: 0 (off); chosen the same way among 30 / 40 / 50 / 80
 corner_cut_edges: 2  # classical: 1; chosen on val, homes_dev2 and homes_dev among 1 / 2 / 3 (2 and 3 tie)
+# Added in session 11, chosen on 156 homes (val, homes_dev, homes_dev2 and homes_walls' 100,
+# which no tuning had used) among pair_snap_deg 10-20, pair_agree_deg 2-5, pair_shift_px 15 / 25 /
+# unlimited (docs/panofloor.md, "Paired slants"):
+pair_snap_deg: 14.0  # classical: 0 (off)
+clash_fallback_single: true  # classical: false

@@ -75,6 +75,7 @@ SPACE: dict[str, tuple] = {
     "spike_turn_deg": ("float", 120.0, 180.0),
     "support_snap_ratio": ("float", 0.6, 1.5),  # 0 (off, the default) is not searched
     "corner_cut_px": ("float", 20.0, 60.0),  # likewise
+    "pair_snap_deg": ("float", 8.0, 20.0),  # likewise
 }
 F1S = ("room_f1", "corner_f1", "angle_f1", "opening_f1")
 

@@ -120,6 +120,28 @@ class ClassicalSegmenterConfig:
     """The longest chain of slanted edges (together shorter than `corner_cut_px`) taken as one
     corner cut. 1 is session 9's rule; `classical_walls` sets 2: on homes_dev2 corner / angle F1
     0.866 / 0.811 -> 0.872 / 0.819, val and homes_dev unchanged (3 gives the same)."""
+    pair_snap_deg: float = 0.0
+    """Edges up to this far (degrees) from a map axis are decided by the neighbouring rooms
+    (`pair_snap_flags` in classical_regular): such an edge keeps its slant when another room's
+    fitted outline runs along it (within `pair_px`) with the same slant (within `pair_agree_deg`),
+    the other face of one wall; otherwise it is made axis-aligned. Edges closer than
+    `pair_keep_deg` to an axis are snapped all the same, and those kept are left alone by the
+    support snap. 0 = off (only `snap_deg` decides)."""
+    pair_keep_deg: float = 6.0
+    """Below this many degrees off an axis an edge is snapped even when a neighbour agrees."""
+    pair_shift_px: float = 25.0
+    """How far (pixels) the axis snap may move the vertices of an edge the pair rule snaps; an
+    edge that cannot move both stays as fitted."""
+    pair_px: float = 8.0
+    """How far (pixels) the other room's edge may lie from an edge's midpoint."""
+    pair_agree_deg: float = 3.0
+    """How closely (degrees) the other room's edge must share the slant, on the same side."""
+    clash_fallback_single: bool = False
+    """A room whose regularised outline overlaps a neighbour's (the evaluator's test) falls back
+    to a less regularised outline (before the support snap and corner cuts, then the fitted one,
+    then the contour). False: every room in a clash steps down together. True: of a clashing
+    pair only the room whose step removes more clashes steps down, both when neither alone
+    helps (`resolve_clashes`); the other keeps its snaps. `classical_walls` sets it."""
     wall_window_px: int = 2
     """Half size (pixels) of the window that measures wall evidence across a boundary."""
     wall_reach: float = 1.5

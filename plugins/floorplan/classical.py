@@ -34,8 +34,8 @@ from engine.stages import FloorplanSegmenter
 from plugins.floorplan import ClassicalSegmenterConfig
 from plugins.floorplan.classical_openings import window_segments
 from plugins.floorplan.classical_lines import drop_small_turns, refine_polygon_ridges
-from plugins.floorplan.classical_regular import (cut_corner_cuts, home_off_axes_deg, snap_axes,
-                                                 snap_supported)
+from plugins.floorplan.classical_regular import (cut_corner_cuts, home_off_axes_deg,
+                                                 pair_snap_flags, snap_axes, snap_supported)
 
 NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
@@ -167,20 +167,26 @@ class ClassicalSegmenter(FloorplanSegmenter):
         fitted = [f if outline_iou(f, o) >= cfg.line_fit_min_iou else o for f, o in zip(fitted, outlines)]
         # regularised outlines (classical_regular); a room whose regularised outline clashes with
         # a neighbour falls back to its outline before the support snap and corner cuts (which
-        # move vertices furthest), then to its fitted one, then to its contour
+        # move vertices furthest), then to its fitted one, then to its contour (both rooms of a
+        # clash, or with `clash_fallback_single` one at a time)
         regular = fitted
         if cfg.fitted_tolerance_px > 0:
             regular = [f if len(f) <= 4 else fit(simplify_closed(f, cfg.fitted_tolerance_px))
                        for f in regular]
         axis_only = regular
         if abs(home_off_axes_deg(regular, cfg.snap_deg)) <= cfg.snap_align_deg:
+            decide = pair_snap_flags(regular, cfg.pair_snap_deg, cfg.pair_keep_deg, cfg.pair_px,
+                                     cfg.pair_agree_deg) if cfg.pair_snap_deg > 0 \
+                else [None] * len(regular)
             regular = [snap_axes(f, d, cfg.snap_deg, band_px=cfg.line_band_px,
                                  inward_px=cfg.ridge_inward_px, outward_px=cfg.ridge_outward_px,
-                                 max_shift_px=cfg.line_max_shift_px) for f in regular]
+                                 max_shift_px=cfg.line_max_shift_px, decide=k,
+                                 pair_shift_px=cfg.pair_shift_px)
+                       for f, k in zip(regular, decide)]
             axis_only = regular
             if cfg.support_snap_ratio > 0:
-                regular = [snap_supported(f, d, cfg.snap_deg, cfg.support_snap_ratio)
-                           for f in regular]
+                regular = [snap_supported(f, d, cfg.snap_deg, cfg.support_snap_ratio, keep=k)
+                           for f, k in zip(regular, decide)]
             regular = [cut_corner_cuts(f, cfg.corner_cut_px, cfg.snap_deg, cfg.corner_cut_edges)
                        for f in regular]
             if cfg.support_snap_ratio > 0 or cfg.corner_cut_px > 0:
@@ -188,11 +194,14 @@ class ClassicalSegmenter(FloorplanSegmenter):
                 regular = [drop_collinear(f, np.radians(cfg.corner_min_turn_deg)) for f in regular]
         regular = [repair_outline(r, f) for r, f in zip(regular, fitted)]
         axis_only = [repair_outline(r, f) for r, f in zip(axis_only, fitted)]
-        for fallback in (axis_only, fitted, outlines):
-            clash = clashes(regular, d.shape)
-            if not clash:
-                break
-            regular = [fallback[i] if i in clash else regular[i] for i in range(len(regular))]
+        if cfg.clash_fallback_single:
+            regular = resolve_clashes([regular, axis_only, fitted, outlines], d.shape)
+        else:
+            for fallback in (axis_only, fitted, outlines):
+                clash = clashes(regular, d.shape)
+                if not clash:
+                    break
+                regular = [fallback[i] if i in clash else regular[i] for i in range(len(regular))]
         clash = clashes(fitted, d.shape)
         fitted = [outlines[i] if i in clash else fitted[i] for i in range(len(fitted))]
         return regular, fitted
@@ -329,6 +338,49 @@ def clashes(outlines: list[np.ndarray], shape: tuple[int, int], kernel: int = 5)
             if np.any(cores[i] & cores[j]):
                 out |= {i, j}
     return out
+
+
+def resolve_clashes(levels: list[list[np.ndarray]], shape: tuple[int, int],
+                    kernel: int = 5) -> list[np.ndarray]:
+    """Per room one of its outlines in `levels` (most regularised first) such that no two rooms
+    clash (the evaluator's overlap test, as in `clashes`), stepping rooms down one at a time:
+    of a clashing pair, the room whose next outline leaves fewer clashes steps down alone (on a
+    tie, the one whose outline that changes less); when neither removes a clash, both do (rooms
+    already at the last level stay)."""
+    n, last = len(levels[0]), len(levels) - 1
+    k = np.ones((kernel, kernel), np.uint8)
+    cores = {}
+
+    def core(i: int, lv: int) -> np.ndarray:
+        if (i, lv) not in cores:
+            m = np.zeros(shape, np.uint8)
+            poly = np.rint(np.asarray(levels[lv][i], float)).astype(np.int32).reshape(-1, 1, 2)
+            cv2.fillPoly(m, [poly], 1)
+            cores[(i, lv)] = cv2.erode(m, k) > 0
+        return cores[(i, lv)]
+
+    def clashing(level: list[int]) -> list[tuple[int, int]]:
+        return [(i, j) for i in range(n) for j in range(i + 1, n)
+                if np.any(core(i, level[i]) & core(j, level[j]))]
+
+    level = [0] * n
+    clash = clashing(level)
+    while clash:
+        pair = [r for r in clash[0] if level[r] < last]
+        if not pair:
+            break  # both rooms are at their last outline already
+        trials = []
+        for r in pair:  # (clashes left, pixels the step changes, levels)
+            trial = list(level)
+            trial[r] += 1
+            changed = int(np.count_nonzero(core(r, level[r]) ^ core(r, trial[r])))
+            trials.append((len(clashing(trial)), changed, trial))
+        count, _, trial = min(trials, key=lambda t: t[:2])
+        if count >= len(clash):  # neither alone helps
+            trial = [lv + 1 if r in pair else lv for r, lv in enumerate(level)]
+        level = trial
+        clash = clashing(level)
+    return [levels[lv][i] for i, lv in enumerate(level)]
 
 
 def outline_iou(a: np.ndarray, b: np.ndarray) -> float:

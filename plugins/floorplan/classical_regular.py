@@ -68,21 +68,24 @@ def home_off_axes_deg(polys: list[np.ndarray], snap_deg: float) -> float:
 
 
 def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px: float = 3.0,
-              inward_px: float = 4.0, outward_px: float = 1.5, max_shift_px: float = 6.0) -> np.ndarray:
+              inward_px: float = 4.0, outward_px: float = 1.5, max_shift_px: float = 6.0,
+              decide: list | None = None, pair_shift_px: float = np.inf) -> np.ndarray:
     """Edges within `snap_deg` of a map axis made axis-aligned: each runs along its axis through
     the density-weighted mean offset of the ridge points along it (`ridge_points`; the edge's
     midpoint when it has none), and vertices move to the intersections of neighbouring lines
     when those lie within `max_shift_px` (a vertex between two edges that are now parallel, or
-    whose lines meet far away, stays)."""
+    whose lines meet far away, stays). `decide` (per edge: True snap, False keep, None by
+    `snap_deg`; `pair_snap_flags`) overrides the threshold."""
     pts = np.asarray(poly, float)
     n = len(pts)
-    if n < 3 or snap_deg <= 0:
+    if n < 3 or (snap_deg <= 0 and decide is None):
         return pts
     lines, snapped = [], []
     for i in range(n):
         a, b = pts[i], pts[(i + 1) % n]
         d = (b - a) / max(float(np.linalg.norm(b - a)), 1e-9)
-        if off_axis_deg(d) > snap_deg:
+        snap = off_axis_deg(d) <= snap_deg if decide is None or decide[i] is None else decide[i]
+        if not snap:
             lines.append((0.5 * (a + b), d))
             snapped.append(False)
             continue
@@ -92,21 +95,81 @@ def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px
         centre = (ridge * w[:, None]).sum(0) / w.sum() if len(ridge) >= 3 else 0.5 * (a + b)
         lines.append((centre, axis))
         snapped.append(True)
-    return to_intersections(pts, lines, snapped, max_shift_px)
+    # a pair-decided edge snaps only if both its vertices can move (within `pair_shift_px`): a
+    # line that moves one of them leaves the edge half-way to the axis
+    for i in range(n):
+        if decide is not None and decide[i] is True and snapped[i]:
+            ends = [vertex_move(pts, lines, snapped, j % n) for j in (i, i + 1)]
+            if any(m is None or m > pair_shift_px for m in ends):
+                a, b = pts[i], pts[(i + 1) % n]
+                lines[i], snapped[i] = (0.5 * (a + b), (b - a) / np.linalg.norm(b - a)), False
+    forced = [decide is not None and decide[i] is True and snapped[i] for i in range(n)]
+    limit = [pair_shift_px if forced[i - 1] or forced[i] else max_shift_px for i in range(n)]
+    return to_intersections(pts, lines, snapped, np.array(limit))
+
+
+def vertex_move(pts: np.ndarray, lines: list, changed: list[bool], i: int) -> float | None:
+    """How far `to_intersections` would move vertex i (None: its lines are near parallel)."""
+    (c0, d0), (c1, d1) = lines[i - 1], lines[i]
+    p = intersect(c0, d0, c1, d1) if abs(d0 @ d1) < np.cos(np.radians(5.0)) else None
+    return None if p is None else float(np.linalg.norm(p - pts[i]))
+
+
+def pair_snap_flags(polys: list[np.ndarray], max_deg: float, keep_deg: float, pair_px: float,
+                    agree_deg: float) -> list[list]:
+    """Per room, per edge: whether the axis snap should make it axis-aligned, decided by the
+    other rooms (None: leave it to `snap_deg`). An edge between `keep_deg` and `max_deg` off an
+    axis keeps its slant (False) when another room's outline has an edge within `pair_px` of
+    its midpoint, or its own midpoint lies that close to this edge, with the same signed slant (within `agree_deg`): the other
+    face of the same wall. Otherwise it is snapped (True).
+
+    Why: with predicted depth a wall bends by up to 15 deg, which `snap_deg` alone cannot tell
+    from a real slant of 6-15 deg. Each room's outline follows the face its own panorama saw, and
+    a slant both faces show is real: on the selection homes (scratch count, fitted outlines),
+    of the edges 6-16 deg off an axis with an agreeing neighbour 54 lie on slanted true walls
+    and 4 on axis-aligned ones; of those without one, 78 on axis-aligned walls and 8 on slanted
+    ones (docs/panofloor.md, "Paired slants")."""
+    edges = []  # (room, start, end, signed offset)
+    for r, poly in enumerate(polys):
+        pts = np.asarray(poly, float)
+        if len(pts) < 3:
+            continue
+        offsets, _ = axis_offsets(pts)
+        for i in range(len(pts)):
+            edges.append((r, i, pts[i], pts[(i + 1) % len(pts)], float(offsets[i])))
+    paired = set()  # both edges of an agreeing pair keep their slant
+    for r, i, a, b, off in edges:
+        mid = 0.5 * (a + b)
+        for r2, i2, a2, b2, off2 in edges:
+            if r2 != r and off * off2 > 0 and abs(off2 - off) <= agree_deg \
+                    and point_segment_distance(mid, a2, b2) <= pair_px:
+                paired |= {(r, i), (r2, i2)}
+    out = [[None] * len(p) for p in polys]
+    for r, i, a, b, off in edges:
+        if keep_deg <= abs(off) <= max_deg:
+            out[r][i] = (r, i) not in paired
+    return out
+
+
+def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    u = b - a
+    t = float(np.clip((p - a) @ u / max(float(u @ u), 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(p - (a + t * u)))
 
 
 def to_intersections(pts: np.ndarray, lines: list, changed: list[bool],
-                     max_shift_px: float = np.inf) -> np.ndarray:
+                     max_shift_px: float | np.ndarray = np.inf) -> np.ndarray:
     """Each vertex next to a changed edge moved to the intersection of its two edges' lines
     (point, direction), when they are not within 5 deg of parallel and the move is at most
-    `max_shift_px`; the other vertices stay."""
+    `max_shift_px` (one value, or one per vertex); the other vertices stay."""
     out = pts.copy()
+    limit = np.broadcast_to(np.asarray(max_shift_px, float), (len(pts),))
     for i in range(len(pts)):
         if not (changed[i - 1] or changed[i]):
             continue
         (c0, d0), (c1, d1) = lines[i - 1], lines[i]
         p = intersect(c0, d0, c1, d1) if abs(d0 @ d1) < np.cos(np.radians(5.0)) else None
-        if p is not None and np.linalg.norm(p - pts[i]) <= max_shift_px:
+        if p is not None and np.linalg.norm(p - pts[i]) <= limit[i]:
             out[i] = p
     return out
 
@@ -128,13 +191,16 @@ def line_support(density: np.ndarray, a: np.ndarray, b: np.ndarray, *, end_px: f
     return float(vals.max(1).mean())
 
 
-def snap_supported(poly: np.ndarray, density: np.ndarray, snap_deg: float, ratio: float) -> np.ndarray:
+def snap_supported(poly: np.ndarray, density: np.ndarray, snap_deg: float, ratio: float,
+                   keep: list | None = None) -> np.ndarray:
     """Slanted edges (further than `snap_deg` from a map axis) made axis-aligned where the map
     supports that: the best axis-aligned line across the edge's span (the offsets between its
     endpoints, half a pixel apart, over the same extent along the axis) has at least `ratio`
     times the edge's own `line_support`. Vertices next to a changed edge move to the
     intersections of the neighbouring lines, however far (the caller's clash check is the
     guard).
+
+    Edges with `keep[i]` False (a slant two rooms agree on, `pair_snap_flags`) are left alone.
 
     Why: with predicted depth a wall the map shows faintly (a wall seen from one panorama, or
     behind furniture) lets the room region leak past it, and the outline closes with a slant
@@ -148,7 +214,8 @@ def snap_supported(poly: np.ndarray, density: np.ndarray, snap_deg: float, ratio
     for i in range(n):
         a, b = pts[i], pts[(i + 1) % n]
         u = (b - a) / max(float(np.linalg.norm(b - a)), 1e-9)
-        line = axis_line(density, a, b, ratio) if off_axis_deg(b - a) > snap_deg else None
+        line = axis_line(density, a, b, ratio) \
+            if off_axis_deg(b - a) > snap_deg and (keep is None or keep[i] is not False) else None
         changed.append(line is not None)
         lines.append(line or (0.5 * (a + b), u))
     return to_intersections(pts, lines, changed)
@@ -211,3 +278,4 @@ def cut_corner_cuts(poly: np.ndarray, max_px: float, snap_deg: float, max_edges:
             if changed:
                 break
     return np.asarray(pts)
+

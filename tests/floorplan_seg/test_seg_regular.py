@@ -5,9 +5,10 @@ import numpy as np
 
 from engine.artifacts import DensityMap
 from plugins.floorplan import ClassicalSegmenterConfig
-from plugins.floorplan.classical import ClassicalSegmenter, clashes, simplify_closed
+from plugins.floorplan.classical import (ClassicalSegmenter, clashes, resolve_clashes,
+                                         simplify_closed)
 from plugins.floorplan.classical_regular import (cut_corner_cuts, home_off_axes_deg, line_support,
-                                                 snap_axes, snap_supported)
+                                                 pair_snap_flags, snap_axes, snap_supported)
 from seg_maps import SIZE, MapBuilder, interior_angles, match_corners
 
 
@@ -152,6 +153,79 @@ def test_clashes_follow_the_evaluators_overlap_rule():
     assert clashes([left, right - [3.0, 0.0]], (SIZE, SIZE)) == set()
     into = right - [6.0, 0.0]
     assert clashes([left, into, right + [150.0, 0.0]], (SIZE, SIZE)) == {0, 1}
+
+
+def _two_rooms_split_by_a_slant(deg: float = 10.0, east_deg: float = 10.0):
+    """Two rooms split by a wall `deg` off the vertical; the east (outer) wall `east_deg` off."""
+    t = np.tan(np.radians(deg))
+    left = np.array([[40.0, 40.0], [120 + 80 * t, 40.0], [120 - 80 * t, 200.0], [40.0, 200.0]])
+    right = np.array([[120 + 80 * t, 40.0], [216.0, 40.0],
+                      [216.0 - 160 * np.tan(np.radians(east_deg)), 200.0], [120 - 80 * t, 200.0]])
+    return left, right
+
+
+def test_pair_flags_keep_a_slant_both_rooms_show_and_snap_a_lone_one():
+    left, right = _two_rooms_split_by_a_slant()
+    flags = pair_snap_flags([left, right], 14.0, 6.0, 8.0, 3.0)
+    assert flags[0] == [None, False, None, None]  # the shared wall: both faces agree
+    assert flags[1] == [None, True, None, False]  # the east wall has no other face: snapped
+    # the other face must lean the same way, by about as much
+    other_way = right.copy()
+    other_way[[0, 3], 0] = [120 - 80 * np.tan(np.radians(10.0)), 120 + 80 * np.tan(np.radians(10.0))]
+    assert pair_snap_flags([left, other_way], 14.0, 6.0, 8.0, 3.0)[0][1] is True
+    steeper = _two_rooms_split_by_a_slant(14.0)[1]
+    assert pair_snap_flags([left, steeper], 16.0, 6.0, 8.0, 3.0)[0][1] is True  # 10 vs 14 deg
+    # edges beyond the band, or too close to an axis to be kept, are left to `snap_deg`
+    assert pair_snap_flags([left, right], 8.0, 6.0, 8.0, 3.0) == [[None] * 4, [None] * 4]
+    assert pair_snap_flags([left, right], 14.0, 11.0, 8.0, 3.0)[0][1] is None
+
+
+def test_a_slant_two_rooms_share_stays_and_a_lone_bent_wall_is_snapped():
+    # with predicted depth an outer wall bent by 10 deg looks like the real 10 deg wall between
+    # the rooms; only the shared one has two faces that agree
+    left, right = _two_rooms_split_by_a_slant()
+    dm = MapBuilder(11).floor(left).floor(right).outline(left).outline(right).density()
+    plain = segment(dm)
+    paired = segment(dm, pair_snap_deg=14.0)
+    assert len(plain) == len(paired) == 2
+    east = [p for p in paired if p[:, 0].max() > 180][0]
+    west = [p for p in paired if p[:, 0].max() < 180][0]
+    assert sorted(np.round(edge_axis_offsets(west))) == [0, 0, 0, 10]
+    assert sorted(np.round(edge_axis_offsets(east))) == [0, 0, 0, 10]  # the shared face only
+    # the east wall runs along the middle of its ridge (x from 216 to 188)
+    assert abs(east[:, 0].max() - 202.0) < 1.5
+    plain_east = [p for p in plain if p[:, 0].max() > 180][0]
+    assert sorted(np.round(edge_axis_offsets(plain_east))) == [0, 0, 10, 10]  # beyond snap_deg
+
+
+def test_snap_axes_leaves_a_pair_decided_edge_that_cannot_move_both_vertices():
+    poly = np.array([[0.0, 0.0], [100.0, 10.0], [100.0, 80.0], [0.0, 80.0]])  # 5.7 deg
+    empty = np.zeros((SIZE, SIZE), np.float32)
+    decide = [True, None, None, None]
+    np.testing.assert_allclose(snap_axes(poly, empty, 0.0, decide=decide, pair_shift_px=6.0),
+                               [[0, 5], [100, 5], [100, 80], [0, 80]], atol=1e-9)
+    np.testing.assert_allclose(snap_axes(poly, empty, 0.0, decide=decide, pair_shift_px=4.0), poly,
+                               atol=1e-9)
+    np.testing.assert_allclose(snap_axes(poly, empty, 8.0, decide=[False] + [None] * 3), poly,
+                               atol=1e-9)
+
+
+def test_one_room_of_a_clash_steps_down_when_that_is_enough():
+    left = np.array([[10, 10], [100, 10], [100, 100], [10, 100]], float)
+    right = np.array([[100, 10], [200, 10], [200, 100], [100, 100]], float)
+    into = right - [6.0, 0.0]
+    # the right room's snapped outline reaches into the left one; its fallback does not
+    chosen = resolve_clashes([[left, into], [left - [9.0, 0.0], right]], (SIZE, SIZE))
+    np.testing.assert_allclose(chosen[0], left)
+    np.testing.assert_allclose(chosen[1], right)
+    # when neither room's fallback alone ends the clash, both step down
+    chosen = resolve_clashes([[left + [6.0, 0.0], into], [left + [6.0, 0.0], into],
+                              [left, right]], (SIZE, SIZE))
+    np.testing.assert_allclose(chosen[0], left)
+    np.testing.assert_allclose(chosen[1], right)
+    # a clash left at the last level stays (nothing else to fall back to)
+    chosen = resolve_clashes([[left, into]], (SIZE, SIZE))
+    np.testing.assert_allclose(chosen[1], into)
 
 
 def _rotated(corners: np.ndarray, deg: float) -> np.ndarray:
