@@ -23,7 +23,9 @@ to 0.01): replacing short corner-cutting edges (chamfers) by their neighbours' i
 removing vertices whose edges follow no wall while the shortcut between their neighbours does.
 On the cleaner maps of `net` depth with its wall head the first of these pays, and so does
 turning slants that follow no ridge onto the axes: `cut_corner_cuts` and `snap_supported`
-(off by default; the `classical_walls` preset sets them).
+(off by default; the `classical_walls` preset sets them). There, too, the rooms on either side
+of a wall decide the edges 6-14 deg off an axis (`pair_snap_flags`): a slant both faces show is
+kept, any other is snapped.
 """
 
 from __future__ import annotations
@@ -99,7 +101,7 @@ def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px
     # line that moves one of them leaves the edge half-way to the axis
     for i in range(n):
         if decide is not None and decide[i] is True and snapped[i]:
-            ends = [vertex_move(pts, lines, snapped, j % n) for j in (i, i + 1)]
+            ends = [vertex_move(pts, lines, j % n) for j in (i, i + 1)]
             if any(m is None or m > pair_shift_px for m in ends):
                 a, b = pts[i], pts[(i + 1) % n]
                 lines[i], snapped[i] = (0.5 * (a + b), (b - a) / np.linalg.norm(b - a)), False
@@ -108,7 +110,7 @@ def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px
     return to_intersections(pts, lines, snapped, np.array(limit))
 
 
-def vertex_move(pts: np.ndarray, lines: list, changed: list[bool], i: int) -> float | None:
+def vertex_move(pts: np.ndarray, lines: list, i: int) -> float | None:
     """How far `to_intersections` would move vertex i (None: its lines are near parallel)."""
     (c0, d0), (c1, d1) = lines[i - 1], lines[i]
     p = intersect(c0, d0, c1, d1) if abs(d0 @ d1) < np.cos(np.radians(5.0)) else None
@@ -120,15 +122,15 @@ def pair_snap_flags(polys: list[np.ndarray], max_deg: float, keep_deg: float, pa
     """Per room, per edge: whether the axis snap should make it axis-aligned, decided by the
     other rooms (None: leave it to `snap_deg`). An edge between `keep_deg` and `max_deg` off an
     axis keeps its slant (False) when another room's outline has an edge within `pair_px` of
-    its midpoint, or its own midpoint lies that close to this edge, with the same signed slant (within `agree_deg`): the other
-    face of the same wall. Otherwise it is snapped (True).
+    its midpoint, or whose midpoint lies that close to this edge, with the same signed slant
+    (within `agree_deg`): the other face of the same wall. Otherwise it is snapped (True).
 
     Why: with predicted depth a wall bends by up to 15 deg, which `snap_deg` alone cannot tell
     from a real slant of 6-15 deg. Each room's outline follows the face its own panorama saw, and
-    a slant both faces show is real: on the selection homes (scratch count, fitted outlines),
-    of the edges 6-16 deg off an axis with an agreeing neighbour 54 lie on slanted true walls
-    and 4 on axis-aligned ones; of those without one, 78 on axis-aligned walls and 8 on slanted
-    ones (docs/panofloor.md, "Paired slants")."""
+    a slant both faces show is real: on the 56 selection homes (a scratch count over the fitted
+    outlines, agreement within 4 deg), of the edges 6-16 deg off an axis with an agreeing
+    neighbour 54 lie on slanted true walls and 4 on axis-aligned ones; of those without one, 80
+    on axis-aligned walls and 9 on slanted ones (docs/panofloor.md, "Paired slants")."""
     edges = []  # (room, start, end, signed offset)
     for r, poly in enumerate(polys):
         pts = np.asarray(poly, float)
@@ -278,4 +280,3 @@ def cut_corner_cuts(poly: np.ndarray, max_px: float, snap_deg: float, max_edges:
             if changed:
                 break
     return np.asarray(pts)
-
