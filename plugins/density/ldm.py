@@ -177,7 +177,9 @@ class LdmDenoiser(DensityDenoiser):
                                              gen) / diff_scale
             out = ae.decode(z_in - z_d)
             if cfg.output == "residual":
-                out = t + out - ae.decode(z_in)
+                out = t + cfg.strength * (out - ae.decode(z_in))
+            elif cfg.strength != 1.0:
+                out = t + cfg.strength * (out - t)
             out = out[0, 0, :h, :w].float().cpu().numpy()
         out = finish_map(out, d, cfg.zero_below, cfg.fill_above)
         return dataclasses.replace(density, density=out, origin=list(density.origin),

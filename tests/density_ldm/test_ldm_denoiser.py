@@ -74,6 +74,21 @@ def test_residual_output_with_zero_correction_returns_the_input(tiny_weights):
     assert np.allclose(out.density, dm.density, atol=1e-5)
 
 
+def test_strength_scales_the_correction_between_the_input_and_the_full_map(tiny_weights):
+    dm = room_map()
+    for output in ("residual", "decoded"):
+        kw = dict(weights=tiny_weights, steps=2, output=output, zero_below=0.0, fill_above=0.0)
+        full = make(**kw).denoise(dm).density
+        none = make(strength=0.0, **kw).denoise(dm).density
+        half = make(strength=0.5, **kw).denoise(dm).density
+        np.testing.assert_allclose(none, dm.density, atol=1e-5)  # the input (its peak is 1)
+        assert not np.allclose(full, dm.density, atol=1e-3)
+        # half-way between them, up to the final normalisation to the peak
+        mid = 0.5 * (dm.density + full * (half.max() / max(full.max(), 1e-9)))
+        assert np.abs(half - mid).mean() < np.abs(half - full).mean()
+        assert np.abs(half - mid).mean() < np.abs(half - dm.density).mean()
+
+
 def test_missing_weights_is_one_line_naming_the_trainer(tmp_path):
     with pytest.raises(InputError) as err:
         make(weights=str(tmp_path / "nope.pt")).denoise(room_map())
