@@ -63,8 +63,8 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
 
     walls = _plugin("segmenter", "classical", **read_preset("classical_walls"))
     t = median_time(lambda: walls.segment(clean), repeats)
-    res.add("segmentation per home, preset `classical_walls` (support snap, corner cuts and their chains)", t, "s",
-            "<= 1 s", t <= 1.0, f"{rooms} rooms, oracle depth")
+    res.add("segmentation per home, preset `classical_walls` (support snap, corner cuts, "
+            "paired slants)", t, "s", "<= 1 s", t <= 1.0, f"{rooms} rooms, oracle depth")
     tour_rows(res, home, width, repeats, quick)
     return res
 
