@@ -49,7 +49,7 @@ def test_selection_suites_are_new_homes_made_like_the_homes_suite():
 
     # per-home settings (rooms, style) vary with the seed; the generator's kind and sizes do not
     made = {k: {str(s[k]) for s in settings("homes")} for k in ("kind", "room_size", "clutter", "panoramas")}
-    for suite in ("homes_dev", "homes_dev2", "homes_walls"):
+    for suite in ("homes_dev", "homes_dev2", "homes_walls", "homes_holdout"):
         for s in settings(suite):
             assert all(str(s[k]) in made[k] for k in made)
 
@@ -63,6 +63,15 @@ def test_the_wall_head_suite_trains_on_new_homes_and_validates_on_homes_val():
     assert scenes.split_seeds("homes_walls", "val") == scenes.split_seeds("homes", "val")
     same = scenes.suite_entries("homes")["home3040"]["scenes"]["scene"]
     assert scenes.suite_entries("homes_walls")["home3040"]["scenes"]["scene"] == same
+
+
+def test_the_holdout_suite_shares_no_home_with_any_other_suite():
+    holdout = set(scenes.split_seeds("homes_holdout", "holdout"))
+    taken = {s for suite, split in (("homes", "train"), ("homes", "val"), ("homes", "test"),
+                                    ("homes_dev", "dev"), ("homes_dev2", "dev2"),
+                                    ("homes_walls", "train"))
+             for s in scenes.split_seeds(suite, split)}
+    assert len(holdout) == 100 and not holdout & taken
 
 
 def test_suite_configs_build_valid_generators():

@@ -1,0 +1,21 @@
+# Built-in suite: 100 held-out homes (seeds 3300-3399), made with exactly the settings of the
+# `homes` suite (conf/suite/homes.yaml), outside the seed ranges of every other suite. Added in
+# session 11, after homes' test split had been run once per session for several sessions:
+# no model, preset or setting was trained, tuned or chosen on these homes, and each shipped
+# experiment is to be run here once, for figures on homes nothing has seen (docs/results.md).
+#   doorway run flow=panofloor panofloor.homes.suite=homes_holdout panofloor.homes.split=holdout
+name: homes_holdout
+description: 100 held-out homes, never used for any choice (homes-suite settings, seeds 3300-3399)
+base:
+  kind: home
+  room_size: [3.0, 5.0]
+  clutter: 5
+  posters: 2
+  windows: 1
+  slanted_walls: 0.3
+  sequences: {count: 0}
+  panoramas: {per_room: 1, width: 1024}
+styles: [apartment, office, gallery]
+rooms: [3, 4, 5, 6]
+splits:
+  holdout: [3300, 3400]
