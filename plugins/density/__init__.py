@@ -53,7 +53,7 @@ class LdmConfig:
     strength: float = 1.0
     """How much of the correction is applied: out = d_in + strength * c, where c is
     D(z_in - z_hat_d) - D(z_in) with `output: residual` and D(z_in - z_hat_d) - d_in with
-    `decoded`. 1 applies all of it; 0 returns the input (before `fill_above` and `zero_below`)."""
+    `decoded`; from 0 (the input, before `fill_above` and `zero_below`) to 1 (all of it)."""
     fill_above: float = 0.1
     """A pixel empty in the input stays empty unless its denoised value reaches this fraction of
     the maximum: the decoder's faint background would otherwise mark the whole map as seen (the

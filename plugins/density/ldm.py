@@ -155,6 +155,9 @@ class LdmDenoiser(DensityDenoiser):
             raise InputError(f"density map '{density.name}': expected a finite HxW array")
         if cfg.output not in ("decoded", "residual"):
             raise ConfigError(f"denoiser.output={cfg.output!r}: use decoded or residual")
+        if not (np.isfinite(cfg.strength) and 0.0 <= cfg.strength <= 1.0):
+            raise ConfigError(f"denoiser.strength={cfg.strength}: use a value from 0 (the input) "
+                              "to 1 (the whole correction)")
         torch = import_torch()
         from plugins.density import ldm_nets
 

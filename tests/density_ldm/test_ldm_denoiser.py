@@ -89,6 +89,15 @@ def test_strength_scales_the_correction_between_the_input_and_the_full_map(tiny_
         assert np.abs(half - mid).mean() < np.abs(half - dm.density).mean()
 
 
+@pytest.mark.parametrize("strength", [-0.5, 1.5, float("nan")])
+def test_strength_outside_0_to_1_is_one_config_line(tiny_weights, strength):
+    from engine.errors import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        make(weights=tiny_weights, strength=strength).denoise(room_map())
+    assert "denoiser.strength" in str(err.value) and "\n" not in str(err.value)
+
+
 def test_missing_weights_is_one_line_naming_the_trainer(tmp_path):
     with pytest.raises(InputError) as err:
         make(weights=str(tmp_path / "nope.pt")).denoise(room_map())
