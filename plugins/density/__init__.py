@@ -1,8 +1,10 @@
 """Density-map denoisers: specs here (light imports only), implementations in submodules."""
 
+import math
 from dataclasses import dataclass
 from typing import Optional
 
+from engine.errors import ConfigError
 from engine.registry import PluginSpec
 
 
@@ -61,6 +63,13 @@ class LdmConfig:
     zero_below: float = 0.004
     """Denoised values below this fraction of the maximum become empty (the decoder's sigmoid is
     never exactly 0, and the segmenter reads non-zero pixels as seen)."""
+
+    def __post_init__(self):  # checked when the flow is built, before any home is computed
+        if self.output not in ("decoded", "residual"):
+            raise ConfigError(f"denoiser.output={self.output!r}: use decoded or residual")
+        if not (math.isfinite(self.strength) and 0.0 <= self.strength <= 1.0):
+            raise ConfigError(f"denoiser.strength={self.strength}: use a value from 0 (the input) "
+                              "to 1 (the whole correction)")
 
 
 SPECS = [

@@ -153,11 +153,6 @@ class LdmDenoiser(DensityDenoiser):
         d = np.asarray(density.density, np.float32)
         if d.ndim != 2 or not np.isfinite(d).all() or d.size == 0:
             raise InputError(f"density map '{density.name}': expected a finite HxW array")
-        if cfg.output not in ("decoded", "residual"):
-            raise ConfigError(f"denoiser.output={cfg.output!r}: use decoded or residual")
-        if not (np.isfinite(cfg.strength) and 0.0 <= cfg.strength <= 1.0):
-            raise ConfigError(f"denoiser.strength={cfg.strength}: use a value from 0 (the input) "
-                              "to 1 (the whole correction)")
         torch = import_torch()
         from plugins.density import ldm_nets
 

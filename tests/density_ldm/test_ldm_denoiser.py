@@ -89,13 +89,15 @@ def test_strength_scales_the_correction_between_the_input_and_the_full_map(tiny_
         assert np.abs(half - mid).mean() < np.abs(half - dm.density).mean()
 
 
-@pytest.mark.parametrize("strength", [-0.5, 1.5, float("nan")])
-def test_strength_outside_0_to_1_is_one_config_line(tiny_weights, strength):
+@pytest.mark.parametrize("bad", [{"strength": -0.5}, {"strength": 1.5}, {"strength": float("nan")},
+                                 {"output": "foo"}])
+def test_bad_settings_are_one_config_line_when_the_plugin_is_built(tiny_weights, bad):
     from engine.errors import ConfigError
 
-    with pytest.raises(ConfigError) as err:
-        make(weights=tiny_weights, strength=strength).denoise(room_map())
-    assert "denoiser.strength" in str(err.value) and "\n" not in str(err.value)
+    with pytest.raises(ConfigError) as err:  # before any map is denoised
+        make(weights=tiny_weights, **bad)
+    key = next(iter(bad))
+    assert f"denoiser.{key}" in str(err.value) and "\n" not in str(err.value)
 
 
 def test_missing_weights_is_one_line_naming_the_trainer(tmp_path):
