@@ -174,8 +174,9 @@ class LdmDenoiser(DensityDenoiser):
             z_d = ldm_nets.sample_difference(unet, schedule, z_in * cond_scale, cfg.steps,
                                              gen) / diff_scale
             out = ae.decode(z_in - z_d)
-            if cfg.output == "residual":
-                out = t + cfg.strength * (out - ae.decode(z_in))
+            if cfg.output == "residual":  # (strength 1 as before, to the last bit)
+                out = t + out - ae.decode(z_in) if cfg.strength == 1.0 else \
+                    t + cfg.strength * (out - ae.decode(z_in))
             elif cfg.strength != 1.0:
                 out = t + cfg.strength * (out - t)
             out = out[0, 0, :h, :w].float().cpu().numpy()

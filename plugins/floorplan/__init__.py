@@ -125,10 +125,11 @@ class ClassicalSegmenterConfig:
     (`pair_snap_flags` in classical_regular): such an edge keeps its slant when another room's
     fitted outline runs along it (within `pair_px`) with the same slant (within `pair_agree_deg`),
     the other face of one wall; otherwise it is made axis-aligned. Edges closer than
-    `pair_keep_deg` to an axis are snapped all the same, and those kept are left alone by the
-    support snap. 0 = off (only `snap_deg` decides)."""
+    `pair_keep_deg` to an axis are left to `snap_deg` (snapped, when `pair_keep_deg` is below
+    it), and those kept are left alone by the support snap. 0 = off (only `snap_deg` decides)."""
     pair_keep_deg: float = 6.0
-    """Below this many degrees off an axis an edge is snapped even when a neighbour agrees."""
+    """Edges closer than this (degrees) to an axis are left to `snap_deg`, even when a
+    neighbour agrees on their slant."""
     pair_shift_px: float = 25.0
     """How far (pixels) the axis snap may move the vertices of an edge the pair rule snaps; an
     edge that cannot move both stays as fitted."""

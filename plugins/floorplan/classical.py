@@ -342,11 +342,12 @@ def clashes(outlines: list[np.ndarray], shape: tuple[int, int], kernel: int = 5)
 
 def resolve_clashes(levels: list[list[np.ndarray]], shape: tuple[int, int],
                     kernel: int = 5) -> list[np.ndarray]:
-    """Per room one of its outlines in `levels` (most regularised first) such that no two rooms
-    clash (the evaluator's overlap test, as in `clashes`), stepping rooms down one at a time:
-    of a clashing pair, the room whose next outline leaves fewer clashes steps down alone (on a
-    tie, the one whose outline that changes less); when neither removes a clash, both do (rooms
-    already at the last level stay)."""
+    """Per room one of its outlines in `levels` (most regularised first), stepping rooms down
+    until no two clash (the evaluator's overlap test, as in `clashes`) or the clashing rooms
+    have no level left: of a clashing pair, the room whose next outline leaves fewer clashes in
+    the home steps down alone (on a tie, the one whose outline that changes less); when neither
+    step lowers the count, both rooms step down. A pair whose rooms are both at the last level
+    stays as it is, and the other pairs are still resolved."""
     n, last = len(levels[0]), len(levels) - 1
     k = np.ones((kernel, kernel), np.uint8)
     cores = {}
@@ -366,9 +367,11 @@ def resolve_clashes(levels: list[list[np.ndarray]], shape: tuple[int, int],
     level = [0] * n
     clash = clashing(level)
     while clash:
-        pair = [r for r in clash[0] if level[r] < last]
-        if not pair:
-            break  # both rooms are at their last outline already
+        # the first clashing pair with a room left to step down (both at their last: it stays)
+        pair = next(([r for r in p if level[r] < last] for p in clash
+                     if any(level[r] < last for r in p)), None)
+        if pair is None:
+            break
         trials = []
         for r in pair:  # (clashes left, pixels the step changes, levels)
             trial = list(level)

@@ -86,7 +86,8 @@ def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px
     for i in range(n):
         a, b = pts[i], pts[(i + 1) % n]
         d = (b - a) / max(float(np.linalg.norm(b - a)), 1e-9)
-        snap = off_axis_deg(d) <= snap_deg if decide is None or decide[i] is None else decide[i]
+        snap = 0 < snap_deg and off_axis_deg(d) <= snap_deg if decide is None or decide[i] is None \
+            else decide[i]
         if not snap:
             lines.append((0.5 * (a + b), d))
             snapped.append(False)
@@ -98,13 +99,20 @@ def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px
         lines.append((centre, axis))
         snapped.append(True)
     # a pair-decided edge snaps only if both its vertices can move (within `pair_shift_px`): a
-    # line that moves one of them leaves the edge half-way to the axis
-    for i in range(n):
-        if decide is not None and decide[i] is True and snapped[i]:
-            ends = [vertex_move(pts, lines, j % n) for j in (i, i + 1)]
-            if any(m is None or m > pair_shift_px for m in ends):
-                a, b = pts[i], pts[(i + 1) % n]
-                lines[i], snapped[i] = (0.5 * (a + b), (b - a) / np.linalg.norm(b - a)), False
+    # line that moves one of them leaves the edge half-way to the axis; putting one edge back
+    # changes its neighbours' intersections, so the check repeats until none is put back
+    changed = decide is not None
+    while changed:
+        changed = False
+        for i in range(n):
+            if decide[i] is True and snapped[i]:
+                ends = [vertex_move(pts, lines, j % n) for j in (i, i + 1)]
+                if any(m is None or m > pair_shift_px for m in ends):
+                    a, b = pts[i], pts[(i + 1) % n]
+                    lines[i] = (0.5 * (a + b), (b - a) / max(float(np.linalg.norm(b - a)), 1e-9))
+                    snapped[i], changed = False, True
+    # vertices next to a pair-snapped edge may move up to `pair_shift_px`, whatever snapped the
+    # edge on their other side
     forced = [decide is not None and decide[i] is True and snapped[i] for i in range(n)]
     limit = [pair_shift_px if forced[i - 1] or forced[i] else max_shift_px for i in range(n)]
     return to_intersections(pts, lines, snapped, np.array(limit))
@@ -123,7 +131,8 @@ def pair_snap_flags(polys: list[np.ndarray], max_deg: float, keep_deg: float, pa
     other rooms (None: leave it to `snap_deg`). An edge between `keep_deg` and `max_deg` off an
     axis keeps its slant (False) when another room's outline has an edge within `pair_px` of
     its midpoint, or whose midpoint lies that close to this edge, with the same signed slant
-    (within `agree_deg`): the other face of the same wall. Otherwise it is snapped (True).
+    (within `agree_deg`) about the same axis: the other face of the same wall. Otherwise it is
+    snapped (True). Edges outside the band stay None.
 
     Why: with predicted depth a wall bends by up to 15 deg, which `snap_deg` alone cannot tell
     from a real slant of 6-15 deg. Each room's outline follows the face its own panorama saw, and
@@ -144,6 +153,7 @@ def pair_snap_flags(polys: list[np.ndarray], max_deg: float, keep_deg: float, pa
         mid = 0.5 * (a + b)
         for r2, i2, a2, b2, off2 in edges:
             if r2 != r and off * off2 > 0 and abs(off2 - off) <= agree_deg \
+                    and nearest_axis(b - a) == nearest_axis(b2 - a2) \
                     and point_segment_distance(mid, a2, b2) <= pair_px:
                 paired |= {(r, i), (r2, i2)}
     out = [[None] * len(p) for p in polys]
@@ -151,6 +161,11 @@ def pair_snap_flags(polys: list[np.ndarray], max_deg: float, keep_deg: float, pa
         if keep_deg <= abs(off) <= max_deg:
             out[r][i] = (r, i) not in paired
     return out
+
+
+def nearest_axis(edge: np.ndarray) -> int:
+    """0 for an edge closer to the map's x axis, 1 for one closer to its y axis."""
+    return 0 if abs(edge[0]) >= abs(edge[1]) else 1
 
 
 def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:

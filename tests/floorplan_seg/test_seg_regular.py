@@ -175,6 +175,10 @@ def test_pair_flags_keep_a_slant_both_rooms_show_and_snap_a_lone_one():
     assert pair_snap_flags([left, other_way], 14.0, 6.0, 8.0, 3.0)[0][1] is True
     steeper = _two_rooms_split_by_a_slant(14.0)[1]
     assert pair_snap_flags([left, steeper], 16.0, 6.0, 8.0, 3.0)[0][1] is True  # 10 vs 14 deg
+    # a wall about the other axis does not pair, however its signed slant compares
+    across = np.array([[90.0, 120.0], [150.0, 120.0 + 60.0 * np.tan(np.radians(10.0))],
+                       [150.0, 160.0], [90.0, 160.0]])  # +10 deg off the x axis, across the split
+    assert pair_snap_flags([left, across], 14.0, 6.0, 20.0, 30.0)[0][1] is True
     # edges beyond the band, or too close to an axis to be kept, are left to `snap_deg`
     assert pair_snap_flags([left, right], 8.0, 6.0, 8.0, 3.0) == [[None] * 4, [None] * 4]
     assert pair_snap_flags([left, right], 14.0, 11.0, 8.0, 3.0)[0][1] is None
@@ -208,6 +212,11 @@ def test_snap_axes_leaves_a_pair_decided_edge_that_cannot_move_both_vertices():
                                atol=1e-9)
     np.testing.assert_allclose(snap_axes(poly, empty, 8.0, decide=[False] + [None] * 3), poly,
                                atol=1e-9)
+    # putting one edge back changes the next one's vertex move: that edge is checked again
+    chain = np.array([[100.0, 100.0], [382.64, 149.84], [384.38, 159.69], [384.38, 300.0],
+                      [100.0, 300.0]])
+    out = snap_axes(chain, empty, 0.0, decide=[True, True, None, None, None], pair_shift_px=25.0)
+    assert edge_axis_offsets(out)[0] < 1e-6 or abs(edge_axis_offsets(out)[0] - 10.0) < 0.1
 
 
 def test_one_room_of_a_clash_steps_down_when_that_is_enough():
@@ -223,8 +232,14 @@ def test_one_room_of_a_clash_steps_down_when_that_is_enough():
                               [left, right]], (SIZE, SIZE))
     np.testing.assert_allclose(chosen[0], left)
     np.testing.assert_allclose(chosen[1], right)
-    # a clash left at the last level stays (nothing else to fall back to)
+    # a clash left at the last level stays (nothing else to fall back to) ...
     chosen = resolve_clashes([[left, into]], (SIZE, SIZE))
+    np.testing.assert_allclose(chosen[1], into)
+    # ... and the home's other clashes are still resolved
+    far = [left + [0.0, 120.0], into + [0.0, 120.0]]
+    chosen = resolve_clashes([[left, into, *far], [left, into, far[0], right + [0.0, 120.0]]],
+                             (SIZE, SIZE))
+    np.testing.assert_allclose(chosen[3], right + [0.0, 120.0])
     np.testing.assert_allclose(chosen[1], into)
 
 
