@@ -66,11 +66,14 @@ def test_the_wall_head_suite_trains_on_new_homes_and_validates_on_homes_val():
 
 
 def test_the_holdout_suite_shares_no_home_with_any_other_suite():
+    import importlib.resources
+
     holdout = set(scenes.split_seeds("homes_holdout", "holdout"))
-    taken = {s for suite, split in (("homes", "train"), ("homes", "val"), ("homes", "test"),
-                                    ("homes_dev", "dev"), ("homes_dev2", "dev2"),
-                                    ("homes_walls", "train"))
+    others = [f.name[:-5] for f in (importlib.resources.files("conf") / "suite").iterdir()
+              if f.name.endswith(".yaml") and f.name != "homes_holdout.yaml"]
+    taken = {s for suite in others for split in (scenes.load_suite(suite).get("splits") or {})
              for s in scenes.split_seeds(suite, split)}
+    assert "homes_walls" in others and len(taken) >= 200  # every built-in suite was read
     assert len(holdout) == 100 and not holdout & taken
 
 
