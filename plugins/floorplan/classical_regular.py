@@ -242,7 +242,7 @@ def axis_line(density: np.ndarray, a: np.ndarray, b: np.ndarray, ratio: float):
     """The axis-aligned line (point, direction) across the span of segment a-b with the most
     `line_support`, if that is at least `ratio` times the segment's own; else None."""
     u = b - a
-    along = 0 if abs(u[0]) >= abs(u[1]) else 1  # the axis the edge runs closest to
+    along = nearest_axis(u)  # the axis the edge runs closest to
     lo, hi = sorted((a[1 - along], b[1 - along]))
     t0, t1 = sorted((a[along], b[along]))
     best, offset = -1.0, lo
