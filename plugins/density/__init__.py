@@ -56,6 +56,11 @@ class LdmConfig:
     """How much of the correction is applied: out = d_in + strength * c, where c is
     D(z_in - z_hat_d) - D(z_in) with `output: residual` and D(z_in - z_hat_d) - d_in with
     `decoded`; from 0 (the input, before `fill_above` and `zero_below`) to 1 (all of it)."""
+    correction: str = "both"
+    """Which part of the correction c reaches the map: both | remove (only c < 0: density taken
+    away where the input holds points the GT map has not, such as floor spilled past a faint wall
+    or a doubled ridge) | add (only c > 0: density put where the input saw too little, such as a
+    broken wall, and also a door gap it fills)."""
     fill_above: float = 0.1
     """A pixel empty in the input stays empty unless its denoised value reaches this fraction of
     the maximum: the decoder's faint background would otherwise mark the whole map as seen (the
@@ -70,6 +75,8 @@ class LdmConfig:
         if not (math.isfinite(self.strength) and 0.0 <= self.strength <= 1.0):
             raise ConfigError(f"denoiser.strength={self.strength}: use a value from 0 (the input) "
                               "to 1 (the whole correction)")
+        if self.correction not in ("both", "remove", "add"):
+            raise ConfigError(f"denoiser.correction={self.correction!r}: use both, remove or add")
 
 
 SPECS = [

@@ -174,11 +174,14 @@ class LdmDenoiser(DensityDenoiser):
             z_d = ldm_nets.sample_difference(unet, schedule, z_in * cond_scale, cfg.steps,
                                              gen) / diff_scale
             out = ae.decode(z_in - z_d)
-            if cfg.output == "residual":  # (strength 1 as before, to the last bit)
-                out = t + out - ae.decode(z_in) if cfg.strength == 1.0 else \
-                    t + cfg.strength * (out - ae.decode(z_in))
-            elif cfg.strength != 1.0:
-                out = t + cfg.strength * (out - t)
+            if cfg.strength == 1.0 and cfg.correction == "both":  # as before, to the last bit
+                if cfg.output == "residual":
+                    out = t + out - ae.decode(z_in)
+            else:
+                c = out - (ae.decode(z_in) if cfg.output == "residual" else t)
+                if cfg.correction != "both":
+                    c = c.clamp(max=0.0) if cfg.correction == "remove" else c.clamp(min=0.0)
+                out = t + cfg.strength * c
             out = out[0, 0, :h, :w].float().cpu().numpy()
         out = finish_map(out, d, cfg.zero_below, cfg.fill_above)
         return dataclasses.replace(density, density=out, origin=list(density.origin),

@@ -89,8 +89,23 @@ def test_strength_scales_the_correction_between_the_input_and_the_full_map(tiny_
         assert np.abs(half - mid).mean() < np.abs(half - dm.density).mean()
 
 
+def test_correction_remove_only_lowers_and_add_only_raises_pixels(tiny_weights):
+    dm = room_map()
+    seen = dm.density > 0
+    for output in ("residual", "decoded"):
+        kw = dict(weights=tiny_weights, steps=2, output=output, zero_below=0.0, fill_above=0.0)
+        # out = (d_in + c') / peak: the ratio to the input is 1 / peak wherever c' is 0, lower
+        # where `remove` took density away, higher where `add` put some
+        ratio = {k: make(correction=k, **kw).denoise(dm).density[seen] / dm.density[seen]
+                 for k in ("remove", "add")}
+        lowered = ratio["remove"] < ratio["remove"].max() - 1e-4
+        raised = ratio["add"] > ratio["add"].min() + 1e-4
+        assert lowered.any() and raised.any()  # the tiny model corrects both ways
+        assert not (lowered & raised).any()  # a pixel's correction has one sign
+
+
 @pytest.mark.parametrize("bad", [{"strength": -0.5}, {"strength": 1.5}, {"strength": float("nan")},
-                                 {"output": "foo"}])
+                                 {"output": "foo"}, {"correction": "fill"}])
 def test_bad_settings_are_one_config_line_when_the_plugin_is_built(tiny_weights, bad):
     from engine.errors import ConfigError
 
