@@ -53,6 +53,10 @@ panofloor:
     z_step: 0.1
     pad: 0.1
     floor_band: 0.1         # metres above the floor bin left out of the clutter map
+    source: predicted       # predicted | exact: the full map from the ground-truth range, on the
+                            # predicted map's grid (the ceiling of any denoiser; a diagnostic)
+    exact_drop_beyond: 0.0  # with source=exact: drop what lies beyond the true walls, as
+                            # pano_depth.drop_beyond drops it from `net` depth (0 = keep all)
   openings:                 # with a pano_semantics labeller (flows/panofloor/openings.py)
     min_columns: 3          # narrowest window run, in columns of a 512-wide panorama
     snap_tolerance: 0.5     # metres from a floorplan edge a window run's points may lie

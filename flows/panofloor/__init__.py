@@ -16,6 +16,7 @@ error downstream and is listed as unavailable in the metrics; the rest of the ba
 from __future__ import annotations
 
 from engine.dag import Flow
+from engine.errors import ConfigError
 from flows.panofloor.clutter import clutter_home
 from flows.panofloor.density import build_density, denoise_home, record_densities, record_maps
 from flows.panofloor.depth import predict_depth
@@ -48,6 +49,8 @@ def homes_params(homes) -> dict:
 
 def build(cfg) -> Flow:
     p = cfg.panofloor
+    if p.density.get("source", "predicted") not in ("predicted", "exact"):
+        raise ConfigError(f"panofloor.density.source={p.density.source!r}: use predicted or exact")
     flow = Flow("panofloor", cfg)
     homes = flow.step("homes", list_homes, params=homes_params(p.homes))
     scenes = flow.map("scene", load_home, over=homes, item="home",

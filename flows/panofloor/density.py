@@ -343,8 +343,29 @@ def build_density(home, params: dict):
                                    floor_band=float(params.get("floor_band", 0.1)))
     except InputError as err:
         return HomeDensity(home.name, error=str(err))
+    if params.get("source", "predicted") == "exact":
+        if not home.gt_ranges or home.gt_floorplan is None:
+            return HomeDensity(home.name, error=f"{home.name}: panofloor.density.source=exact needs "
+                               "the ground-truth range and floorplan, which this home does not "
+                               "have; use source=predicted")
+        full = exact_map(home, full, params)
     cams = np.array([T[:2, 3] for T in home.poses]) if home.poses else np.zeros((0, 2))
     return HomeDensity(home.name, full, below, full.to_pixels(cams), reference=home.gt_floorplan)
+
+
+def exact_map(home, grid: DensityMap, params: dict) -> DensityMap:
+    """`grid` with its values replaced by the map of the home's exact range (flows/panofloor/
+    exact.py), what lies beyond the true walls dropped as `pano_depth.drop_beyond` drops it
+    (`exact_drop_beyond`): the map a perfect denoiser would return."""
+    import dataclasses
+
+    from flows.panofloor.exact import beyond_walls_dropped, gt_on_grid
+
+    ranges = beyond_walls_dropped(home.gt_floorplan, home.gt_ranges, home.poses,
+                                  float(params.get("exact_drop_beyond", 0.0)))
+    keys = {"min_range": 0.5, "xy_step": 0.01, "z_step": 0.1}
+    exact = gt_on_grid(ranges, home.poses, grid, {k: float(params.get(k, v)) for k, v in keys.items()})
+    return dataclasses.replace(grid, density=exact)
 
 
 def density_image(density: np.ndarray) -> np.ndarray:

@@ -36,8 +36,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from engine.artifacts import DensityMap, SceneData
+from engine.artifacts import SceneData
 from engine.errors import ConfigError, DoorwayError
+from flows.panofloor.exact import beyond_walls_dropped, gt_on_grid
 
 DEFAULT_OUT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
                            "plugins", "density", "weights")
@@ -180,55 +181,8 @@ def oracle_settings(rng: np.random.Generator, default: bool) -> dict:
             "max_range": float(rng.choice([0.0, rng.uniform(5.0, 10.0)]))}
 
 
-def gt_on_grid(ranges, poses, grid: DensityMap, params: dict) -> np.ndarray:
-    """Density of the exact range counted on another map's grid (same preprocessing: 10 mm / 100
-    mm voxels, one count per voxel, pixel = round((p - min)/(max - min) * size)); points outside
-    the grid are dropped rather than piled on its border."""
-    from flows.panofloor.density import _unique_voxels, _voxel_indices
-
-    size = grid.density.shape[0]
-    steps = (params["xy_step"], params["xy_step"], params["z_step"])
-    per = [_voxel_indices(r, p, params["min_range"], steps)[0] for r, p in zip(ranges, poses)]
-    cols = [np.concatenate([c[i] for c in per]).astype(np.int64) for i in range(3)]
-    out = np.zeros((size, size), np.float32)
-    if len(cols[0]) == 0:
-        return out
-    vox = _unique_voxels(cols)
-    xy = vox[:, :2] * params["xy_step"]
-    lo = np.asarray(grid.origin, float)
-    span = np.asarray(grid.scale, float) * size
-    px = np.rint((xy - lo) / span * size).astype(np.int64)
-    keep = ((px >= 0) & (px < size)).all(1)
-    counts = np.bincount(px[keep, 1] * size + px[keep, 0], minlength=size * size)
-    counts = counts.reshape(size, size).astype(np.float32)
-    return counts / max(float(counts.max()), 1.0)
 
 
-def beyond_walls_dropped(scene: SceneData, ranges, poses, drop_beyond: float) -> list[np.ndarray]:
-    """The exact `ranges` with the points above each column's wall foot that lie beyond (1 +
-    `drop_beyond`) x the true distance to the wall of the camera's room set to 0: the GT map the
-    flow would build from perfect depth with `pano_depth.drop_beyond` (the floor at z = 0, as in
-    the synthetic homes). Panoramas outside every room, and `drop_beyond` <= 0, keep all."""
-    from engine.geometry import equirect_to_lonlat
-    from flows.train.walls import camera_room, column_distances
-
-    if drop_beyond <= 0:
-        return list(ranges)
-    out = []
-    for rng_map, pose in zip(ranges, poses):
-        room = camera_room(scene, pose)
-        if room is None:
-            out.append(rng_map)
-            continue
-        h, w = np.shape(rng_map)
-        wall = column_distances(room, pose, w)
-        lat = equirect_to_lonlat(0, np.arange(h), 1, h)[1][:, None]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            foot = -np.arctan(float(pose[2, 3]) / wall)
-            far = np.isfinite(wall)[None] & (lat > foot[None]) & \
-                (rng_map * np.cos(lat) > (1.0 + drop_beyond) * wall[None])
-        out.append(np.where(far, 0.0, rng_map).astype(np.float32))
-    return out
 
 
 def moved_panoramas(scene: SceneData, panos: list, renderer, rng: np.random.Generator) -> list:
@@ -300,7 +254,7 @@ def make_pairs(scenes: list[SceneData], params: dict, variants: int, depth_names
                     print(f"  skip {scene.name} ({name} {v}): {err}", file=sys.stderr)
                     continue
                 noisy.append(full.density.astype(np.float32))
-                gt.append(gt_on_grid(beyond_walls_dropped(scene, ranges, poses, target_drop_beyond),
+                gt.append(gt_on_grid(beyond_walls_dropped(scene.floorplan, ranges, poses, target_drop_beyond),
                                      poses, full, params))
                 info.append({"home": scene.meta.get("home", scene.name), "depth": name, **settings})
     if not noisy:

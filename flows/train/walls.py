@@ -29,6 +29,7 @@ import time
 import numpy as np
 
 from engine.errors import ConfigError
+from flows.panofloor.exact import camera_room, column_distances
 from flows.train.data import add_data_arguments
 from flows.train.depth import mean_terms, optimiser_step, write_card
 
@@ -51,37 +52,8 @@ def log(msg: str) -> None:
     print(f"[train walls] {msg}", file=sys.stderr, flush=True)
 
 
-def column_distances(polygon: np.ndarray, pose: np.ndarray, width: int) -> np.ndarray:
-    """Distance (metres) from the camera of `pose` (T_world_pano) along the horizontal direction
-    of each of `width` equirect columns to the nearest crossing of `polygon`'s outline (Kx2,
-    metres); NaN where the ray crosses none (a camera outside its room)."""
-    from engine.geometry import equirect_to_lonlat
-
-    a = np.asarray(polygon, np.float64)
-    edge = np.roll(a, -1, axis=0) - a  # K x 2
-    lon = equirect_to_lonlat(np.arange(width), 0, width, 2)[0]
-    rays = np.stack([np.cos(lon), np.sin(lon), np.zeros(width)], 1) @ np.asarray(pose)[:3, :3].T
-    d = rays[:, None, :2]  # W x 1 x 2
-    rel = (a - np.asarray(pose)[:2, 3])[None]  # 1 x K x 2: edge start relative to the camera
-    # camera + t d = start + s edge, by Cramer's rule
-    den = d[..., 1] * edge[None, :, 0] - d[..., 0] * edge[None, :, 1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (rel[..., 1] * edge[None, :, 0] - rel[..., 0] * edge[None, :, 1]) / den
-        s = (d[..., 0] * rel[..., 1] - d[..., 1] * rel[..., 0]) / den
-    hit = (np.abs(den) > 1e-12) & (t > 1e-9) & (s >= 0.0) & (s <= 1.0)
-    t = np.where(hit, t, np.inf).min(axis=1)
-    return np.where(np.isfinite(t), t, np.nan)
 
 
-def camera_room(home, pose: np.ndarray):
-    """The ground-truth room polygon that contains the camera (None if none does)."""
-    from shapely.geometry import Point, Polygon
-
-    cam = Point(*np.asarray(pose)[:2, 3])
-    for room in home.floorplan.rooms if home.floorplan is not None else []:
-        if len(room.polygon) >= 3 and Polygon(room.polygon).contains(cam):
-            return room.polygon
-    return None
 
 
 def head_example(estimator, panorama) -> tuple[np.ndarray, np.ndarray]:
@@ -107,7 +79,7 @@ def examples(estimator, homes, panoramas_of) -> tuple[np.ndarray, np.ndarray, np
     xs, gs, ys, skipped = [], [], [], 0
     for home in homes:
         for pano in panoramas_of(home):
-            room = camera_room(home, pano.pose)
+            room = camera_room(home.floorplan, pano.pose)
             target = None if room is None else column_distances(room, pano.pose, estimator.width)
             if target is None or not np.isfinite(target).all():
                 skipped += 1

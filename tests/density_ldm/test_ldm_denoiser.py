@@ -182,3 +182,28 @@ def test_finish_map_normalises_and_empties_the_decoders_floor():
     # /2: 0.1 (input empty, below fill_above -> 0), 0.005 (< zero_below -> 0), 1.0, 0.6 (kept)
     assert np.allclose(out, [[0.0, 0.0], [1.0, 0.6]])
     assert out.dtype == np.float32
+
+
+def test_preset_ldm_walls_is_ldm_with_its_yaml_settings():
+    """`denoiser=ldm_walls` (conf/denoiser/ldm_walls.yaml) composes into the ldm plugin with
+    every setting the file names, each one different from the plugin's default."""
+    from dataclasses import asdict
+
+    from hydra import compose, initialize_config_module
+    from omegaconf import OmegaConf
+
+    from engine.registry import instantiate
+
+    path = os.path.join(os.path.dirname(__file__), "..", "..", "conf", "denoiser", "ldm_walls.yaml")
+    preset = OmegaConf.to_container(OmegaConf.load(path))
+    preset.pop("defaults")
+    cls = registry().get("denoiser", "ldm").load_class()
+    defaults = asdict(cls.Config())
+    assert preset and all(k in defaults and v != defaults[k] for k, v in preset.items())
+    registry().register_configs()
+    with initialize_config_module(config_module="conf", version_base="1.3"):
+        node = compose(config_name="config", overrides=["flow=panofloor", "denoiser=ldm_walls"]).denoiser
+    assert node._target_ == registry().get("denoiser", "ldm").target_path
+    for key, value in {**defaults, **preset}.items():
+        assert node[key] == value, key
+    assert isinstance(instantiate(node), cls)

@@ -58,7 +58,7 @@ def test_gt_counts_on_the_noisy_grid_match_the_flow_density_for_exact_depth():
     from synthhome import grid_home, scene_data
 
     from flows.panofloor.density import density_maps
-    from flows.train.density import gt_on_grid
+    from flows.panofloor.exact import gt_on_grid
 
     scene = scene_data(grid_home(cols=2, rows=1), width=128)
     ranges = [p.depth for p in scene.panoramas]
@@ -169,17 +169,17 @@ def test_gt_targets_can_drop_what_lies_beyond_the_true_walls():
     from engine.artifacts import Floorplan, Room, SceneData
     from engine.geometry import equirect_to_lonlat
     from engine.testing import samples
-    from flows.train.density import beyond_walls_dropped
+    from flows.panofloor.exact import beyond_walls_dropped
 
     pano = samples.panorama(64)  # exact range of a 4 x 4 m room, camera at its centre, 1.6 m up
     rng, pose = np.asarray(pano.depth, np.float32), np.asarray(pano.pose)
     room = np.array([[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]])
     scene = SceneData("s", floorplan=Floorplan([Room(room, 0)]))
-    np.testing.assert_array_equal(beyond_walls_dropped(scene, [rng], [pose], 0.2)[0], rng)
-    np.testing.assert_array_equal(beyond_walls_dropped(scene, [rng], [pose], 0.0)[0], rng)
+    np.testing.assert_array_equal(beyond_walls_dropped(scene.floorplan, [rng], [pose], 0.2)[0], rng)
+    np.testing.assert_array_equal(beyond_walls_dropped(scene.floorplan, [rng], [pose], 0.0)[0], rng)
     # a floorplan whose room ends at x = 1: what the camera sees past it (x > 1.2) is dropped
     near = SceneData("s", floorplan=Floorplan([Room(room * [0.75, 1.0] - [0.5, 0.0], 0)]))
-    out = beyond_walls_dropped(near, [rng], [pose], 0.2)[0]
+    out = beyond_walls_dropped(near.floorplan, [rng], [pose], 0.2)[0]
     h, w = rng.shape
     lon, lat = equirect_to_lonlat(*np.meshgrid(np.arange(w), np.arange(h)), w, h)
     x = rng * np.cos(lat) * np.cos(lon)
@@ -188,4 +188,4 @@ def test_gt_targets_can_drop_what_lies_beyond_the_true_walls():
     assert past.any() and (out[past] == 0).all()
     assert (out[x < 0] == rng[x < 0]).all()  # the other half of the room is kept
     outside = SceneData("s", floorplan=Floorplan([Room(room + [10.0, 0.0], 0)]))
-    np.testing.assert_array_equal(beyond_walls_dropped(outside, [rng], [pose], 0.2)[0], rng)
+    np.testing.assert_array_equal(beyond_walls_dropped(outside.floorplan, [rng], [pose], 0.2)[0], rng)

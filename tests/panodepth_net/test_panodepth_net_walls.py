@@ -9,7 +9,7 @@ import pytest
 
 from engine.geometry import yaw_pose
 from engine.registry import registry
-from flows.train.walls import column_distances
+from flows.panofloor.exact import column_distances
 from plugins.panodepth.net_layout import row_latitudes, snap_walls
 from tests.panodepth_net.test_panodepth_net_layout import (  # noqa: F401 - the fixture
     CAMERA, HI, LO, WIDTH, perturbed, rendered, true_wall_distance)
