@@ -2,7 +2,7 @@
 
 `doorway train density` takes its GT maps from here, and the panofloor flow's density step uses
 them for `panofloor.density.source: exact`, the denoiser ablation's ceiling (docs/panofloor.md,
-"The ceiling: the map from the exact range"). Both count the exact range on the predicted map's
+"Density map"). Both count the exact range on the predicted map's
 grid (same bounds and metres per pixel, so only the values differ, as with a denoiser) and can
 drop what lies beyond the true walls, as `pano_depth.drop_beyond` drops it from `net` depth.
 """

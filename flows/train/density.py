@@ -181,10 +181,6 @@ def oracle_settings(rng: np.random.Generator, default: bool) -> dict:
             "max_range": float(rng.choice([0.0, rng.uniform(5.0, 10.0)]))}
 
 
-
-
-
-
 def moved_panoramas(scene: SceneData, panos: list, renderer, rng: np.random.Generator) -> list:
     """The home seen from elsewhere: per room one panorama rendered at a random pose
     (flows.train.data.random_panoramas, the captured width); a room where no pose fits keeps its

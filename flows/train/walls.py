@@ -52,10 +52,6 @@ def log(msg: str) -> None:
     print(f"[train walls] {msg}", file=sys.stderr, flush=True)
 
 
-
-
-
-
 def head_example(estimator, panorama) -> tuple[np.ndarray, np.ndarray]:
     """(the head's image inputs C x h x w float16, its geometric inputs 2 x w float32) for one
     panorama, computed by the plugin as at inference."""
