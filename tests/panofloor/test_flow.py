@@ -168,3 +168,29 @@ def test_the_learned_experiment_preset_selects_net_depth_with_its_wall_head_labe
     walls, net = compose(["segmenter=classical_walls"]).segmenter, compose(["segmenter=classical_net"]).segmenter
     assert cfg.segmenter == walls and walls != net
     assert cfg.segmenter.wall_contrast != registry().get("segmenter", "classical").config().wall_contrast
+
+
+PRESETS = sorted(f[:-5] for f in os.listdir(os.path.join(os.path.dirname(__file__), "..", "..",
+                                                          "conf", "segmenter")) if f.endswith(".yaml"))
+
+
+@pytest.mark.parametrize("name", PRESETS)
+def test_every_segmenter_preset_composes_into_classical_with_its_yaml_settings(name):
+    """Each conf/segmenter/*.yaml (written by `doorway train segmenter`) names only settings of
+    the classical plugin, each set to a value other than its default, and builds."""
+    from dataclasses import asdict
+
+    from omegaconf import OmegaConf
+
+    from engine.registry import instantiate
+    from plugins.floorplan import ClassicalSegmenterConfig
+
+    preset = OmegaConf.to_container(OmegaConf.load(os.path.join(
+        os.path.dirname(__file__), "..", "..", "conf", "segmenter", f"{name}.yaml")))
+    preset.pop("defaults")
+    defaults = asdict(ClassicalSegmenterConfig())
+    assert preset and all(k in defaults and v != defaults[k] for k, v in preset.items())
+    node = compose([f"segmenter={name}"]).segmenter
+    assert node._target_ == registry().get("segmenter", "classical").target_path
+    assert all(node[k] == v for k, v in {**defaults, **preset}.items())
+    instantiate(node)
