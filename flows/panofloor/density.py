@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -333,14 +333,11 @@ def build_density(home, params: dict):
 
     if home.error:
         return HomeDensity(home.name, error=home.error)
+    grid = {"size": int(params.get("size", 256)), "min_range": float(params.get("min_range", 0.5)),
+            "xy_step": float(params.get("xy_step", 0.01)), "z_step": float(params.get("z_step", 0.1)),
+            "pad": float(params.get("pad", 0.1)), "floor_band": float(params.get("floor_band", 0.1))}
     try:
-        full, below = density_maps(home.mapped_ranges(), home.poses, name=home.name,
-                                   size=int(params.get("size", 256)),
-                                   min_range=float(params.get("min_range", 0.5)),
-                                   xy_step=float(params.get("xy_step", 0.01)),
-                                   z_step=float(params.get("z_step", 0.1)),
-                                   pad=float(params.get("pad", 0.1)),
-                                   floor_band=float(params.get("floor_band", 0.1)))
+        full, below = density_maps(home.mapped_ranges(), home.poses, name=home.name, **grid)
     except InputError as err:
         return HomeDensity(home.name, error=str(err))
     if params.get("source", "predicted") == "exact":
@@ -348,24 +345,19 @@ def build_density(home, params: dict):
             return HomeDensity(home.name, error=f"{home.name}: panofloor.density.source=exact needs "
                                "the ground-truth range and floorplan, which this home does not "
                                "have; use source=predicted")
-        full = exact_map(home, full, params)
+        full = exact_map(home, full, grid, float(params.get("exact_drop_beyond", 0.0)))
     cams = np.array([T[:2, 3] for T in home.poses]) if home.poses else np.zeros((0, 2))
     return HomeDensity(home.name, full, below, full.to_pixels(cams), reference=home.gt_floorplan)
 
 
-def exact_map(home, grid: DensityMap, params: dict) -> DensityMap:
-    """`grid` with its values replaced by the map of the home's exact range (flows/panofloor/
-    exact.py), what lies beyond the true walls dropped as `pano_depth.drop_beyond` drops it
-    (`exact_drop_beyond`): the map a perfect denoiser would return."""
-    import dataclasses
-
+def exact_map(home, full: DensityMap, grid: dict, drop_beyond: float) -> DensityMap:
+    """`full` with its values replaced by the map of the home's exact range (flows/panofloor/
+    exact.py) with the same `grid` settings, what lies beyond the true walls dropped as
+    `pano_depth.drop_beyond` drops it: the map a perfect denoiser would return."""
     from flows.panofloor.exact import beyond_walls_dropped, gt_on_grid
 
-    ranges = beyond_walls_dropped(home.gt_floorplan, home.gt_ranges, home.poses,
-                                  float(params.get("exact_drop_beyond", 0.0)))
-    keys = {"min_range": 0.5, "xy_step": 0.01, "z_step": 0.1}
-    exact = gt_on_grid(ranges, home.poses, grid, {k: float(params.get(k, v)) for k, v in keys.items()})
-    return dataclasses.replace(grid, density=exact)
+    ranges = beyond_walls_dropped(home.gt_floorplan, home.gt_ranges, home.poses, drop_beyond)
+    return replace(full, density=gt_on_grid(ranges, home.poses, full, grid))
 
 
 def density_image(density: np.ndarray) -> np.ndarray:

@@ -322,16 +322,19 @@ def drop_specks(mask: np.ndarray, min_pixels: int) -> np.ndarray:
     return mask & keep[clusters]
 
 
+def eroded_core(outline: np.ndarray, shape: tuple[int, int], kernel: int = 5) -> np.ndarray:
+    """The mask the RoomFormer/HEAT evaluator's overlap test compares: the outline's vertices
+    rounded to pixels, filled, eroded by a `kernel` square."""
+    m = np.zeros(shape, np.uint8)
+    cv2.fillPoly(m, [np.rint(np.asarray(outline, float)).astype(np.int32).reshape(-1, 1, 2)], 1)
+    return cv2.erode(m, np.ones((kernel, kernel), np.uint8)) > 0
+
+
 def clashes(outlines: list[np.ndarray], shape: tuple[int, int], kernel: int = 5) -> set[int]:
-    """Indices of outlines that overlap another one as the RoomFormer/HEAT evaluator tests it:
-    vertices rounded to pixels, filled, eroded by a `kernel` square; any shared pixel (both
-    rooms are then rejected; a shapely test with a 2 px inset missed some of these)."""
-    k = np.ones((kernel, kernel), np.uint8)
-    cores = []
-    for o in outlines:
-        m = np.zeros(shape, np.uint8)
-        cv2.fillPoly(m, [np.rint(np.asarray(o, float)).astype(np.int32).reshape(-1, 1, 2)], 1)
-        cores.append(cv2.erode(m, k) > 0)
+    """Indices of outlines that overlap another one as the RoomFormer/HEAT evaluator tests it
+    (`eroded_core`): any shared pixel (both rooms are then rejected; a shapely test with a 2 px
+    inset missed some of these)."""
+    cores = [eroded_core(o, shape, kernel) for o in outlines]
     out = set()
     for i in range(len(cores)):
         for j in range(i + 1, len(cores)):
@@ -343,21 +346,17 @@ def clashes(outlines: list[np.ndarray], shape: tuple[int, int], kernel: int = 5)
 def resolve_clashes(levels: list[list[np.ndarray]], shape: tuple[int, int],
                     kernel: int = 5) -> list[np.ndarray]:
     """Per room one of its outlines in `levels` (most regularised first), stepping rooms down
-    until no two clash (the evaluator's overlap test, as in `clashes`) or the clashing rooms
+    until no two clash (the evaluator's overlap test, `eroded_core`) or the clashing rooms
     have no level left: of a clashing pair, the room whose next outline leaves fewer clashes in
     the home steps down alone (on a tie, the one whose outline that changes less); when neither
     step lowers the count, both rooms step down. A pair whose rooms are both at the last level
     stays as it is, and the other pairs are still resolved."""
     n, last = len(levels[0]), len(levels) - 1
-    k = np.ones((kernel, kernel), np.uint8)
     cores = {}
 
     def core(i: int, lv: int) -> np.ndarray:
         if (i, lv) not in cores:
-            m = np.zeros(shape, np.uint8)
-            poly = np.rint(np.asarray(levels[lv][i], float)).astype(np.int32).reshape(-1, 1, 2)
-            cv2.fillPoly(m, [poly], 1)
-            cores[(i, lv)] = cv2.erode(m, k) > 0
+            cores[(i, lv)] = eroded_core(levels[lv][i], shape, kernel)
         return cores[(i, lv)]
 
     def clashing(level: list[int]) -> list[tuple[int, int]]:

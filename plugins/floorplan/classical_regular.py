@@ -82,17 +82,18 @@ def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px
     n = len(pts)
     if n < 3 or (snap_deg <= 0 and decide is None):
         return pts
-    lines, snapped = [], []
+    lines, snapped, own = [], [], []  # own: each edge's line as fitted
     for i in range(n):
         a, b = pts[i], pts[(i + 1) % n]
         d = (b - a) / max(float(np.linalg.norm(b - a)), 1e-9)
+        own.append((0.5 * (a + b), d))
         snap = 0 < snap_deg and off_axis_deg(d) <= snap_deg if decide is None or decide[i] is None \
             else decide[i]
         if not snap:
-            lines.append((0.5 * (a + b), d))
+            lines.append(own[i])
             snapped.append(False)
             continue
-        axis = np.array([1.0, 0.0]) if abs(d[0]) >= abs(d[1]) else np.array([0.0, 1.0])
+        axis = np.eye(2)[nearest_axis(d)]
         axis = axis if axis @ d >= 0 else -axis
         ridge, w = ridge_points(pts, density, i, band_px, inward_px, outward_px)
         centre = (ridge * w[:, None]).sum(0) / w.sum() if len(ridge) >= 3 else 0.5 * (a + b)
@@ -108,9 +109,7 @@ def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px
             if decide[i] is True and snapped[i]:
                 ends = [vertex_move(pts, lines, j % n) for j in (i, i + 1)]
                 if any(m is None or m > pair_shift_px for m in ends):
-                    a, b = pts[i], pts[(i + 1) % n]
-                    lines[i] = (0.5 * (a + b), (b - a) / max(float(np.linalg.norm(b - a)), 1e-9))
-                    snapped[i], changed = False, True
+                    lines[i], snapped[i], changed = own[i], False, True
     # vertices next to a pair-snapped edge may move up to `pair_shift_px`, whatever snapped the
     # edge on their other side
     forced = [decide is not None and decide[i] is True and snapped[i] for i in range(n)]
@@ -118,10 +117,16 @@ def snap_axes(poly: np.ndarray, density: np.ndarray, snap_deg: float, *, band_px
     return to_intersections(pts, lines, snapped, np.array(limit))
 
 
+def corner_point(lines: list, i: int) -> np.ndarray | None:
+    """Where the lines (point, direction) of edges i - 1 and i meet; None when they are within
+    5 deg of parallel."""
+    (c0, d0), (c1, d1) = lines[i - 1], lines[i]
+    return intersect(c0, d0, c1, d1) if abs(d0 @ d1) < np.cos(np.radians(5.0)) else None
+
+
 def vertex_move(pts: np.ndarray, lines: list, i: int) -> float | None:
     """How far `to_intersections` would move vertex i (None: its lines are near parallel)."""
-    (c0, d0), (c1, d1) = lines[i - 1], lines[i]
-    p = intersect(c0, d0, c1, d1) if abs(d0 @ d1) < np.cos(np.radians(5.0)) else None
+    p = corner_point(lines, i)
     return None if p is None else float(np.linalg.norm(p - pts[i]))
 
 
@@ -184,8 +189,7 @@ def to_intersections(pts: np.ndarray, lines: list, changed: list[bool],
     for i in range(len(pts)):
         if not (changed[i - 1] or changed[i]):
             continue
-        (c0, d0), (c1, d1) = lines[i - 1], lines[i]
-        p = intersect(c0, d0, c1, d1) if abs(d0 @ d1) < np.cos(np.radians(5.0)) else None
+        p = corner_point(lines, i)
         if p is not None and np.linalg.norm(p - pts[i]) <= limit[i]:
             out[i] = p
     return out

@@ -98,29 +98,15 @@ def test_homes_come_from_suite_splits_seeds_and_overrides():
     assert list_homes({})[0].overrides == {}
 
 
-def test_segmenter_preset_classical_net_is_classical_with_its_yaml_settings():
-    """`segmenter=classical_net` (conf/segmenter/classical_net.yaml) composes into the classical
-    plugin with every setting the file names, and still segments a clean map."""
-    from dataclasses import asdict
-
-    from omegaconf import OmegaConf
-
+def test_segmenter_preset_classical_net_still_segments_a_clean_map():
+    """`segmenter=classical_net` (its settings: the preset test below) still segments a clean
+    map."""
     from engine.registry import instantiate
     from flows.panofloor.density import density_maps
     from flows.panofloor.evaluation import to_pixels
-    from plugins.floorplan import ClassicalSegmenterConfig
     from synthhome import grid_home, scene_data
 
-    preset = OmegaConf.to_container(OmegaConf.load(os.path.join(
-        os.path.dirname(__file__), "..", "..", "conf", "segmenter", "classical_net.yaml")))
-    preset.pop("defaults")
-    defaults = asdict(ClassicalSegmenterConfig())
-    assert preset and all(k in defaults and v != defaults[k] for k, v in preset.items())
-    node = compose(["segmenter=classical_net"]).segmenter
-    assert node._target_ == registry().get("segmenter", "classical").target_path
-    for key, value in {**defaults, **preset}.items():
-        assert node[key] == value, key
-    segmenter = instantiate(node)
+    segmenter = instantiate(compose(["segmenter=classical_net"]).segmenter)
     home = scene_data(grid_home(cols=3, rows=2), width=512)
     full, _ = density_maps([p.depth for p in home.panoramas], [p.pose for p in home.panoramas])
     fp = segmenter.segment(full)
