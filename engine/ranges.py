@@ -15,7 +15,9 @@ every number is valid. `None` is always accepted for Optional fields (it means "
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -69,9 +71,14 @@ def _number(text: str) -> float:
 
 
 def ranged(default: Any, interval: str, **field_kwargs) -> Any:
-    """A dataclass field whose valid values lie in `interval` (see the module docstring)."""
+    """A dataclass field whose valid values lie in `interval` (see the module docstring). For a
+    list or dict of numbers the interval holds for every number in it; such a default is copied
+    for each instance (a default_factory), as dataclasses require of mutable defaults."""
     metadata = dict(field_kwargs.pop("metadata", {}) or {})
     metadata[RANGE_KEY] = Interval.parse(interval)
+    if isinstance(default, (list, dict)):
+        return dataclasses.field(default_factory=functools.partial(copy.deepcopy, default),
+                                 metadata=metadata, **field_kwargs)
     return dataclasses.field(default=default, metadata=metadata, **field_kwargs)
 
 

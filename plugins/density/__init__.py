@@ -5,6 +5,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 from engine.errors import ConfigError
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -17,15 +18,15 @@ class IdentityConfig:
 class ClassicalConfig:
     """Speckle removal, grey closing and an edge-preserving bilateral filter."""
 
-    speckle_support: int = 1
+    speckle_support: int = ranged(1, "[0, 8]")
     """A non-empty pixel is kept only if at least this many of its 8 neighbours are non-empty."""
-    closing_px: int = 0
+    closing_px: int = ranged(0, "[0, inf)")
     """Radius (pixels) of the grey closing that bridges small gaps along walls; 0 disables."""
-    bilateral_d: int = 5
+    bilateral_d: int = ranged(5, "[0, inf)")
     """Diameter (pixels) of the bilateral filter neighbourhood; 0 disables the filter."""
-    sigma_color: float = 0.08
+    sigma_color: float = ranged(0.08, "(0, inf)")
     """Bilateral range sigma, in units of the normalised density."""
-    sigma_space: float = 1.0
+    sigma_space: float = ranged(1.0, "(0, inf)")
     """Bilateral spatial sigma, pixels."""
 
 
@@ -34,16 +35,16 @@ class ClassicalConfig:
 class LdmConfig:
     """Gated autoencoder + latent diffusion on delta = d_in - d_gt (seed 002, Sec. 4.2); needs torch."""
 
-    steps: int = 1
+    steps: int = ranged(1, "[1, inf)")
     """Denoising (DDIM) steps of the latent diffusion. The seed uses 100; the shipped ldm_v3 (and
     ldm_v2) weights were trained for 1 (their UNet's x0 estimate at t = T-1, trained on half of each
     batch) and at 100 steps their sampler drifts (val oracle room F1 0.13); the first weights
     (weights/ldm.pt) with 100 steps and `output: decoded` are the seed's setting as an ablation."""
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """Seed of the initial Gaussian noise of the sampler (same seed, same map)."""
     device: str = "auto"
     """auto (CUDA when torch sees one, else CPU) | cpu | cuda."""
-    threads: int = 0
+    threads: int = ranged(0, "[0, inf)")
     """torch CPU threads (process-wide) while denoising; 0 keeps torch's default. On a loaded
     shared machine 1 thread was much faster than 2."""
     weights: Optional[str] = None
@@ -52,7 +53,7 @@ class LdmConfig:
     output: str = "residual"
     """decoded: D(z_in - z_hat_d), the seed's map | residual: d_in + D(z_in - z_hat_d) - D(z_in), the
     decoded correction applied to the input (the autoencoder's own reconstruction error cancels)."""
-    strength: float = 1.0
+    strength: float = ranged(1.0, "[0, 1]")
     """How much of the correction is applied: out = d_in + strength * c, where c is
     D(z_in - z_hat_d) - D(z_in) with `output: residual` and D(z_in - z_hat_d) - d_in with
     `decoded`; from 0 (the input, before `fill_above` and `zero_below`) to 1 (all of it)."""
@@ -61,11 +62,11 @@ class LdmConfig:
     away where the input holds points the GT map has not, such as floor spilled past a faint wall
     or a doubled ridge) | add (only c > 0: density put where the input saw too little, such as a
     broken wall, and also a door gap it fills)."""
-    fill_above: float = 0.1
+    fill_above: float = ranged(0.1, "[0, 1]")
     """A pixel empty in the input stays empty unless its denoised value reaches this fraction of
     the maximum: the decoder's faint background would otherwise mark the whole map as seen (the
     segmenter's footprint); 0 lets every value through."""
-    zero_below: float = 0.004
+    zero_below: float = ranged(0.004, "[0, 1]")
     """Denoised values below this fraction of the maximum become empty (the decoder's sigmoid is
     never exactly 0, and the segmenter reads non-zero pixels as seen)."""
 

@@ -5,6 +5,7 @@ model-adapter work; `oracle` is the offline default."""
 from dataclasses import dataclass
 
 from engine.models import ModelLoadConfig
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -14,17 +15,17 @@ class OracleDepthConfig:
     passed through an error model that mimics a monocular metric estimator, so that the global
     scale/shift alignment and the MAE rejection have something real to correct and judge."""
 
-    scale_bias: float = 1.08
+    scale_bias: float = ranged(1.08, "(0, inf)")
     """Multiplicative scale error (monocular metric depth is rarely at the right scale)."""
-    shift_bias: float = 0.05
+    shift_bias: float = ranged(0.05, "any")
     """Additive error in metres."""
-    edge_blur_px: float = 1.5
+    edge_blur_px: float = ranged(1.5, "[0, inf)")
     """Gaussian blur (sigma, pixels) that smears depth across occlusion edges (0: off)."""
-    noise: float = 0.01
+    noise: float = ranged(0.01, "[0, inf)")
     """Smooth multiplicative noise: standard deviation relative to depth."""
-    noise_scale_px: float = 8.0
+    noise_scale_px: float = ranged(8.0, "(0, inf)")
     """Correlation length of the noise in pixels (estimators err in low frequencies)."""
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """Seed of the noise (mixed with the frame's content so every frame differs)."""
 
 
@@ -54,11 +55,11 @@ class DepthAnythingConfig(ModelLoadConfig):
     """What the model predicts: metric (metres) | relative (affine-invariant disparity, inverted
     and scaled to relative_median_m: the flows' scale/shift alignment must follow) | auto (the
     model config's depth_estimation_type)."""
-    max_depth: float = 0.0
+    max_depth: float = ranged(0.0, "[0, inf)")
     """Metric models: the range their head spans (Depth Anything: 20 indoor, 80 outdoor); a value
     other than the model's own rescales the prediction. Relative models: depth beyond it is set
     invalid (0). 0 keeps the model's own."""
-    relative_median_m: float = 2.5
+    relative_median_m: float = ranged(2.5, "(0, inf)")
     """Relative models only: median depth (metres) given to each frame."""
 
 

@@ -2,6 +2,7 @@
 
 from dataclasses import dataclass
 
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -13,7 +14,7 @@ class TourExportConfig:
 
     folder: str = "tour"
     """Sub-folder of the step's output folder the tour is written into."""
-    start: int = -1
+    start: int = ranged(-1, "[-1, inf)")
     """Node id the tour starts at (-1: the first reachable node)."""
 
 

@@ -3,6 +3,7 @@ implementations in submodules."""
 
 from dataclasses import dataclass
 
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -11,75 +12,75 @@ class ClassicalSegmenterConfig:
     """Walls as dense ridges, rooms by a marker watershed of free space, corners from fitted wall
     lines, doors as weak wall runs between rooms, windows as ridges widened behind the wall face."""
 
-    wall_contrast: float = 3.0
+    wall_contrast: float = ranged(3.0, "(0, inf)")
     """A pixel is wall where its density exceeds this multiple of the local floor level (the
     median of a `floor_window_px` window): walls stack many points per pixel, floors one layer,
     whatever the sampling density."""
-    floor_window_px: int = 9
+    floor_window_px: int = ranged(9, "[1, inf)")
     """Window (pixels) of the local floor level."""
-    wall_min: float = 0.05
+    wall_min: float = ranged(0.05, "[0, inf)")
     """Walls also need at least this fraction of the map's 99.5th-percentile density."""
-    wall_speck_px: int = 48
+    wall_speck_px: int = ranged(48, "[1, inf)")
     """Clusters of wall pixels (pixels one apart join a cluster) smaller than this are ignored
     when measuring clearance to the walls, which is what splits rooms: furniture and the speckle
     of sparsely sampled floor pit the clearance map, so a room's peak no longer stands above its
     doorway; a dotted wall is one long cluster and stays. They still count as wall where merges
     are decided (1 = keep every piece). Training homes, oracle depth, with the other rules:
     room F1 0.915 (1), 0.981 (16), 0.989 (32 to 64)."""
-    room_dynamic: float = 0.3
+    room_dynamic: float = ranged(0.3, "[0, inf)")
     """Metres a room's clearance peak must rise above the neck (door) joining it to a neighbour
     for the two to be separate rooms (h-maxima of the distance-to-wall map)."""
-    merge_wall_fraction: float = 0.6
+    merge_wall_fraction: float = ranged(0.6, "[0, 1]")
     """Neighbouring regions are merged when less than this fraction of their shared boundary is
     wall (a split through open floor or along furniture, not a wall with a door in it)."""
-    merge_tolerance_px: int = 1
+    merge_tolerance_px: int = ranged(1, "[0, inf)")
     """Boundary pixels within this many pixels (any of the 8 directions) of a wall pixel count as
     wall in the merge test (0 = the wall pixels only; the 4 direct neighbours used before
     lost walls seen as dotted diagonals: room F1 on the training homes, oracle depth, 0.961 ->
     0.973 with a 5 px speck rule)."""
-    min_room_area: float = 3.0
+    min_room_area: float = ranged(3.0, "[0, inf)")
     """Rooms smaller than this (square metres) are merged away (pieces cut off by furniture; the
     smallest of the first 60 synthetic homes' rooms has 4.3 m^2; 1.5 -> 3.0 raised room F1 on the
     training homes from 0.928 to 0.945)."""
-    simplify_px: float = 3.0
+    simplify_px: float = ranged(3.0, "[0, inf)")
     """Douglas-Peucker tolerance (pixels) of the room outlines."""
-    min_edge_px: float = 9.0
+    min_edge_px: float = ranged(9.0, "[0, inf)")
     """Outline edges shorter than this (pixels) are removed: their vertices merge into the
     intersection of the neighbouring walls (door notches, jagged corners)."""
-    collinear_deg: float = 12.0
+    collinear_deg: float = ranged(12.0, "[0, 180]")
     """Vertices whose outline turns by less than this are dropped (straight walls). 20 raised
     corner F1 with `net` depth on the training homes (0.591 -> 0.606, `snap_deg` 8) but not on
     the validation homes (0.636 -> 0.631), and cost rooms on other homes: kept at 12."""
-    min_corners: int = 4
+    min_corners: int = ranged(4, "[3, inf)")
     """Outlines with fewer vertices get the midpoints of their longest edges added (a triangular
     room): the RoomFormer/HEAT evaluator, like RoomFormer's post-processing, drops predicted rooms
     with fewer than 4 corners, so a triangle found exactly would count as missed."""
     line_fit: bool = True
     """Move outline vertices to the intersections of wall lines fitted (weighted least squares)
     to the density ridge along each edge, instead of keeping the simplified contour's vertices."""
-    ridge_inward_px: float = 4.0
+    ridge_inward_px: float = ranged(4.0, "[0, inf)")
     """How far inside the outline (pixels) the ridge search reaches."""
-    ridge_outward_px: float = 1.5
+    ridge_outward_px: float = ranged(1.5, "[0, inf)")
     """How far outside the outline (pixels) the ridge search reaches."""
-    line_fit_min_iou: float = 0.85
+    line_fit_min_iou: float = ranged(0.85, "[0, 1]")
     """A room keeps its fitted outline only when it overlaps the contour outline by at least this
     IoU (a jagged outline whose edges are not walls would be reshaped, not refined)."""
-    line_band_px: float = 3.0
+    line_band_px: float = ranged(3.0, "[0, inf)")
     """The ridge is sampled along an edge except this many pixels at either end (the corners
     belong to two walls)."""
-    line_max_shift_px: float = 6.0
+    line_max_shift_px: float = ranged(6.0, "[0, inf)")
     """A corner moves to its wall-line intersection only when that is within this many pixels."""
-    corner_min_turn_deg: float = 30.0
+    corner_min_turn_deg: float = ranged(30.0, "[0, 180]")
     """After the line fit, vertices whose fitted walls turn by less than this are dropped and the
     walls refitted (bumps along a straight wall; the synthetic homes' corners turn >= 45 deg)."""
-    fitted_tolerance_px: float = 5.0
+    fitted_tolerance_px: float = ranged(5.0, "[0, inf)")
     """After the line fit, vertices within this many pixels of the line through their kept
     neighbours are dropped (Douglas-Peucker on the fitted outline: notches and wiggles along
     a wall that turn sharply but stay near it) and the walls refitted (0 = off; the training
     homes' shortest true walls are 25 px). Training homes, room / corner / angle F1: oracle
     depth 0.989 / 0.897 / 0.832 (0) -> 0.989 / 0.913 / 0.852 (5); `net` depth 0.947 / 0.596 /
     0.394 -> 0.947 / 0.603 / 0.406 (6 loses a room with `net`)."""
-    spike_turn_deg: float = 180.0
+    spike_turn_deg: float = ranged(180.0, "[0, 180]")
     """Last, vertices where the outline turns back by more than this many degrees are dropped
     (one at a time, the sharpest first, down to `min_corners`): a spike is a sliver of
     spill beyond a broken wall ridge, not a corner (a room's interior angles are not below
@@ -88,7 +89,7 @@ class ClassicalSegmenterConfig:
     (150), 135 and 120 lose rooms; oracle depth with the defaults 0.989 / 0.913 / 0.852 ->
     0.989 / 0.916 / 0.858 (150). Off by default so that the oracle rows of docs/results.md,
     measured without it, stand; `classical_net` sets 150."""
-    snap_deg: float = 8.0
+    snap_deg: float = ranged(8.0, "[0, 90]")
     """After the line fit, edges within this many degrees of a map axis are made axis-aligned
     through the ridge along them (classical_regular; 0 = off). Slants beyond it stay slanted;
     of the training homes' ground-truth edges 84 % are axis-aligned, none lies 0.5-5 deg off
@@ -96,12 +97,12 @@ class ClassicalSegmenterConfig:
     home 3046 costs it two corners). Training homes (before `fitted_tolerance_px`), angle F1:
     oracle depth 0.815 (0) -> 0.827 (6) / 0.832 (8) / 0.834 (11); `net` depth 0.351 -> 0.366 /
     0.387 / 0.397; corner and openings F1 within 0.002."""
-    snap_align_deg: float = 2.0
+    snap_align_deg: float = ranged(2.0, "[0, 90]")
     """Snapping only applies when the home is drawn along the map axes: if its walls within
     `snap_deg` of an axis turn from it by more than this on average (length-weighted), the
     home is rotated in its map (not the case for the synthetic homes' RoomFormer/HEAT maps) and
     no edge is snapped; 90 = always snap."""
-    support_snap_ratio: float = 0.0
+    support_snap_ratio: float = ranged(0.0, "[0, inf)")
     """After the axis snap, an edge further than `snap_deg` from the axes is made axis-aligned
     when the best axis-aligned line across its span runs along at least this many times its
     ridge density (`snap_supported` in classical_regular), and vertices left on a straight wall
@@ -110,32 +111,32 @@ class ClassicalSegmenterConfig:
     the recorded rows stand; `classical_walls` sets 1.0. With `+experiment=panofloor_net`,
     corner / angle F1 on val + homes_dev2: 0.825 / 0.713 (off) -> 0.857 / 0.788 (1.0); on
     homes_dev 0.773 / 0.656 -> 0.812 / 0.723 (docs/panofloor.md, "Support snap")."""
-    corner_cut_px: float = 0.0
+    corner_cut_px: float = ranged(0.0, "[0, inf)")
     """After the snaps, an edge shorter than this (pixels) and further than `snap_deg` from the
     axes, between two axis-aligned walls at right angles, is a corner the outline cut where the
     ridges fade: its two vertices become the walls' intersection (`cut_corner_cuts`); 0 = off.
     Off by default so the recorded rows stand; `classical_walls` sets 40 (docs/panofloor.md,
     "Corner cuts")."""
-    corner_cut_edges: int = 1
+    corner_cut_edges: int = ranged(1, "[1, inf)")
     """The longest chain of slanted edges (together shorter than `corner_cut_px`) taken as one
     corner cut. 1 is session 9's rule; `classical_walls` sets 2: on homes_dev2 corner / angle F1
     0.866 / 0.811 -> 0.872 / 0.819, val and homes_dev unchanged (3 gives the same)."""
-    pair_snap_deg: float = 0.0
+    pair_snap_deg: float = ranged(0.0, "[0, 90]")
     """Edges up to this far (degrees) from a map axis are decided by the neighbouring rooms
     (`pair_snap_flags` in classical_regular): such an edge keeps its slant when another room's
     fitted outline runs along it (within `pair_px`) with the same slant (within `pair_agree_deg`),
     the other face of one wall; otherwise it is made axis-aligned. Edges closer than
     `pair_keep_deg` to an axis are left to `snap_deg` (snapped, when `pair_keep_deg` is below
     it), and those kept are left alone by the support snap. 0 = off (only `snap_deg` decides)."""
-    pair_keep_deg: float = 6.0
+    pair_keep_deg: float = ranged(6.0, "[0, 90]")
     """Edges closer than this (degrees) to an axis are left to `snap_deg`, even when a
     neighbour agrees on their slant."""
-    pair_shift_px: float = 25.0
+    pair_shift_px: float = ranged(25.0, "[0, inf)")
     """How far (pixels) the axis snap may move the vertices of an edge the pair rule snaps; an
     edge that cannot move both stays as fitted."""
-    pair_px: float = 8.0
+    pair_px: float = ranged(8.0, "[0, inf)")
     """How far (pixels) the other room's edge may lie from an edge's midpoint."""
-    pair_agree_deg: float = 3.0
+    pair_agree_deg: float = ranged(3.0, "[0, 90]")
     """How closely (degrees) the other room's edge must share the slant, on the same side."""
     clash_fallback_single: bool = False
     """A room whose regularised outline overlaps a neighbour's (the evaluator's test) falls back
@@ -143,28 +144,28 @@ class ClassicalSegmenterConfig:
     then the contour). False: every room in a clash steps down together. True: of a clashing
     pair only the room whose step removes more clashes steps down, both when neither alone
     helps (`resolve_clashes`); the other keeps its snaps. `classical_walls` sets it."""
-    wall_window_px: int = 2
+    wall_window_px: int = ranged(2, "[0, inf)")
     """Half size (pixels) of the window that measures wall evidence across a boundary."""
-    wall_reach: float = 1.5
+    wall_reach: float = ranged(1.5, "(0, inf)")
     """Radius (metres) along the boundary over which the typical wall level is the median."""
-    max_opening_width_px: float = 4.0
+    max_opening_width_px: float = ranged(4.0, "(0, inf)")
     """Runs wider than this across the wall (pixels) are blobs, not openings."""
-    door_ratio: float = 0.8
+    door_ratio: float = ranged(0.8, "(0, inf)")
     """Boundary pixels between two rooms whose wall evidence is below this fraction of the typical
     wall level are door candidates."""
-    window_shift_px: float = 0.35
+    window_shift_px: float = ranged(0.35, "[0, inf)")
     """Windows are runs along outer walls where the density ridge's centre of mass lies this many
     pixels behind its median along that wall (the pane stands behind the wall face)..."""
-    window_widening_px: float = 0.2
+    window_widening_px: float = ranged(0.2, "[0, inf)")
     """...and where the ridge is on average this many pixels wider (at half its peak) than its
     median along that wall."""
-    door_min: float = 0.6
+    door_min: float = ranged(0.6, "[0, inf)")
     """Shortest accepted door, metres."""
-    door_max: float = 2.2
+    door_max: float = ranged(2.2, "(0, inf)")
     """Longest accepted door, metres."""
-    window_min: float = 0.6
+    window_min: float = ranged(0.6, "[0, inf)")
     """Shortest accepted window, metres."""
-    window_max: float = 2.5
+    window_max: float = ranged(2.5, "(0, inf)")
     """Longest accepted window, metres."""
 
 
@@ -172,26 +173,26 @@ class ClassicalSegmenterConfig:
 class FloorplanMetricConfig:
     """RoomFormer/HEAT floorplan metrics on the density-map pixel grid (see docs/panofloor.md)."""
 
-    size: int = 256
+    size: int = ranged(256, "[1, inf)")
     """Raster size (pixels) of the room masks."""
-    room_iou: float = 0.5
+    room_iou: float = ranged(0.5, "[0, 1)")
     """A GT room matches the best prediction whose IoU exceeds this."""
-    corner_px: float = 10.0
+    corner_px: float = ranged(10.0, "(0, inf)")
     """Corner match radius in pixels (RoomFormer: 10; the seed authors' earlier evaluator: 20)."""
-    angle_deg: float = 5.0
+    angle_deg: float = ranged(5.0, "(0, 180]")
     """Angle match tolerance in degrees."""
-    opening_px: float = 10.0
+    opening_px: float = ranged(10.0, "(0, inf)")
     """Each opening endpoint must lie closer than this (pixels)."""
-    overlap_kernel: int = 5
+    overlap_kernel: int = ranged(5, "[1, inf)")
     """Predictions whose masks, eroded by this square kernel, share a pixel are both rejected."""
-    ignore_kernel: int = 5
+    ignore_kernel: int = ranged(5, "[1, inf)")
     """GT rooms are dilated by this kernel before being cut from the outer-wall ignore region."""
-    wall_px: float = 3.0
+    wall_px: float = ranged(3.0, "[0, inf)")
     """Width (pixels) of the outer-wall band around the GT rooms (the ignore region) when the GT
     floorplan gives no wall thickness."""
-    min_room_corners: int = 4
+    min_room_corners: int = ranged(4, "[0, inf)")
     """Predicted rooms with fewer corners are dropped (RoomFormer post-processing)."""
-    min_room_area_px: float = 100.0
+    min_room_area_px: float = ranged(100.0, "[0, inf)")
     """Predicted rooms smaller than this (pixels^2) are dropped (RoomFormer post-processing)."""
 
 

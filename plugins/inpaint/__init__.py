@@ -3,6 +3,7 @@
 from dataclasses import dataclass, field
 
 from engine.models import ModelLoadConfig
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -16,19 +17,19 @@ class BlueprintInpaintConfig:
 
     renderer: str = "raycast"
     """Renderer plugin (by name) that draws the dressed blueprint."""
-    implausible_every: int = 3
+    implausible_every: int = ranged(3, "[0, inf)")
     """Candidate k is implausible when (k + 1) % implausible_every == 0 (0: never)."""
-    implausible_offset: float = 0.6
+    implausible_offset: float = ranged(0.6, "[0, inf)")
     """How far (metres) an implausible candidate's structure leaves the blueprint."""
     wall_kinds: list = field(default_factory=lambda: ["plaster", "painted", "wallpaper", "concrete", "wood"])
     """Material kinds for walls (mixed with the anchors' own wall kinds)."""
     floor_kinds: list = field(default_factory=lambda: ["wood", "tiles", "carpet", "concrete"])
     """Material kinds for the BASE floor (mixed with the anchors' floor kinds)."""
-    colour_jitter: float = 0.12
+    colour_jitter: float = ranged(0.12, "[0, inf)")
     """Per-candidate RGB jitter of the colours taken from the anchors."""
     trims: bool = True
     """Add baseboards to walls (small geometric detail that stays on the blueprint)."""
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """Mixed into the request's seed."""
 
 
@@ -40,11 +41,11 @@ class OpenCVInpaintConfig:
 
     method: str = "both"
     """telea | ns | both (alternate per candidate)."""
-    radius: float = 5.0
+    radius: float = ranged(5.0, "(0, inf)")
     """Inpainting radius in pixels of the first candidate."""
-    radius_step: float = 4.0
+    radius_step: float = ranged(4.0, "[0, inf)")
     """Added per candidate."""
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """Unused by the algorithm (deterministic); kept for the seeded-stage convention."""
 
 
@@ -82,19 +83,19 @@ class DiffusersInpaintConfig(ModelLoadConfig):
     """Text added after the request's prompt (style words, e.g. "photorealistic interior")."""
     negative_prompt: str = "blurry, distorted, text, watermark, people"
     """Used when the request has no negative prompt."""
-    steps: int = 30
+    steps: int = ranged(30, "[1, inf)")
     """Denoising steps."""
-    guidance: float = 7.5
+    guidance: float = ranged(7.5, "[0, inf)")
     """Classifier-free guidance scale (1: no guidance)."""
-    strength: float = 1.0
+    strength: float = ranged(1.0, "(0, 1]")
     """How much of the masked content is re-noised (1: generate from pure noise)."""
-    mask_dilation_px: int = 4
+    mask_dilation_px: int = ranged(4, "[0, inf)")
     """Dilation (working-resolution pixels) of the mask the model sees, so it does not copy the
     hole's edge; only the request's own mask is replaced in the output."""
-    resolution: int = 512
+    resolution: int = ranged(512, "[0, inf)")
     """Working resolution: long side in pixels (rounded to the VAE's multiple, 8 for SD); the result
     is resized back to the request's size. 0: the request's size (rounded)."""
-    per_call: int = 0
+    per_call: int = ranged(0, "[0, inf)")
     """Candidates per pipeline call (num_images_per_prompt, one seeded generator per candidate);
     0: all in one call. 1: one call per candidate, so candidate k is the same however many are
     asked for (a batched call is reproducible for the same request and settings). Smaller saves
@@ -102,7 +103,7 @@ class DiffusersInpaintConfig(ModelLoadConfig):
     scheduler: str = ""
     """diffusers scheduler class to swap in (e.g. DPMSolverMultistepScheduler); empty: the
     pipeline's own."""
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """Mixed into the request's seed (candidate k uses SeedSequence(request seed, seed, k))."""
 
 

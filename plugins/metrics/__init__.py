@@ -5,18 +5,19 @@ Exact definitions: docs/metrics.md."""
 from dataclasses import dataclass
 from typing import Optional
 
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
 @dataclass
 class PsnrConfig:
-    data_range: float = 1.0
+    data_range: float = ranged(1.0, "(0, inf)")
     """Peak value of the images (1.0 for float images in [0, 1])."""
 
 
 @dataclass
 class SsimConfig:
-    data_range: float = 1.0
+    data_range: float = ranged(1.0, "(0, inf)")
     """Peak value of the images (1.0 for float images in [0, 1])."""
     gaussian_weights: bool = True
     """Gaussian window (sigma 1.5, 11 px, as Wang et al. 2004); False: 7x7 uniform window."""
@@ -35,37 +36,37 @@ class LpipsConfig:
 
 @dataclass
 class DepthConfig:
-    min_depth: float = 0.01
+    min_depth: float = ranged(0.01, "(0, inf)")
     """Lower clamp (metres) for prediction and ground truth."""
-    max_depth: float = 10.0
+    max_depth: float = ranged(10.0, "(0, inf)")
     """Upper clamp (metres) for prediction and ground truth (dmax)."""
 
 
 @dataclass
 class PoseConfig:
-    min_frames_sim3: int = 3
+    min_frames_sim3: int = ranged(3, "[3, inf)")
     """Fewest registered frames for the ATE alignments (Umeyama needs 3 non-collinear centres)."""
 
 
 @dataclass
 class EpipolarConfig:
-    epipolar_px: float = 1.0
+    epipolar_px: float = ranged(1.0, "(0, inf)")
     """Sampson-distance threshold (pixels) for a match to satisfy the epipolar constraint. 1 px:
     the seed's own reprojection gate, about 2-3 sigma of SIFT keypoint noise at 320x240, while a
     1 degree pose error already moves points by ~4 px there."""
-    ratio: float = 0.75
+    ratio: float = ranged(0.75, "(0, 1]")
     """Lowe's ratio test for the brute-force L2 kNN (k = 2) matches."""
-    max_features: int = 2000
+    max_features: int = ranged(2000, "[0, inf)")
     """SIFT features kept per image (strongest first; 0 = all)."""
-    contrast_threshold: float = 0.01
+    contrast_threshold: float = ranged(0.01, "[0, inf)")
     """SIFT contrast threshold (lower than OpenCV's 0.04: generated content is smooth)."""
-    depth_edge: float = 0.05
+    depth_edge: float = ranged(0.05, "(0, inf)")
     """Relative depth spread among a keypoint's four neighbouring pixels above which it sits on a
     depth edge: such keyframe pixels are not scored (no reliable 3D point)."""
-    min_baseline_m: float = 0.001
+    min_baseline_m: float = ranged(0.001, "[0, inf)")
     """Below this keyframe-to-frame baseline (metres) F is undefined; the inlier test then uses the
     depth-transfer (reprojection) error instead of the Sampson distance."""
-    feature_cache: int = 256
+    feature_cache: int = ranged(256, "[0, inf)")
     """Images whose SIFT features are kept (by content); every method scores the same frames."""
 
 

@@ -4,6 +4,7 @@ in submodules."""
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional
 
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -11,21 +12,21 @@ from engine.registry import PluginSpec
 class OracleConfig:
     """Ground-truth range through an error model that mimics monocular prediction."""
 
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """Seed of the random parts (per panorama it is combined with the panorama's name)."""
-    scale_bias: float = 0.03
+    scale_bias: float = ranged(0.03, "(-1, inf)")
     """Global relative scale error: predicted = (1 + scale_bias) * true (monocular scale drift)."""
-    scale_jitter: float = 0.02
+    scale_jitter: float = ranged(0.02, "[0, inf)")
     """Standard deviation of an extra per-panorama relative scale error."""
-    noise: float = 0.01
+    noise: float = ranged(0.01, "[0, inf)")
     """Standard deviation of a smooth relative noise field (low-frequency wobble of the surface)."""
-    noise_cells: int = 16
+    noise_cells: int = ranged(16, "[1, inf)")
     """Number of noise cells along the panorama height (larger = finer wobble)."""
-    edge_blur_px: float = 3.0
+    edge_blur_px: float = ranged(3.0, "[0, inf)")
     """Gaussian sigma (pixels) of the smoothing applied across depth discontinuities; 0 disables."""
-    edge_threshold: float = 0.1
+    edge_threshold: float = ranged(0.1, "(0, inf)")
     """Relative range jump between neighbours that counts as a depth edge."""
-    max_range: float = 8.0
+    max_range: float = ranged(8.0, "[0, inf)")
     """Range beyond which the prediction is missing (set to 0); 0 keeps everything."""
 
 
@@ -38,7 +39,7 @@ class CubemapConfig:
     depth_settings: Dict[str, Any] = field(default_factory=dict)
     """Settings of that plugin (its config fields); on the command line add them with a plus:
     `+pano_depth.depth_settings.scale_bias=1.0`."""
-    face_size: int = 0
+    face_size: int = ranged(0, "[0, inf)")
     """Cube face size in pixels; 0 = panorama height / 2 (about the panorama's resolution)."""
 
 
@@ -52,10 +53,10 @@ class NetConfig:
     package (plugins/panodepth/weights/net.pt, with its card net.json)."""
     device: str = "auto"
     """auto (cuda when available, else cpu) | cpu | cuda."""
-    width: int = 0
+    width: int = ranged(0, "[0, inf)")
     """Working width the panorama is resized to (height = width / 2); 0 = the width the weights
     were trained at. The range is upsampled back to the panorama's size."""
-    threads: int = 1
+    threads: int = ranged(1, "[0, inf)")
     """CPU threads torch uses while this plugin infers (0: torch's setting as it is). One is the
     fastest for this small network: with two, OpenMP's thread hand-offs cost more than they save
     and, on busy cores, turn tens of milliseconds into seconds (docs/panofloor.md)."""
@@ -66,24 +67,24 @@ class NetConfig:
     vertical wall at D; clutter nearer than the wall and what lies beyond it keep the
     prediction. Test homes (52), shipped weights: room / corner F1 0.72 / 0.34 -> 0.91 / 0.43
     (`layout_fit: columns`, wall_margin 0.08) -> 0.95 / 0.57 (`polygon`, 0.24; docs/results.md)."""
-    floor_z: Optional[float] = 0.0
+    floor_z: Optional[float] = ranged(0.0, "any")
     """World z of the floor plane (metres) for `layout`: camera height = pose z - floor_z.
     None = the camera height from the predicted floor (median height of the points seen
     steeply downwards); use it when poses carry no metric height."""
-    floor_tolerance: float = 0.2
+    floor_tolerance: float = ranged(0.2, "[0, inf)")
     """Metres above the predicted floor level at which a column's floor ends (the boundary)."""
-    wall_margin: float = 0.24
+    wall_margin: float = ranged(0.24, "[0, inf)")
     """Horizontal-distance band within which a predicted point above the boundary counts as the
     wall and is snapped: this fraction of the wall distance, at least 0.2 m. With the straight
     walls of `layout_fit: polygon` a wider band pays: training homes, room / corner / angle /
     openings F1 at 0.08 0.943 / 0.557 / 0.267 / 0.261, 0.16 0.931 / 0.556 / 0.317 / 0.251,
     0.24 0.947 / 0.592 / 0.351 / 0.216, 0.32 0.906 / 0.564 / 0.340 / 0.222 (`columns`: 0.08
     0.869 / 0.451 / 0.189 / 0.235, 0.24 0.941 / 0.506 / 0.247 / 0.251)."""
-    edge_window_deg: float = 3.0
+    edge_window_deg: float = ranged(3.0, "[0, inf)")
     """Refine each column's floor boundary to the strongest colour edge of the full-resolution
     image within this many DEGREES of latitude of the depth boundary (the wall foot then sits on
     the floor at that edge); 0 = the depth boundary only."""
-    median_columns: int = 2
+    median_columns: int = ranged(2, "[0, inf)")
     """Half window (columns) of a median filter on the per-column wall distances (isolated
     edge misses); 0 = none."""
     layout_fit: str = "polygon"
@@ -93,17 +94,17 @@ class NetConfig:
     vote) and gives every column its ray's intersection with its wall; `columns` uses each
     column's own floor boundary. Val homes (8), room / corner / angle F1: columns (wall_margin
     0.08) 0.841 / 0.399 / 0.132, polygon 0.973 / 0.627 / 0.370 (docs/results.md)."""
-    fit_tolerance: float = 0.06
+    fit_tolerance: float = ranged(0.06, "(0, inf)")
     """`polygon`: metres a column's wall-foot point may lie off a wall line and still support it."""
-    fit_min_columns: int = 8
+    fit_min_columns: int = ranged(8, "[2, inf)")
     """`polygon`: columns of support a wall needs (at 512 columns, 8 are 5.6 degrees)."""
-    vote_band: float = 0.15
+    vote_band: float = ranged(0.15, "[0, inf)")
     """`polygon`: a column's foot votes only if, between 1.2 and 2.2 m above the floor (above
     most furniture), the predicted points lie within this fraction of D of its wall distance D
     in at least `vote_min_fraction` of the rows (a foot hidden by furniture reads the
     furniture's front, the wall above it is farther); 0 = every column with a floor boundary
     votes."""
-    vote_min_fraction: float = 0.7
+    vote_min_fraction: float = ranged(0.7, "[0, 1]")
     """`polygon`: fraction of those rows that must agree (see `vote_band`). Training homes,
     room / corner / angle F1: every foot votes 0.902 / 0.504 / 0.252, 0.5 0.912 / 0.567 / 0.328,
     0.6 0.909 / 0.563 / 0.305, 0.7 0.947 / 0.592 / 0.351, 0.85 0.904 / 0.563 / 0.318."""
@@ -117,7 +118,7 @@ class NetConfig:
     """Wall-head weights (DIR/walls.pt of `doorway train walls`); None = the file shipped in the
     package (plugins/panodepth/weights/walls.pt, with its card walls.json). It must have been
     trained on the depth `weights` in use."""
-    drop_beyond: float = 0.0
+    drop_beyond: float = ranged(0.0, "[0, inf)")
     """Drop (range 0) the points above a column's wall foot that lie farther than
     (1 + drop_beyond) x its wall distance: the next room seen through an opening, at the range
     the network guessed (that room's own panorama sees it better). 0 = keep them. Pays only

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Dict, List, Optional
 
 from engine.models import ModelLoadConfig
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -30,10 +31,10 @@ class NetSemanticsConfig:
     shipped in the package (plugins/panosemantics/weights/net.pt, with its card net.json)."""
     device: str = "auto"
     """auto (cuda when available, else cpu) | cpu | cuda."""
-    width: int = 0
+    width: int = ranged(0, "[0, inf)")
     """Working width the panorama is resized to (height = width / 2); 0 = the width the weights
     were trained at. The class scores are upsampled back to the panorama's size."""
-    threads: int = 1
+    threads: int = ranged(1, "[0, inf)")
     """CPU threads torch uses while this plugin infers (0: torch's setting as it is)."""
 
 
@@ -51,7 +52,7 @@ class HFSegmentationConfig(ModelLoadConfig):
         "door": ["door"], "window": ["window"], "floor": ["floor"]})
     """Which of the model's labels (config.id2label, matched by these words, case-insensitive,
     within `;`-separated names) become which engine SEM class; the rest is `none`."""
-    face_size: int = 0
+    face_size: int = ranged(0, "[0, inf)")
     """Cube face size in pixels; 0 = panorama height / 2."""
 
 

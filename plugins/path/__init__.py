@@ -2,6 +2,7 @@
 
 from dataclasses import dataclass
 
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -9,23 +10,23 @@ from engine.registry import PluginSpec
 class PathScoringConfig:
     """What both planners share: how a path is sampled and scored (PanoFloor Eq. 9)."""
 
-    samples_per_metre: float = 8.0
+    samples_per_metre: float = ranged(8.0, "(0, inf)")
     """Path samples per metre for the wall and clutter terms (at least 16 per segment)."""
-    wall_safety: float = 0.3
+    wall_safety: float = ranged(0.3, "[0, inf)")
     """Metres: a sample closer than this to a wall counts in the wall term."""
-    clutter_margin: float = 0.15
+    clutter_margin: float = ranged(0.15, "[0, inf)")
     """Metres the clutter polygons are grown by for the clutter term."""
-    disocclusion_views: int = 3
+    disocclusion_views: int = ranged(3, "[0, inf)")
     """Interior viewpoints per segment at which the end panorama's depth is forward-warped to count newly
     visible pixels (0: no disocclusion term)."""
-    disocclusion_width: int = 64
+    disocclusion_width: int = ranged(64, "[2, inf)")
     """Equirect width of that coarse warp (the depth is subsampled to twice this)."""
-    trim_radius: float = 0.6
+    trim_radius: float = ranged(0.6, "[0, inf)")
     """Metres around a door that one end panorama cannot see, cut from the transition."""
-    door_visible_fraction: float = 0.3
+    door_visible_fraction: float = ranged(0.3, "[0, 1]")
     """A door is visible from a panorama when at least this fraction of the door's sample points
     (centre line, 0.3-1.8 m high) is not hidden behind nearer geometry of its depth."""
-    frames_per_metre: float = 30.0
+    frames_per_metre: float = ranged(30.0, "(0, inf)")
     """Poses per metre of the returned path (the video steps resample by time anyway)."""
 
 
@@ -35,31 +36,31 @@ class HermiteAnnealingConfig(PathScoringConfig):
     tangent (C1), tangent directions and magnitudes optimised with scipy's dual_annealing on
     C = w_l length + w_d disocclusion + w_c clutter + w_w wall."""
 
-    w_length: float = 0.01
+    w_length: float = ranged(0.01, "[0, inf)")
     """w_l: weight of the path length (metres, Gauss-Legendre quadrature of |dP/dt|)."""
-    w_disocclusion: float = 1.0
+    w_disocclusion: float = ranged(1.0, "[0, inf)")
     """w_d: weight of the mean newly-visible fraction over the sampled viewpoints."""
-    w_clutter: float = 100.0
+    w_clutter: float = ranged(100.0, "[0, inf)")
     """w_c: weight per path sample inside (grown) clutter."""
-    w_wall: float = 100.0
+    w_wall: float = ranged(100.0, "[0, inf)")
     """w_w: weight per path sample closer than wall_safety to a wall (or crossing one)."""
-    door_cone_deg: float = 60.0
+    door_cone_deg: float = ranged(60.0, "[0, 90]")
     """The door tangent may turn this far from the door's normal."""
-    max_tangent: float = 2.0
+    max_tangent: float = ranged(2.0, "(0, inf)")
     """Tangent magnitudes are bounded by this times the segment's chord."""
-    maxiter: int = 60
+    maxiter: int = ranged(60, "[1, inf)")
     """dual_annealing global iterations."""
-    maxfun: int = 200
+    maxfun: int = ranged(200, "[1, inf)")
     """Cost evaluations at most (the budget that keeps runs deterministic; ~1 s here)."""
-    retry_maxfun: int = 800
+    retry_maxfun: int = ranged(800, "[0, inf)")
     """When the best path still has a clutter or wall hit after `maxfun` and the corridor repair
     (plugins/path/corridor.py) did not clear it, a second annealing run (next seed, from that
     path) with this many more evaluations (0: none)."""
-    time_budget_s: float = 2.0
+    time_budget_s: float = ranged(2.0, "(0, inf)")
     """Safety net per arc: past 95 % of it the annealing stops and the best path so far is kept
     (reported as cost["out_of_time"]; results then depend on machine speed); the rest is for the
     corridor repair and measure."""
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """dual_annealing seed."""
 
 

@@ -3,6 +3,7 @@ Specs here (light imports only); implementations in submodules."""
 
 from dataclasses import dataclass, field
 
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -13,33 +14,33 @@ class PnPGatesConfig:
     space map and balanced by capping the dominant anchor space, back-projected with the anchor
     depth."""
 
-    cap_ratio: float = 2.0
+    cap_ratio: float = ranged(2.0, "(0, inf)")
     """Balance: the dominant anchor space (A or B) keeps at most cap_ratio x the minority's matches
     (and at least `cap_floor`)."""
-    cap_floor: int = 30
+    cap_floor: int = ranged(30, "[0, inf)")
     """The dominant space always keeps this many matches, so a view that sees little of one space
     still has enough constraints (the balance gate then judges it)."""
     transition_matches: bool = False
     """Also use matches whose anchor pixel lies in the transition region T (their depth is the
     anchor's aligned generated depth, and their content may drift); never counted in the balance.
     Off by default: the seed localizes on trusted anchor pixels."""
-    ransac_px: float = 2.0
+    ransac_px: float = ranged(2.0, "(0, inf)")
     """PnP-RANSAC inlier threshold in pixels (tight: the gate is < 1 px)."""
-    ransac_iterations: int = 2000
+    ransac_iterations: int = ranged(2000, "[1, inf)")
     """PnP-RANSAC iterations."""
-    ransac_confidence: float = 0.999
+    ransac_confidence: float = ranged(0.999, "(0, 1)")
     """PnP-RANSAC confidence."""
-    refine_px: float = 1.5
+    refine_px: float = ranged(1.5, "(0, inf)")
     """After LM refinement, inliers are re-selected with this reprojection threshold."""
-    min_inliers: int = 25
+    min_inliers: int = ranged(25, "[1, inf)")
     """Gate 1, fixed floor of the adaptive inlier threshold."""
-    inlier_fraction: float = 0.2
+    inlier_fraction: float = ranged(0.2, "[0, 1]")
     """Gate 1, adaptive part: inliers must also reach this fraction of the balanced matches."""
-    max_reprojection_px: float = 1.0
+    max_reprojection_px: float = ranged(1.0, "(0, inf)")
     """Gate 2: mean reprojection error of the inliers after refinement, pixels."""
-    min_balance: float = 0.2
+    min_balance: float = ranged(0.2, "[0, 1]")
     """Gate 3: minority / majority ratio of inliers between anchor spaces A and B."""
-    depth_edge: float = 0.05
+    depth_edge: float = ranged(0.05, "(0, inf)")
     """Reject keypoints on anchor depth discontinuities: relative depth change to a neighbour."""
 
 
@@ -49,13 +50,13 @@ class SiftPnPConfig(PnPGatesConfig):
     brute-force L2 kNN matching with Lowe's ratio test, then the space-balanced, gated PnP of
     PnPGatesConfig."""
 
-    ratio: float = 0.75
+    ratio: float = ranged(0.75, "(0, 1]")
     """Lowe's ratio test threshold (nearest / second nearest descriptor distance)."""
-    max_features: int = 1000
+    max_features: int = ranged(1000, "[0, inf)")
     """SIFT keypoints kept per image (0: no limit)."""
-    contrast_threshold: float = 0.01
+    contrast_threshold: float = ranged(0.01, "[0, inf)")
     """SIFT contrast threshold (lower finds more features on smooth generated content)."""
-    feature_cache: int = 16
+    feature_cache: int = ranged(16, "[0, inf)")
     """SIFT results kept per localizer, keyed by image content, so an image localized or used as
     an anchor again (the closing iteration, a pass resumed after re-generation, one anchor for
     several queries) is not extracted twice; 0 disables. Results are identical either way."""
@@ -69,24 +70,24 @@ class ColmapConfig:
 
     matching: str = "sequential"
     """Pair selection: sequential (each frame with the next `overlap`) or exhaustive (all pairs)."""
-    overlap: int = 10
+    overlap: int = ranged(10, "[1, inf)")
     """Sequential matching: how many following frames each frame is matched with."""
-    max_features: int = 4096
+    max_features: int = ranged(4096, "[1, inf)")
     """SIFT features per image."""
-    num_threads: int = 2
+    num_threads: int = ranged(2, "[-1, inf)")
     """Threads for extraction and mapping (-1: all cores)."""
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """COLMAP's random seed (RANSAC, initial pair trials)."""
-    peak_threshold: float = 0.004
+    peak_threshold: float = ranged(0.004, "(0, inf)")
     """SIFT peak (contrast) threshold; COLMAP's default 0.0067 finds few features on smooth
     generated walls."""
-    min_num_matches: int = 15
+    min_num_matches: int = ranged(15, "[1, inf)")
     """Fewest verified matches for an image pair to enter the scene graph."""
-    init_min_num_inliers: int = 100
+    init_min_num_inliers: int = ranged(100, "[1, inf)")
     """Fewest inliers of the initial image pair."""
-    init_min_tri_angle: float = 16.0
+    init_min_tri_angle: float = ranged(16.0, "(0, 180)")
     """Smallest triangulation angle (degrees) of the initial pair."""
-    abs_pose_min_num_inliers: int = 30
+    abs_pose_min_num_inliers: int = ranged(30, "[1, inf)")
     """Fewest 2D-3D inliers to register a further image."""
 
 
@@ -106,7 +107,7 @@ class SiftChainConfig:
     """Depth plugin that gives a localized raw frame its depth when it becomes the next anchor."""
     depth_settings: dict = field(default_factory=dict)
     """Settings of that depth plugin."""
-    max_consecutive_failures: int = 0
+    max_consecutive_failures: int = ranged(0, "[0, inf)")
     """Stop the chain after this many failures in a row (0: keep trying every frame against the
     last localized one)."""
 
@@ -174,12 +175,12 @@ class LearnedPnPConfig(PnPGatesConfig):
     model_config: dict = field(default_factory=dict)
     """Architecture overrides for checkpoints trained with another configuration (merged into
     kornia's LoFTR config; LightGlue keyword arguments). Empty for the published weights."""
-    resolution: int = 640
+    resolution: int = ranged(640, "[0, inf)")
     """Matching resolution: long side in pixels (rounded to the matcher's multiple); matches are
     scaled back to the frames' pixels. 0: the frames' size."""
-    max_keypoints: int = 2048
+    max_keypoints: int = ranged(2048, "[1, inf)")
     """disk_lightglue only: DISK keypoints per image."""
-    min_confidence: float = 0.0
+    min_confidence: float = ranged(0.0, "[0, 1]")
     """Drop matches below this matcher confidence (on top of the matcher's own threshold)."""
     device: str = "auto"
     """auto (CUDA when torch sees one, else CPU) | cpu | cuda | cuda:N."""

@@ -1,8 +1,9 @@
 """render plugins: specs here (light imports only), implementations in submodules."""
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import List
 
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -17,15 +18,15 @@ class RaycastConfig:
     vertex_color_lighting: bool = False
     """Also light vertex-coloured meshes (PLY/OBJ, TSDF extracts); off because captured colours
     already contain the lighting."""
-    light_radius: float = 2.5
+    light_radius: float = ranged(2.5, "(0, inf)")
     """Point-light falloff radius in metres: intensity / (1 + (d / radius)^2)."""
-    background: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    background: List[float] = ranged([0.0, 0.0, 0.0], "[0, 1]")
     """RGB of pixels whose ray hits nothing."""
-    cache_size: int = 8
+    cache_size: int = ranged(8, "[1, inf)")
     """How many scenes keep their Embree structures and texture atlas between calls."""
-    max_texels: int = 1_200_000
+    max_texels: int = ranged(1_200_000, "[1, inf)")
     """Upper bound on the baked texels of one material (coarser texels beyond it)."""
-    threads: int = 0
+    threads: int = ranged(0, "[0, inf)")
     """Ray-casting threads (0: all cores)."""
 
 

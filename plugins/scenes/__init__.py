@@ -6,6 +6,7 @@ Built-in suites of `synthetic` configs live in conf/suite/ and are read by flows
 from dataclasses import dataclass, field
 from typing import List, Optional
 
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -13,19 +14,19 @@ from engine.registry import PluginSpec
 class SequenceCaptureConfig:
     """Hand-held RGB-D sequences rendered with ground truth."""
 
-    count: int = 1
+    count: int = ranged(1, "[0, inf)")
     """Number of sequences (room i % rooms for sequence i)."""
-    frames: int = 24
+    frames: int = ranged(24, "[1, inf)")
     """Frames per sequence."""
-    width: int = 320
+    width: int = ranged(320, "[1, inf)")
     """Image width in pixels."""
-    height: int = 240
+    height: int = ranged(240, "[1, inf)")
     """Image height in pixels."""
-    hfov: float = 60.0
+    hfov: float = ranged(60.0, "(0, 180)")
     """Horizontal field of view in DEGREES."""
-    fps: float = 30.0
+    fps: float = ranged(30.0, "(0, inf)")
     """Frame rate (timestamps)."""
-    path_length: List[float] = field(default_factory=lambda: [1.0, 2.5])
+    path_length: List[float] = ranged([1.0, 2.5], "[0, inf)")
     """Range of the walked distance per sequence, metres."""
 
 
@@ -33,15 +34,15 @@ class SequenceCaptureConfig:
 class PanoramaCaptureConfig:
     """Gravity-aligned equirectangular panoramas with range depth and labels."""
 
-    per_room: int = 1
+    per_room: int = ranged(1, "[0, inf)")
     """Panoramas per room (at least one per room unless 0 = none)."""
-    width: int = 1024
+    width: int = ranged(1024, "[2, inf)")
     """Panorama width (height = width / 2)."""
-    camera_height: List[float] = field(default_factory=lambda: [1.5, 1.7])
+    camera_height: List[float] = ranged([1.5, 1.7], "(0, inf)")
     """Range of the camera height above the floor, metres."""
     random_yaw: bool = True
     """Turn each panorama by a random yaw (as real captures are); False keeps x at longitude 0."""
-    positions: Optional[List[List[float]]] = None
+    positions: Optional[List[List[float]]] = ranged(None, "any")
     """Explicit positions [[x, y] or [x, y, z], ...] (metres) instead of sampled ones."""
 
 
@@ -49,31 +50,31 @@ class PanoramaCaptureConfig:
 class SyntheticConfig:
     """Procedural indoor scene (single room or multi-room home) with ground truth and captures."""
 
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """Everything (layout, materials, light, captures) follows from this seed."""
     kind: str = "room"
     """room: one room; home: several rooms sharing walls, connected by doors."""
     style: str = "apartment"
     """apartment | office | gallery: materials, furniture and light colour."""
-    rooms: int = 4
+    rooms: int = ranged(4, "[1, inf)")
     """Number of rooms of a home (kind=room always has one)."""
-    room_size: List[float] = field(default_factory=lambda: [3.0, 5.5])
+    room_size: List[float] = ranged([3.0, 5.5], "(0, inf)")
     """Side length range of a room as (min, max), metres."""
-    height: List[float] = field(default_factory=lambda: [2.6, 3.0])
+    height: List[float] = ranged([2.6, 3.0], "(0, inf)")
     """Ceiling height range as (min, max), metres."""
-    wall_thickness: float = 0.12
+    wall_thickness: float = ranged(0.12, "(0, inf)")
     """Wall thickness, metres."""
-    slanted_walls: float = 0.3
+    slanted_walls: float = ranged(0.3, "[0, 1]")
     """Probability of a slanted (non-Manhattan) wall per split / per room outline."""
-    clutter: int = 6
+    clutter: int = ranged(6, "[0, inf)")
     """Furniture-like objects tried per room (fewer when the room is full)."""
-    windows: int = 1
+    windows: int = ranged(1, "[0, inf)")
     """Windows per room on outer walls (where a wall is long enough)."""
-    posters: int = 3
+    posters: int = ranged(3, "[0, inf)")
     """Posters / paintings per room."""
-    door_width: List[float] = field(default_factory=lambda: [0.8, 1.0])
+    door_width: List[float] = ranged([0.8, 1.0], "(0, inf)")
     """Door width range as (min, max), metres."""
-    extra_doors: float = 0.25
+    extra_doors: float = ranged(0.25, "[0, 1]")
     """Probability of a door on each remaining shared wall beyond a spanning tree."""
     sequences: SequenceCaptureConfig = field(default_factory=SequenceCaptureConfig)
     """Hand-held sequence capture (count 0: none)."""

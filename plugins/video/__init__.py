@@ -6,6 +6,7 @@ evaluation only and read the depth only through the `oracle` depth plugin."""
 from dataclasses import dataclass, field
 
 from engine.models import ModelLoadConfig
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -14,11 +15,11 @@ class WarpVideoConfig:
     """Depth-based view interpolation: both RGB-D keyframes are forward-warped (z-buffered) into
     every trajectory pose, blended by their distance in time, and the holes filled (OpenCV Telea)."""
 
-    hole_radius: float = 3.0
+    hole_radius: float = ranged(3.0, "(0, inf)")
     """Telea inpainting radius for pixels neither keyframe reaches."""
-    depth_tolerance: float = 0.05
+    depth_tolerance: float = ranged(0.05, "[0, inf)")
     """Relative depth difference under which both warps count as the same surface and are mixed."""
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """Unused (deterministic); kept for the seeded-stage convention."""
 
 
@@ -34,23 +35,23 @@ class BlueprintVideoConfig:
 
     renderer: str = "raycast"
     """Renderer plugin (by name) that draws the hidden world."""
-    jitter_m: float = 0.03
+    jitter_m: float = ranged(0.03, "[0, inf)")
     """Hidden trajectory: smooth position jitter (metres, std) around the requested arc."""
-    jitter_deg: float = 0.6
+    jitter_deg: float = ranged(0.6, "[0, inf)")
     """Hidden trajectory: smooth rotation jitter (degrees, std)."""
-    drift_m: float = 0.03
+    drift_m: float = ranged(0.03, "[0, inf)")
     """Geometric drift of the generated structure (metres) at the middle of the video."""
-    drift_deg: float = 0.4
+    drift_deg: float = ranged(0.4, "[0, inf)")
     """Rotational drift of the generated structure (degrees) at the middle of the video."""
-    lighting_shift: float = 0.06
+    lighting_shift: float = ranged(0.06, "[0, inf)")
     """Smooth per-frame per-channel gain changes (std, relative)."""
-    blob_rate: float = 0.3
+    blob_rate: float = ranged(0.3, "[0, inf)")
     """Expected hallucinated blobs per frame (in T and anchor regions)."""
-    blob_radius_px: float = 10.0
+    blob_radius_px: float = ranged(10.0, "(0, inf)")
     """Typical blob radius in pixels (at 320 px width; scaled with the image)."""
-    broken_rate: float = 0.06
+    broken_rate: float = ranged(0.06, "[0, 1]")
     """Probability that an inner frame is broken (melted, smeared, colour-shifted)."""
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """Mixed into the request's seed."""
 
 
@@ -90,14 +91,14 @@ class DiffusersKeyframesConfig(ModelLoadConfig):
     """Text added after the request's prompt."""
     negative_prompt: str = ""
     """Negative prompt (empty: none)."""
-    steps: int = 30
+    steps: int = ranged(30, "[1, inf)")
     """Denoising steps."""
-    guidance: float = 5.0
+    guidance: float = ranged(5.0, "[0, inf)")
     """Classifier-free guidance scale."""
-    max_area: int = 0
+    max_area: int = ranged(0, "[0, inf)")
     """Working resolution as a pixel count (e.g. 1280*720 for the 720P model), keyframes' aspect,
     sides rounded to the model's multiple (Wan: 16); 0: the keyframes' size (rounded)."""
-    max_sequence_length: int = 512
+    max_sequence_length: int = ranged(512, "[1, inf)")
     """Text tokens given to the text encoder."""
     keep_keyframes: bool = True
     """Return the given keyframes as the first and last frames (the model only approximates them)."""
@@ -106,9 +107,9 @@ class DiffusersKeyframesConfig(ModelLoadConfig):
     float32_components: list = field(default_factory=lambda: ["vae", "image_encoder"])
     """Pipeline components kept in float32 whatever `dtype` is (the Wan model cards load the VAE
     and the CLIP image encoder in float32); components a pipeline lacks are skipped."""
-    fps: float = 16.0
+    fps: float = ranged(16.0, "(0, inf)")
     """Frame rate recorded with the sequence (Wan generates 16 fps)."""
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """Mixed into the request's seed."""
 
 

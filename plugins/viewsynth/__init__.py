@@ -3,6 +3,7 @@
 from dataclasses import dataclass
 from typing import Optional
 
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -13,16 +14,16 @@ class ForwardWarpConfig:
     reprojected; the nearest point wins each target pixel. A separate written-flag buffer marks
     disocclusions (a black pixel is not a hole); the holes are then filled by inpainting."""
 
-    width: Optional[int] = None
+    width: Optional[int] = ranged(None, "[2, inf)")
     """Output panorama width (height = width / 2). Unset: the source's width."""
-    supersample: int = 1
+    supersample: int = ranged(1, "[1, inf)")
     """Warp into a panorama this many times wider and area-average the written pixels down
     (anti-aliasing: +0.5 dB PSNR at 0.25 m for 2, at ~3x the warp time; the panofloor preset uses 2)."""
-    max_footprint: int = 12
+    max_footprint: int = ranged(12, "[1, inf)")
     """Widest footprint (target columns and rows) a magnified source pixel writes: near the
     poles and on surfaces the camera moves towards one source pixel covers several target pixels.
     1: nearest pixel only (cracks everywhere the view magnifies)."""
-    crack_passes: int = 2
+    crack_passes: int = ranged(2, "[0, inf)")
     """Passes of crack filling before inpainting: an unwritten pixel with >= 5 written
     8-neighbours takes their mean colour and nearest range. Cracks are resampling gaps of a
     magnified surface, not disocclusions, so they leave the mask (0: off)."""
@@ -31,12 +32,12 @@ class ForwardWarpConfig:
     inpainter: Optional[str] = None
     """Name of an inpainter plugin to fill the holes instead of `fill` (e.g. a learned one); the
     panorama is passed as a Frame whose mask is the hole mask."""
-    radius: float = 3.0
+    radius: float = ranged(3.0, "(0, inf)")
     """cv2.inpaint radius in pixels (of the downscaled copy)."""
-    inpaint_downscale: int = 4
+    inpaint_downscale: int = ranged(4, "[1, inf)")
     """Inpaint a copy this many times smaller and upsample the fill (1: full resolution, ~15x
     slower at 512x256 for a smooth fill that looks the same)."""
-    seed: int = 0
+    seed: int = ranged(0, "[0, inf)")
     """Seed handed to an inpainter plugin."""
 
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from engine.artifacts import Frame, InpaintRequest
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 from engine.stages import DepthEstimator, Inpainter
 
@@ -15,7 +16,7 @@ CALLS = {"inpaint": 0}
 
 @dataclass
 class MeanFillConfig:
-    level: float = 0.5
+    level: float = ranged(0.5, "[0, 1]")
     """Grey level written into the mask."""
 
 
@@ -34,7 +35,7 @@ class MeanFill(Inpainter):
 
 @dataclass
 class ConstDepthConfig:
-    value: float = 1.0
+    value: float = ranged(1.0, "(0, inf)")
     """Depth everywhere, metres."""
 
 
