@@ -6,6 +6,7 @@ dataset in the exact on-disk format and returns the config overrides pointing at
 from dataclasses import dataclass
 from typing import Optional
 
+from engine.ranges import ranged
 from engine.registry import PluginSpec
 
 
@@ -16,7 +17,7 @@ class ColmapConfig:
     images_dir: Optional[str] = None
     """Folder the image names are relative to; default: the first of <path>/images,
     <path>/../images, <path>/../../images that exists."""
-    max_images: int = 0
+    max_images: int = ranged(0, "[0, inf)")
     """Load at most this many registered images (sorted by name); 0 = all."""
     name: str = ""
     """Scene name; default: the model folder's name."""
@@ -28,7 +29,7 @@ class NerfstudioConfig:
     """Folder holding the transforms file (or the path of the file itself)."""
     transforms: str = "transforms.json"
     """File name of the transforms file inside `path`."""
-    depth_scale: float = 0.001
+    depth_scale: float = ranged(0.001, "(0, inf)")
     """Metres per unit of integer depth PNGs (0.001: millimetres, as ScanNet++ ships them)."""
     undo_applied_transform: bool = False
     """Map poses back through the inverse of the file's `applied_transform` (the original data
@@ -38,7 +39,7 @@ class NerfstudioConfig:
     undistort: bool = False
     """Undistort images (bilinear) and depth (nearest) with OpenCV for camera_model OPENCV
     (k1, k2, p1, p2, k3) and OPENCV_FISHEYE (k1..k4), keeping K; default: use them as they are."""
-    max_frames: int = 0
+    max_frames: int = ranged(0, "[0, inf)")
     """Load at most this many frames per sequence; 0 = all."""
     name: str = ""
     """Scene name; default: the folder's name."""
@@ -50,7 +51,7 @@ class MeshSourceConfig:
     """PLY or OBJ triangle mesh (vertex colours are kept)."""
     poses: Optional[str] = None
     """Optional poses JSON (format in docs/loaders.md): images with K and T_world_cam."""
-    depth_scale: float = 0.001
+    depth_scale: float = ranged(0.001, "(0, inf)")
     """Metres per unit of integer depth PNGs named in the poses file."""
     name: str = ""
     """Scene name; default: the mesh file's stem."""
@@ -67,9 +68,9 @@ class ZindConfig:
     per partial room)."""
     openings_as: str = "door"
     """ZInD 'openings' (passages without a door leaf) become 'door' openings, or 'skip'."""
-    camera_height: Optional[float] = None
+    camera_height: Optional[float] = ranged(None, "(0, inf)")
     """Camera height in metres; default: ZInD's camera_height (1.0 in layout units) in metres."""
-    pano_height: Optional[int] = None
+    pano_height: Optional[int] = ranged(None, "[1, inf)")
     """Resize panoramas to this height (width 2x); default: keep the file's size."""
     load_images: bool = True
     """Read the panorama images (False: black images of pano_height or 64 rows)."""
@@ -85,7 +86,7 @@ class Structured3dConfig:
     """Panorama furniture variant: 'full', 'simple' or 'empty'."""
     lighting: str = "raw"
     """Panorama lighting: 'raw', 'cold' or 'warm' (file rgb_<lighting>light.png)."""
-    door_room_distance: float = 0.35
+    door_room_distance: float = ranged(0.35, "[0, inf)")
     """A door/window belongs to the rooms whose outline lies within this distance (metres)."""
     name: str = ""
     """Scene name; default: the folder's name."""
