@@ -32,6 +32,27 @@ def artifact(cls):
     return cls
 
 
+def failure_of(value: Any) -> str:
+    """The one-line reason when `value` stands for an item that failed (an artifact whose `error`
+    field is set, or a SceneData whose `meta["error"]` is), else "". A batch flow carries such a
+    value downstream so the other items go on; the engine never caches it as a result, so a rerun
+    retries the item, and lists it in the run's failures (engine.execute)."""
+    error = getattr(value, "error", None)
+    if isinstance(error, str) and error:
+        return error
+    meta = getattr(value, "meta", None)
+    if isinstance(meta, dict) and isinstance(meta.get("error"), str) and meta["error"]:
+        return meta["error"]
+    return ""
+
+
+def contains_failure(value: Any) -> bool:
+    """Whether `value` or, for a list, any element of it is a failed item (`failure_of`)."""
+    if isinstance(value, (list, tuple)):
+        return any(failure_of(v) for v in value)
+    return bool(failure_of(value))
+
+
 # -- cameras and frames ------------------------------------------------------------------------
 
 

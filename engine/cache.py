@@ -19,15 +19,29 @@ import json
 import os
 import re
 import shutil
+import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any
 
 from engine import store
 from engine.errors import ConfigError
+from engine.writable import require_writable_folder
 
 MODES = ("on", "refresh", "off")
+FAILURE = "FAILED"  # marker file: the entry records a failed item, never a result to serve
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)  # read once, at import, before any thread creates files
+    os.umask(mask)
+    return mask
+
+
+_FOLDER_MODE = 0o777 & ~_umask()
+_WARN_LOCK = threading.Lock()
 
 
 def digest(*parts: Any) -> str:
@@ -47,13 +61,33 @@ def _json_default(value: Any):
 
 
 class Cache:
-    def __init__(self, root: str, mode: str = "on"):
+    def __init__(self, root: str, mode: str = "on", fingerprint: str = "stat"):
+        from engine.versioning import FINGERPRINTS
+
         if mode not in MODES:
             raise ConfigError(f"cache={mode!r} is not a cache mode; use one of {', '.join(MODES)}")
+        if fingerprint not in FINGERPRINTS:
+            raise ConfigError(f"cache.fingerprint={fingerprint!r} is not a fingerprint; use "
+                              f"{' or '.join(FINGERPRINTS)}")
         self.root = os.path.abspath(os.path.expanduser(root))
         self.mode = mode
+        self.fingerprint = fingerprint
+        self._warned: set[str] = set()
         if mode != "off":
-            os.makedirs(os.path.join(self.root, "tmp"), exist_ok=True)
+            fix = "set DOORWAY_CACHE (or cache_dir=DIR) to a folder you can write, or run with cache=off"
+            require_writable_folder(self.root, "the cache folder", fix)
+            try:
+                os.makedirs(os.path.join(self.root, "tmp"), exist_ok=True)
+            except OSError as err:
+                raise ConfigError(f"the cache folder {self.root} cannot be written "
+                                  f"({err.strerror or err}); {fix}") from None
+
+    @classmethod
+    def from_config(cls, cfg) -> Cache:
+        """The cache a run config asks for: `cache_dir`, and `cache` as the group node
+        {mode, fingerprint} (conf/cache/) or a bare mode string/bool."""
+        mode, fingerprint = settings(cfg.get("cache", "on"))
+        return cls(str(cfg.cache_dir), mode, fingerprint)
 
     @property
     def reads(self) -> bool:
@@ -67,12 +101,39 @@ class Cache:
         return os.path.join(self.root, key[:2], key)
 
     def has(self, key: str) -> bool:
-        """Whether a read would hit (never in refresh/off mode)."""
-        return self.reads and self.exists(key)
+        """Whether a read would hit (never in refresh/off mode, never a recorded failure)."""
+        return self.reads and self.usable(key)
 
     def exists(self, key: str) -> bool:
-        """Whether a complete entry is on disk, whatever the mode (e.g. written by this run)."""
-        return os.path.exists(os.path.join(self.path(key), "meta.json"))
+        """Whether a complete entry is on disk, whatever the mode (e.g. written by this run),
+        failures included (a worker in another process hands its output over this way). An
+        entry this user may not read counts as absent and is reported once."""
+        return self._present(os.path.join(self.path(key), "meta.json"))
+
+    def usable(self, key: str) -> bool:
+        """Whether a complete entry that is a result (not a recorded failure) is on disk."""
+        return self.exists(key) and not os.path.lexists(os.path.join(self.path(key), FAILURE))
+
+    def _present(self, meta_path: str) -> bool:
+        try:
+            with open(meta_path, "rb"):
+                return True
+        except FileNotFoundError:
+            return False
+        except OSError as err:  # another user's entry this user may not read
+            self._warn("unreadable", f"cache entry {os.path.dirname(meta_path)} is not readable here "
+                       f"({err.strerror}); computing it again. For a cache shared by a group, "
+                       "its owner runs `chmod -R g+rX` on it and everyone uses a umask of 002")
+            return False
+
+    def _warn(self, kind: str, message: str) -> None:
+        """One line per kind of problem per cache (the first entry met), to stderr; the run
+        goes on."""
+        with _WARN_LOCK:
+            if kind in self._warned:
+                return
+            self._warned.add(kind)
+        print(f"warning: {message} (further such entries are not reported)", file=sys.stderr)
 
     def get(self, key: str) -> Any:
         value = store.load(self.path(key))
@@ -82,30 +143,78 @@ class Cache:
             pass
         return value
 
-    def put(self, key: str, value: Any, meta: dict | None = None) -> None:
+    def put(self, key: str, value: Any, meta: dict | None = None, failure: bool = False) -> None:
+        """Store `value` under `key`. With `failure` (a failed item, or computed from one) the
+        entry is marked so that no later run is served it: a rerun retries the item. Entries get
+        the permissions the umask allows (a group-shared cache works for the group). An entry
+        that cannot be placed (another user's, not writable here) leaves the value in memory
+        for this run and is reported once; nothing is half-moved."""
         if not self.writes:
             return
         final = self.path(key)
         tmp = tempfile.mkdtemp(prefix=key[:8] + "-", dir=os.path.join(self.root, "tmp"))
         try:
             store.save(value, tmp)
+            if failure:
+                open(os.path.join(tmp, FAILURE), "w").close()
             with open(os.path.join(tmp, "meta.json"), "w") as f:
                 json.dump({"key": key, "written": time.time(), **(meta or {})}, f)
-            os.makedirs(os.path.dirname(final), exist_ok=True)
-            if os.path.exists(final):  # refresh: move the old entry aside, then swap
-                trash = tempfile.mkdtemp(prefix="old-", dir=os.path.join(self.root, "tmp"))
-                try:
-                    os.rename(final, os.path.join(trash, "entry"))
-                except FileNotFoundError:
-                    pass
-                shutil.rmtree(trash, ignore_errors=True)
-            try:
-                os.rename(tmp, final)
-            except OSError:  # another writer got there first: its entry is as good as ours
-                shutil.rmtree(tmp, ignore_errors=True)
+            for root, dirs, _ in os.walk(tmp):  # mkdtemp makes 0700 folders
+                for d in [root] + [os.path.join(root, d) for d in dirs]:
+                    os.chmod(d, _FOLDER_MODE)
+            self._place(tmp, final, key)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
+
+    def _place(self, tmp: str, final: str, key: str) -> None:
+        """Rename the written folder into place (atomic): over a recorded failure or, in refresh
+        mode, over the old entry; otherwise the first complete entry wins."""
+        fix = ("its owner runs `chmod -R g+rwX` on the cache for a group, or set DOORWAY_CACHE "
+               "to your own folder")
+        try:
+            os.makedirs(os.path.dirname(final), exist_ok=True)
+        except OSError as err:
+            shutil.rmtree(tmp, ignore_errors=True)
+            self._warn("unwritable", f"cache folder {os.path.dirname(final)} is not writable here "
+                       f"({err.strerror}); results stay in memory for this run; {fix}")
+            return
+        if os.path.lexists(final):
+            if self.mode != "refresh" and self.usable(key):
+                shutil.rmtree(tmp, ignore_errors=True)  # a concurrent writer's entry is as good
+                return
+            trash = tempfile.mkdtemp(prefix="old-", dir=os.path.join(self.root, "tmp"))
+            try:
+                os.rename(final, os.path.join(trash, "entry"))
+            except FileNotFoundError:
+                pass
+            except OSError as err:
+                shutil.rmtree(trash, ignore_errors=True)
+                shutil.rmtree(tmp, ignore_errors=True)
+                self._warn("unwritable", f"cache entry {final} cannot be replaced here ({err.strerror}); "
+                           f"results stay in memory for this run; {fix}")
+                return
+            shutil.rmtree(trash, ignore_errors=True)
+        try:
+            os.rename(tmp, final)
+        except OSError:  # another writer got there first: its entry is as good as ours
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def settings(value) -> tuple[str, str]:
+    """(mode, fingerprint) from a `cache` config value: a {mode, fingerprint} node, a mode
+    string, or a boolean (true: on, false: off)."""
+    if hasattr(value, "get") and not isinstance(value, str):
+        return _mode(value.get("mode", "on")), str(value.get("fingerprint", "stat"))
+    return _mode(value), "stat"
+
+
+def _mode(value) -> str:
+    if value is True:
+        return "on"
+    if value is False:
+        return "off"
+    return str(value)
 
 
 # -- pruning ---------------------------------------------------------------------------------------

@@ -127,13 +127,30 @@ def _task(cfg) -> float | None:
         return None
     if not cfg.quiet:
         _print_metrics(result, out_dir)
+    failed = result.get("failures", [])
+    for f in failed:  # one line per failed item, last, where a script's log tail shows it
+        print(f"failed: {f['item']} at step {f['step']}: {f['error']}", file=sys.stderr)
+    if result["status"] == "failed" or (failed and cfg.get("strict", False)):
+        FAILURES.append(f"{len(failed)} failed item(s)")
+        print(f"error: {'every item failed' if result['status'] == 'failed' else 'strict=true'}"
+              f": {len(failed)} of the run's items failed (run dir: {out_dir})", file=sys.stderr)
     objective = cfg.get("objective")
     return result["metrics"].get(objective) if objective else None
+
+
+def register_resolvers() -> None:
+    """OmegaConf resolvers conf/config.yaml uses: `doorway_run_id` (this process's id, which
+    keeps the folders of runs started in the same second apart)."""
+    from omegaconf import OmegaConf
+
+    if not OmegaConf.has_resolver("doorway_run_id"):
+        OmegaConf.register_new_resolver("doorway_run_id", lambda: str(os.getpid()))
 
 
 def _hydra_run(args: list[str]) -> int:
     import hydra
 
+    register_resolvers()
     FAILURES.clear()
     saved = sys.argv
     sys.argv = ["doorway run"] + args
@@ -154,6 +171,8 @@ def validate_overrides(overrides: list[str], multirun: bool = False) -> None:
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
+
+    from engine.config_check import check_config
 
     parser = OverridesParser.create()
     try:
@@ -183,11 +202,32 @@ def validate_overrides(overrides: list[str], multirun: bool = False) -> None:
                 defaults = compose(config_name=CONFIG_NAME, overrides=[
                     o for o in single if o not in plain or "." not in o.split("=", 1)[0]])
                 check_types_like_defaults(cfg, defaults, [o.split("=", 1)[0] for o in plain])
+            check_config(cfg)  # every setting's type and range, before Hydra launches anything
     except (HydraException, OmegaConfBaseException) as err:
         raise ConfigError(_explain_compose_error(err, single, _key_siblings(err, single))) from None
     from engine.runner import build_flow
 
     build_flow(cfg)  # DAG edges checked before anything runs
+    check_output_folders(single, multirun)
+
+
+def check_output_folders(overrides: list[str], multirun: bool = False) -> None:
+    """The run (or sweep) folder and the step cache can be written: one error line, before
+    Hydra creates anything, instead of a traceback."""
+    from hydra import compose, initialize_config_module
+
+    from engine.cache import settings
+    from engine.writable import require_writable_folder
+
+    register_resolvers()
+    with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
+        cfg = compose(config_name=CONFIG_NAME, overrides=overrides, return_hydra_config=True)
+    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    run_dir = cfg.hydra.sweep.dir if multirun else cfg.hydra.run.dir
+    require_writable_folder(run_dir, "the run folder", f"run from a folder you can write, or set {key}=DIR")
+    if settings(cfg.get("cache", "on"))[0] != "off":
+        require_writable_folder(cfg.cache_dir, "the cache folder", "set DOORWAY_CACHE (or "
+                                "cache_dir=DIR) to a folder you can write, or run with cache=off")
 
 
 def check_types_like_defaults(cfg, defaults, keys: list[str]) -> None:

@@ -177,17 +177,18 @@ class Flow:
 # -- keys --------------------------------------------------------------------------------------
 
 
-def compute_keys(flow: Flow) -> None:
+def compute_keys(flow: Flow, fingerprint: str = "stat") -> None:
     """Content-addressed key per step: step, function source, params, each plugin's resolved
-    config and code version, and the keys of the inputs (a Merkle chain, so a change upstream
-    changes every key below it and a change downstream changes nothing above it)."""
+    config, code version and the fingerprint of the files it reads (`fingerprint`: stat or
+    content), and the keys of the inputs (a Merkle chain, so a change upstream changes every key
+    below it and a change downstream changes nothing above it)."""
     from engine.cache import digest
 
     for step in flow.order():
         plugin_parts = {}
         for pname, slot in sorted(step.plugins.items()):
             node = _select(flow.cfg, slot)
-            plugin_parts[pname] = [_plain(node), _plugin_version(node)]
+            plugin_parts[pname] = [_plain(node), _plugin_version(node, fingerprint)]
         step.key = digest(
             step.name, _fn_version(step.fn), _plain(step.params), plugin_parts,
             {p: flow.steps[s].key for p, s in sorted(step.inputs.items())},
@@ -207,14 +208,14 @@ def _fn_version(fn: Callable) -> list[str]:
     return [fn.__module__, fn.__qualname__, source_closure_hash(fn.__module__)]
 
 
-def _plugin_version(node) -> str:
+def _plugin_version(node, fingerprint: str = "stat") -> str:
     from engine.registry import registry
     from engine.versioning import source_closure_hash
 
     target = node.get("_target_") if hasattr(node, "get") else None
     spec = registry().by_target(target) if target else None
     if spec is not None:
-        files = spec.settings_fingerprint(node)
+        files = spec.settings_fingerprint(node, fingerprint)
         return spec.code_version() + (f"|{files}" if files else "")
     return source_closure_hash(target.replace(":", ".").rsplit(".", 1)[0]) if target else ""
 

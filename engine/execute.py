@@ -19,7 +19,7 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any
 
-from engine.artifacts import Blob, Metrics
+from engine.artifacts import Blob, Metrics, contains_failure, failure_of
 from engine.cache import Cache, digest
 from engine.dag import Flow, Step, StepContext, compute_keys, element_key
 from engine.errors import DoorwayError, StepError
@@ -42,7 +42,7 @@ class RunState:
 
     def __init__(self, flow: Flow, cache: Cache, recorder=None, out_dir: str = ".", seed: int = 0,
                  progress: Progress | None = None, record_cached: bool = True):
-        compute_keys(flow)
+        compute_keys(flow, cache.fingerprint)
         self.flow = flow
         self.cache = cache
         self.recorder = recorder
@@ -55,6 +55,8 @@ class RunState:
         self.element_outputs: dict[str, dict[int, Any]] = {}  # map step -> index -> output
         self.reports: dict[str, StepReport] = {s: StepReport() for s in flow.steps}
         self._plugins: dict[str, Any] = {}
+        self.tainted: set[str] = set()  # steps whose output holds or derives from a failed item
+        self.failures: list[dict[str, Any]] = []  # failed items: {item, step, index, error}
         self._lock = threading.RLock()
         self._step_locks = {s: threading.Lock() for s in flow.steps}
 
@@ -116,7 +118,7 @@ class RunState:
 
     def _stored_whole(self, step: Step) -> bool:
         """Whether the step's entry (and, for a map, every element's) is in the cache."""
-        if not (step.cache and self.cache.exists(step.key)):
+        if not (step.cache and self.cache.usable(step.key)):
             return False
         if not step.is_map:
             return True
@@ -124,7 +126,7 @@ class RunState:
             keys = self.cache.get(step.key).data["elements"]
         except DoorwayError:
             return False
-        return all(self.cache.exists(k) for k in keys)
+        return all(self.cache.usable(k) for k in keys)
 
     def _compute_here(self, step: Step) -> None:
         """Run a step on the calling thread (its inputs are loaded or computed the same way);
@@ -174,8 +176,9 @@ class RunState:
         self.progress.start(step.name)
         try:
             out = self._call(step, {}, None)
+            failed = self._taint(step, out)
             if step.cache:
-                self.cache.put(step.key, out, {"step": step.name})
+                self.cache.put(step.key, out, {"step": step.name}, failure=failed)
         except BaseException as err:
             self._fail(step, err, t0)
             raise
@@ -200,8 +203,9 @@ class RunState:
                 self.reports[step.name].cached_elements += 1
             else:
                 out = self._call(step, {step.item: item}, index)
+                failed = self._taint(step, out, item, index)
                 if step.cache:
-                    self.cache.put(key, out, {"step": step.name, "index": index})
+                    self.cache.put(key, out, {"step": step.name, "index": index}, failure=failed)
         except BaseException as err:
             self._fail(step, err, t0, index)
             raise
@@ -209,8 +213,12 @@ class RunState:
         return out
 
     def finish_map(self, step: Step, keys: list[str], outputs: list[Any], seconds: float) -> None:
+        if contains_failure(outputs):
+            with self._lock:
+                self.tainted.add(step.name)
         if step.cache:
-            self.cache.put(step.key, Blob(data={"elements": keys}), {"step": step.name, "map": True})
+            self.cache.put(step.key, Blob(data={"elements": keys}), {"step": step.name, "map": True},
+                           failure=self._inputs_failed(step) or step.name in self.tainted)
         with self._lock:
             self.values[step.name] = outputs
             self.element_keys[step.name] = keys
@@ -218,6 +226,43 @@ class RunState:
         report.status, report.seconds = "ran", seconds
         self._record(step, outputs)
         self.progress.done(step.name, seconds)
+
+    def _inputs_failed(self, step: Step) -> bool:
+        """Whether an input of `step` holds or derives from a failed item."""
+        return any(up in self.tainted or contains_failure(self.values.get(up))
+                   for up in step.inputs.values())
+
+    def _taint(self, step: Step, out: Any, item: Any = None, index: int | None = None) -> bool:
+        """Whether `out` must not be served from the cache: it is a failed item, or it was
+        computed from one (its item or an input). A failure that starts here is listed."""
+        error = failure_of(out)
+        derived = bool(failure_of(item)) or self._inputs_failed(step)
+        if error or derived:
+            with self._lock:
+                self.tainted.add(step.name)
+                if error and not derived:
+                    self.failures.append({"item": str(getattr(out, "name", "") or index or step.name),
+                                          "step": step.name, "index": index, "error": error})
+        return bool(error or derived)
+
+    def item_failures(self) -> list[dict[str, Any]]:
+        """Failed items, one per item (the earliest step it failed at), in flow order."""
+        order = {name: i for i, name in enumerate(self.flow.steps)}
+        seen: dict[str, dict[str, Any]] = {}
+        for f in sorted(self.failures, key=lambda f: (order[f["step"]], f["index"] or 0)):
+            seen.setdefault(f["item"], f)
+        return list(seen.values())
+
+    def batch_size(self) -> int:
+        """How many items the flow's batch holds: the list the first map step runs over (1 for
+        a flow without maps)."""
+        first = next((s for s in self.flow.order() if s.is_map), None)
+        if first is None:
+            return 1
+        try:
+            return len(self.item_keys(first.over))
+        except DoorwayError:
+            return 1
 
     def _fail(self, step: Step, err: BaseException, t0: float, index: int | None = None) -> None:
         report = self.reports[step.name]

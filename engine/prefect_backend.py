@@ -41,7 +41,7 @@ def _state(run_id: str, cfg, cache_dir: str, cache_mode: str, seed: int) -> RunS
     with _LIVE_LOCK:
         state = _LIVE.get(run_id)
         if state is None:  # a worker in another process: same flow, same keys, shared cache
-            from engine.cache import Cache
+            from engine.cache import Cache, settings
             from engine.runner import build_flow
 
             if cache_mode == "off":
@@ -49,7 +49,9 @@ def _state(run_id: str, cfg, cache_dir: str, cache_mode: str, seed: int) -> RunS
                                   "cache: run with cache=on or refresh, on a shared file system")
             from omegaconf import OmegaConf
 
-            state = RunState(build_flow(OmegaConf.create(cfg)), Cache(cache_dir, cache_mode), seed=seed)
+            config = OmegaConf.create(cfg)
+            cache = Cache(cache_dir, cache_mode, settings(config.get("cache", "on"))[1])
+            state = RunState(build_flow(config), cache, seed=seed)
             state.plan()
             _LIVE[run_id] = state
         return state

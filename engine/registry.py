@@ -47,8 +47,11 @@ class PluginSpec:
     """Files shipped with the plugin that shape its results (default weights), relative to the
     implementation module's folder; their content is part of the cache key."""
     path_settings: tuple = field(default=(), compare=False)
-    """Config fields that name files or folders the plugin reads (weights, model folders); their
-    size and modification time are part of the cache key (engine.versioning.path_fingerprint)."""
+    """Config fields that name files or folders the plugin reads (weights, model folders, a
+    dataset); their fingerprint is part of the cache key (engine.versioning.path_fingerprint)."""
+    inputs: str = ""
+    """Dotted path of a light `fn(settings) -> list[str]` naming further files or folders the plugin
+    reads that no single setting names (a loader's default image folder); fingerprinted likewise."""
     package: str = field(default="", compare=False)  # distribution, filled in by discovery
 
     def __str__(self) -> str:
@@ -90,15 +93,23 @@ class PluginSpec:
                 h.update(b"missing:" + str(rel).encode())
         return h.hexdigest()[:16]
 
-    def settings_fingerprint(self, settings) -> str:
-        """Fingerprint of the files named by `path_settings` in a config node ("" if none)."""
+    def settings_fingerprint(self, settings, mode: str = "stat") -> str:
+        """Fingerprint of the files the plugin reads: those named by `path_settings` in a config
+        node and those `inputs` lists ("" if none). `mode`: stat or content (cache.fingerprint)."""
         from engine.versioning import path_fingerprint
 
         parts = []
         for key in self.path_settings:
             value = settings.get(key) if hasattr(settings, "get") else None
             if value:
-                parts.append(f"{key}={path_fingerprint(str(value))}")
+                parts.append(f"{key}={path_fingerprint(str(value), mode)}")
+        if self.inputs:
+            module, _, attr = self.inputs.replace(":", ".").rpartition(".")
+            try:
+                paths = getattr(importlib.import_module(module), attr)(settings)
+            except Exception as err:  # noqa: BLE001 - the plugin itself reports a bad setting
+                paths, parts = [], parts + [f"inputs=error:{type(err).__name__}"]
+            parts += [f"{p}={path_fingerprint(str(p), mode)}" for p in paths]
         return "|".join(parts)
 
 

@@ -76,14 +76,29 @@ def blas_thread_limit(threads: int | None):
 
 def run_flow(cfg, out_dir: str) -> dict[str, Any]:
     """Run the configured flow into `out_dir`; returns the metrics.json content. Raises
-    DoorwayError after writing metrics.json (status failed) when a step fails."""
+    DoorwayError after writing metrics.json (status failed) when a step fails.
+
+    metrics.json says `running` (with the pid and host) while the run goes on, then `ok`,
+    `partial` (some items of a batch failed; each is listed under `failures`), `failed` or
+    `interrupted`; a run killed outright keeps `running`, which `run_status` reads as interrupted."""
     from omegaconf import OmegaConf
 
-    os.makedirs(out_dir, exist_ok=True)
-    with open(os.path.join(out_dir, "config.yaml"), "w") as f:
-        f.write(OmegaConf.to_yaml(cfg, resolve=True))
+    from engine.config_check import check_config
+
+    check_config(cfg)  # a bad setting stops the run before its folder or any step
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+        with open(os.path.join(out_dir, "config.yaml"), "w") as f:
+            f.write(OmegaConf.to_yaml(cfg, resolve=True))
+    except OSError as err:
+        raise ConfigError(f"cannot write the run folder {out_dir}: {err.strerror or err}",
+                          hint="run from a folder you can write, or set hydra.run.dir=DIR") from None
     t0 = time.perf_counter()
     flow = build_flow(cfg)
+    cache = Cache.from_config(cfg)
+    _write_json(os.path.join(out_dir, "metrics.json"),
+                {"flow": flow.name, "status": "running", "pid": os.getpid(),
+                 "host": platform.node(), "started": time.time()})
     recorder = None
     if cfg.record.enabled:
         from engine.record import Recorder
@@ -93,7 +108,6 @@ def run_flow(cfg, out_dir: str) -> dict[str, Any]:
         recorder.metadata("run", run_metadata(cfg))
         recorder.metadata("config", {"yaml": OmegaConf.to_yaml(cfg, resolve=True)})
     result: dict[str, Any] = {"flow": flow.name, "status": "ok"}
-    cache = Cache(cfg.cache_dir, _cache_mode(cfg.cache))
     state = RunState(flow, cache, recorder, out_dir, seed=int(cfg.seed),
                      progress=Progress(enabled=not cfg.quiet),
                      record_cached=bool(cfg.record.get("cached", True)))
@@ -101,6 +115,10 @@ def run_flow(cfg, out_dir: str) -> dict[str, Any]:
         with state.progress, blas_thread_limit(cfg.get("blas_threads", 0)):
             make_executor(cfg).run(state)
         state.record_cached_steps()
+        failures = state.item_failures()
+        if failures:
+            result["failures"] = failures
+            result["status"] = "failed" if len(failures) >= state.batch_size() else "partial"
     except DoorwayError as err:
         result.update(status="failed", error=str(err))
         raise
@@ -122,20 +140,42 @@ def run_flow(cfg, out_dir: str) -> dict[str, Any]:
                                   if r.elements else {}), **({"error": r.error} if r.error else {})}
                            for n, r in state.reports.items()}
         result["wall_s"] = round(time.perf_counter() - t0, 3)
-        with open(os.path.join(out_dir, "metrics.json"), "w") as f:
-            json.dump(result, f, indent=2, default=float)
+        _write_json(os.path.join(out_dir, "metrics.json"), result)
         if recorder is not None:
             recorder.log_json("/run/summary", result)
             recorder.close()
     return result
 
 
-def _cache_mode(value) -> str:
-    if value is True:
-        return "on"
-    if value is False:
-        return "off"
-    return str(value)
+def _write_json(path: str, content: dict) -> None:
+    """Replace `path` whole: a reader sees the old file or the new one, never half of it."""
+    tmp = f"{path}.{os.getpid()}.tmp"
+    with open(tmp, "w") as f:
+        json.dump(content, f, indent=2, default=float)
+    os.replace(tmp, path)
+
+
+def run_status(result: dict[str, Any]) -> str:
+    """A run folder's status from its metrics.json content: `running` only while its process
+    lives (same host); a run killed outright is `interrupted`."""
+    status = str(result.get("status", "?"))
+    if status != "running":
+        return status
+    if result.get("host") == platform.node() and not _alive(int(result.get("pid", 0) or 0)):
+        return "interrupted"
+    return status
+
+
+def _alive(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
 
 
 def run_metadata(cfg) -> dict[str, str]:

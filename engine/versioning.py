@@ -11,8 +11,9 @@ executor, cache, recording, CLI) is left out on purpose: changing how results ar
 scheduled must not recompute them.
 
 `path_fingerprint(path)` stands for a file or folder a plugin reads (weights, a dataset) by the
-size and modification time of every file under it: cheap for multi-GB model folders, and a
-retrained weights file at the same path invalidates what was computed with the old one.
+size and modification time of every file under it (`cache.fingerprint=stat`, cheap for multi-GB
+model folders) or by their content (`cache.fingerprint=content`): a retrained weights file or an
+edited, added or removed data file at the same path invalidates what was computed from the old.
 """
 
 from __future__ import annotations
@@ -99,25 +100,49 @@ def source_closure_hash(module: str) -> str:
     return _CLOSURES[module]
 
 
-def path_fingerprint(path: str) -> str:
-    """Size and mtime of every file under `path` (a file or a folder), hashed; "missing" when it
-    does not exist (the plugin's own loading then reports it)."""
+FINGERPRINTS = ("stat", "content")
+"""How input files enter cache keys: "stat" (path, size and mtime of every file; cheap) or
+"content" (a hash of every file's bytes; survives copies and touch, costs a read of the data)."""
+
+_CONTENT: dict[tuple[str, int, int], str] = {}
+
+
+def path_fingerprint(path: str, mode: str = "stat") -> str:
+    """Every file under `path` (a file or a folder) by relative name and either size + mtime
+    (`mode="stat"`) or its content's sha256 (`mode="content"`), hashed; "missing" when it does not
+    exist (the plugin's own loading then reports it). Added, removed and edited files all change it."""
+    if mode not in FINGERPRINTS:
+        raise ValueError(f"fingerprint mode {mode!r}; use one of {', '.join(FINGERPRINTS)}")
     path = os.path.expanduser(str(path))
     if not os.path.exists(path):
         return "missing"
-    h = hashlib.sha256()
+    h = hashlib.sha256(mode.encode())
     files = [path] if os.path.isfile(path) else sorted(
         os.path.join(root, f) for root, _, names in os.walk(path) for f in names)
     for f in files:
         try:
             st = os.stat(f)
+            part = _file_digest(f, st) if mode == "content" else f"{st.st_size}|{st.st_mtime_ns}"
         except OSError:
-            continue
-        h.update(f"{os.path.relpath(f, path)}|{st.st_size}|{st.st_mtime_ns}".encode())
+            part = "unreadable"
+        h.update(f"{os.path.relpath(f, path)}|{part}\0".encode())
     return h.hexdigest()[:16]
+
+
+def _file_digest(path: str, st: os.stat_result) -> str:
+    """sha256 of a file's bytes, remembered per (path, size, mtime) within the process."""
+    memo = (os.path.abspath(path), st.st_size, st.st_mtime_ns)
+    if memo not in _CONTENT:
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        _CONTENT[memo] = h.hexdigest()
+    return _CONTENT[memo]
 
 
 def clear() -> None:
     """Forget memoised hashes (tests that edit sources)."""
     _ORIGINS.clear()
     _CLOSURES.clear()
+    _CONTENT.clear()

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from engine.errors import InputError
+from engine.runner import run_status
 
 IGNORED_KEYS = ("seed", "cache", "cache_dir", "quiet", "record.", "executor.", "hydra.")
 
@@ -43,6 +44,7 @@ class Run:
     error: str = ""
     wall_s: float = float("nan")
     series: dict[str, list[float]] = field(default_factory=dict)
+    failed_items: list[dict[str, Any]] = field(default_factory=list)
 
 
 def flatten(node: Any, prefix: str = "") -> dict[str, Any]:
@@ -76,9 +78,10 @@ def find_runs(roots: list[str]) -> list[Run]:
                         config = flatten(yaml.safe_load(f) or {})
             except (OSError, ValueError) as err:
                 raise InputError(f"{dirpath}: unreadable run files ({err})") from err
-            runs.append(Run(dirpath, config, result.get("status", "?"), result.get("metrics", {}),
+            runs.append(Run(dirpath, config, run_status(result), result.get("metrics", {}),
                             result.get("unavailable", {}), result.get("error", ""),
-                            result.get("wall_s", float("nan")), _series(dirpath)))
+                            result.get("wall_s", float("nan")), _series(dirpath),
+                            result.get("failures", [])))
     if not runs:
         raise InputError(f"no runs (folders with metrics.json) under {', '.join(roots)}")
     return sorted(runs, key=lambda r: r.path)
@@ -126,7 +129,8 @@ class Group:
 
     @property
     def failures(self) -> list[Run]:
-        return [r for r in self.runs if r.status != "ok"]
+        """Runs that produced no result (a partial run's items that finished still count)."""
+        return [r for r in self.runs if r.status not in ("ok", "partial")]
 
 
 def group_runs(runs: list[Run], by: list[str]) -> list[Group]:
@@ -153,6 +157,8 @@ def markdown(groups: list[Group], metrics: list[str], by: list[str]) -> str:
                                        + [str(len(g.runs)), str(len(g.failures))]) + " |")
     notes = [f"- {g.label}: `{os.path.basename(r.path)}` failed: {r.error or r.status}"
              for g in groups for r in g.failures]
+    notes += [f"- {g.label}: `{os.path.basename(r.path)}` partial: {f['item']} failed at "
+              f"{f['step']}: {f['error']}" for g in groups for r in g.runs for f in r.failed_items]
     unavailable = sorted({f"- `{m}` unavailable: {reason}" for g in groups for r in g.runs
                           for m, reason in r.unavailable.items()})
     text = (f"Grouped by {', '.join(by) or '(nothing)'}; cells are mean ± std over runs, "

@@ -1,0 +1,3 @@
+# Recompute every step and overwrite its cache entry.
+mode: refresh
+fingerprint: stat

@@ -1,0 +1,7 @@
+# @package _global_
+flow:
+  name: batch
+  build: batchflow.build
+batch:
+  files: []
+  sleep_s: 0.0
