@@ -71,6 +71,19 @@ class SceneSource(Plugin):
     def load(self) -> SceneData: ...
 
 
+class CaptureBuilder(Plugin):
+    """Turns what a scene source gave (RGB-D frames, images with dense depth, a mesh) into a
+    renderable indoor scene in Doorway's world: metres, z up, the floor at z = 0. Returns the
+    SceneData with `scene` (a mesh) set and its frames, panoramas and points moved into that
+    world; meta['capture'] records how (T_world_capture as a 4x4 similarity, the up estimate,
+    the floor, the scale and where each came from)."""
+
+    stage = "capture"
+
+    @abstractmethod
+    def build(self, data: SceneData) -> SceneData: ...
+
+
 class Renderer(Plugin):
     """Renders a scene (mesh or TSDF). Pinhole depth is z-depth; panorama depth is range."""
 
@@ -234,7 +247,7 @@ class Metric(Plugin):
 STAGES: dict[str, type[Plugin]] = {
     cls.stage: cls
     for cls in (
-        SceneSource, Renderer, Inpainter, DepthEstimator, PanoramaDepthEstimator, PanoramaSemantics,
+        SceneSource, CaptureBuilder, Renderer, Inpainter, DepthEstimator, PanoramaDepthEstimator, PanoramaSemantics,
         VideoGenerator,
         FrameLocalizer, SequencePoseEstimator, Reconstructor, DensityDenoiser, FloorplanSegmenter,
         PathPlanner, ViewSynthesizer, Upsampler, Exporter, Metric,

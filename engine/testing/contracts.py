@@ -132,6 +132,23 @@ def check_scene_source(spec, tmp_dir) -> None:
     expect(_same(a, b), spec, "two loads with the same config differ (must be deterministic)")
 
 
+def check_capture(spec, tmp_dir) -> None:
+    """A z-up box room mesh (floor at z = 0) in, a mesh scene in the same world out."""
+    room = samples.box_room_scene()
+    data = SceneData(name="box_room", scene=room, meta={"format": "mesh"})
+    a = build(spec, tmp_dir).build(data)
+    b = build(spec, tmp_dir).build(data)
+    expect(isinstance(a, SceneData), spec, f"build() must return SceneData, got {type(a).__name__}")
+    expect(a.scene is not None and a.scene.mesh is not None and len(a.scene.mesh.faces) > 0, spec,
+           "build() must return a scene with a mesh")
+    v = np.asarray(a.scene.mesh.vertices)
+    expect(abs(float(v[:, 2].min())) < 0.05, spec,
+           f"the floor must be at z = 0, the lowest vertex is at z = {v[:, 2].min():.3f}")
+    expect(abs(float(np.ptp(v[:, 2])) - samples.ROOM_HEIGHT) < 0.05, spec,
+           "a z-up room must stay z up (its height changed)")
+    expect(_same(a, b), spec, "two builds of the same data differ (must be deterministic)")
+
+
 def check_renderer(spec, tmp_dir) -> None:
     r = build(spec, tmp_dir)
     scene = samples.box_room_scene()
@@ -327,7 +344,7 @@ def check_metric(spec, tmp_dir) -> None:
 
 
 CHECKS: dict[str, Callable[[PluginSpec, str], None]] = {
-    "scene_source": check_scene_source, "renderer": check_renderer, "inpainter": check_inpainter,
+    "scene_source": check_scene_source, "capture": check_capture, "renderer": check_renderer, "inpainter": check_inpainter,
     "depth": check_depth, "pano_depth": check_pano_depth, "pano_semantics": check_pano_semantics,
     "video": check_video,
     "localizer": check_localizer, "pose_estimator": check_pose_estimator,

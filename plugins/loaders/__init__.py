@@ -19,6 +19,12 @@ class ColmapConfig:
     <path>/../images, <path>/../../images that exists."""
     max_images: int = ranged(0, "[0, inf)")
     """Load at most this many registered images (sorted by name); 0 = all."""
+    depth_maps: Optional[str] = "auto"
+    """COLMAP MVS depth maps (<image name>.<depth_type>.bin): a folder, 'auto' (the first of
+    <path>/stereo/depth_maps, <path>/../stereo/depth_maps that exists; none: frames without
+    depth) or null (never read). Depth is in the model's units, like its poses."""
+    depth_type: str = "geometric"
+    """Which MVS depth maps: 'geometric' (consistency-filtered) or 'photometric'."""
     name: str = ""
     """Scene name; default: the model folder's name."""
 
@@ -92,6 +98,31 @@ class Structured3dConfig:
     """Scene name; default: the folder's name."""
 
 
+@dataclass
+class RgbdConfig:
+    path: str = ""
+    """RGB-D sequence folder (TUM, Redwood or ScanNet-export layout; docs/loaders.md)."""
+    layout: str = "auto"
+    """'tum', 'redwood', 'scannet', or 'auto' (from the files present)."""
+    intrinsics: Optional[list] = None
+    """[fx, fy, cx, cy] in pixels (pixel centres at integers); default: the dataset's own file
+    (Redwood camera_intrinsic.json, ScanNet intrinsic_depth.txt) or TUM's freiburg calibration."""
+    depth_scale: float = ranged(0.0, "[0, inf)")
+    """Metres per depth PNG unit; 0: the layout's own (TUM 1/5000, Redwood and ScanNet 1/1000)."""
+    depth_max: float = ranged(0.0, "[0, inf)")
+    """Depth beyond this (metres) becomes invalid; 0 keeps all."""
+    trajectory: Optional[str] = None
+    """Redwood: the .log file name inside path; default: the first *.log."""
+    max_dt: float = ranged(0.02, "(0, inf)")
+    """TUM: seconds within which colour, depth and pose timestamps are associated."""
+    stride: int = ranged(1, "[1, inf)")
+    """Keep every stride-th frame."""
+    max_frames: int = ranged(0, "[0, inf)")
+    """Load at most this many frames (after the stride); 0 = all."""
+    name: str = ""
+    """Scene name; default: the folder's name."""
+
+
 SPECS = [
     PluginSpec("colmap", "scene_source", ColmapConfig, "plugins.loaders.colmap.ColmapSource",
                "COLMAP model (bin/txt, 4.x rigs/frames) via pycolmap, with its images and points",
@@ -110,4 +141,7 @@ SPECS = [
                "plugins.loaders.structured3d.Structured3dSource",
                "Structured3D scene: panoramas (RGB, range depth) + room/door/window layout",
                fixture="plugins.loaders.fixtures.structured3d_fixture"),
+    PluginSpec("rgbd", "scene_source", RgbdConfig, "plugins.loaders.rgbd.RgbdSource",
+               "RGB-D sequence folder (TUM, Redwood or ScanNet-export layout) with poses",
+               fixture="plugins.loaders.fixtures.rgbd_fixture", path_settings=("path",)),
 ]

@@ -4,6 +4,12 @@ Conversions: COLMAP stores `cam_from_world` (OpenCV camera axes, as Doorway); po
 inverse T_world_cam. COLMAP puts the centre of the top-left pixel at (0.5, 0.5), Doorway at
 (0, 0): the principal point moves by -0.5 px. Distortion parameters are not applied (images are
 used as they are); cameras with distortion are listed in meta['distorted_cameras'].
+
+Dense depth (COLMAP MVS, `patch_match_stereo` after `image_undistorter`): stereo/depth_maps/
+<image name>.geometric.bin (or .photometric.bin) next to the undistorted model. The file is an
+ASCII header "width&height&channels&" followed by float32 values, x fastest, then y (COLMAP's
+Mat layout); values are z-depth in the model's units (the SfM scale, not metres), <= 0 invalid.
+A map of another size than its image is resized to it (nearest: depth values are never blended).
 """
 
 from __future__ import annotations
@@ -101,6 +107,52 @@ def find_images_dir(model: str, images_dir: str | None) -> str:
                      f"{', '.join(os.path.normpath(c) for c in candidates)}); set images_dir")
 
 
+def read_depth_map(path: str) -> np.ndarray:
+    """HxW float32 depth of one COLMAP MVS depth map (invalid and non-finite values: 0)."""
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    head, fields = 0, []
+    for _ in range(3):
+        end = raw.find(b"&", head)
+        if end < 0 or end - head > 12:
+            raise InputError(f"colmap: depth map '{path}' has no 'width&height&channels&' header")
+        fields.append(raw[head:end])
+        head = end + 1
+    try:
+        w, h, ch = (int(f) for f in fields)
+    except ValueError as err:
+        raise InputError(f"colmap: depth map '{path}' header {b'&'.join(fields)!r} is not three "
+                         "integers") from err
+    data = np.frombuffer(raw, dtype="<f4", offset=head)
+    if w <= 0 or h <= 0 or ch != 1 or data.size != w * h:
+        raise InputError(f"colmap: depth map '{path}' says {w}x{h}x{ch} but holds {data.size} "
+                         "values (a depth map has one channel)")
+    depth = data.reshape(h, w).astype(np.float32)
+    depth[~np.isfinite(depth) | (depth < 0)] = 0.0
+    return depth
+
+
+def write_depth_map(path: str, depth: np.ndarray) -> None:
+    """The inverse of read_depth_map (fixtures; COLMAP reads it back)."""
+    d = np.ascontiguousarray(depth, dtype="<f4")
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    with open(path, "wb") as fh:
+        fh.write(f"{d.shape[1]}&{d.shape[0]}&1&".encode())
+        fh.write(d.tobytes())
+
+
+def find_depth_maps(model: str, setting: str | None) -> str | None:
+    if setting is None or setting == "":
+        return None
+    if setting != "auto":
+        return require_dir(setting, "colmap depth_maps")
+    for c in (os.path.join(model, "stereo", "depth_maps"),
+              os.path.join(model, "..", "stereo", "depth_maps")):
+        if os.path.isdir(c):
+            return os.path.normpath(c)
+    return None
+
+
 class ColmapSource(SceneSource):
     """SceneData with one FrameSequence (registered images sorted by name) and the model's 3D
     points (colours in [0, 1]); meta holds counts and the cameras with ignored distortion."""
@@ -117,6 +169,10 @@ class ColmapSource(SceneSource):
             cameras[cam_id] = PinholeCamera(K, int(cam.width), int(cam.height))
             if dist:
                 distorted.append(int(cam_id))
+        if c.depth_type not in ("geometric", "photometric"):
+            raise InputError(f"colmap: depth_type={c.depth_type!r}; use 'geometric' or "
+                             "'photometric'")
+        depth_dir = find_depth_maps(c.path, c.depth_maps)
         registered = sorted((im for im in rec.images.values() if im.has_pose),
                             key=lambda im: im.name)
         skipped = rec.num_images() - len(registered)
@@ -132,8 +188,21 @@ class ColmapSource(SceneSource):
             if image.shape[:2] != (camera.height, camera.width):
                 raise InputError(f"colmap: image '{path}' is {image.shape[1]}x{image.shape[0]} "
                                  f"but camera {im.camera_id} is {camera.width}x{camera.height}")
+            depth = None
+            if depth_dir is not None:
+                dpath = os.path.join(depth_dir, f"{im.name}.{c.depth_type}.bin")
+                if not os.path.isfile(dpath):
+                    raise InputError(f"colmap: image '{im.name}' has no depth map '{dpath}' "
+                                     "(run patch_match_stereo on every image, or set "
+                                     "depth_maps=null)")
+                depth = read_depth_map(dpath)
+                if depth.shape != image.shape[:2]:
+                    import cv2
+
+                    depth = cv2.resize(depth, (image.shape[1], image.shape[0]),
+                                       interpolation=cv2.INTER_NEAREST)
             frames.append(Frame(image=image, camera=camera, pose=invert_pose(T_cam_world),
-                                name=im.name, timestamp=float(i)))
+                                depth=depth, name=im.name, timestamp=float(i)))
         points = None
         if rec.num_points3D() > 0:
             pts = list(rec.points3D.values())
@@ -144,4 +213,5 @@ class ColmapSource(SceneSource):
             name=name, sequences=[FrameSequence(frames, name=name)], points=points,
             meta={"format": "colmap", "images_dir": images_dir, "unregistered_images": skipped,
                   "distorted_cameras": distorted, "num_rigs": int(rec.num_rigs()),
-                  "num_frames": int(rec.num_frames())})
+                  "num_frames": int(rec.num_frames()), "depth_maps": depth_dir,
+                  "depth": "model units" if depth_dir else "none"})

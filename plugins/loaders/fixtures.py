@@ -375,3 +375,14 @@ MM_TO_M = 0.001
 
 def structured3d_fixture(tmp_dir: str) -> dict:
     return {"path": write_structured3d(os.path.join(tmp_dir, "structured3d"))["path"]}
+
+
+# -- RGB-D folder ------------------------------------------------------------------------------
+
+
+def rgbd_fixture(tmp_dir: str) -> dict:
+    """A Redwood-layout folder of the known box room (plugins.loaders.room_captures), 3 frames."""
+    from plugins.loaders.room_captures import write_room_redwood
+
+    t = write_room_redwood(os.path.join(tmp_dir, "rgbd"), n=3, width=32, height=24, fx=24.0)
+    return dict(t["config"])
