@@ -4,6 +4,8 @@ defaults:
   - /renderer: raycast
   - /scene_source@scene_a: synthetic
   - /scene_source@scene_b: synthetic
+  - /capture@capture_a: fusion              # captures -> aligned mesh (TSDF); generated scenes pass
+  - /capture@capture_b: fusion
   - /inpainter: blueprint
   - /depth: oracle
   - /video: blueprint

@@ -1,12 +1,13 @@
 """The `transition` flow (TranSpace, seed 000): connect two indoor scenes with a synthesized
 transition region. The step list reads like the method:
 
-    scene_a, scene_b -> compose -> base_view -> base_render -> base_select -> base_update
+    scene_a, scene_b -> capture_a, capture_b -> compose -> base_view -> base_render -> base_select -> base_update
     -> side_views -> side_render[4] -> side_select[4] -> regions -> video[LEFT, RIGHT]
     -> anchoring[LEFT, RIGHT] -> evaluate[LEFT, RIGHT] -> summary;  anchoring -> reconstruct
     -> export  (video: the first generated video, which the evaluation scores too)
 
-Every stage is a plugin slot in the config (renderer, scene_a, scene_b, inpainter, depth, video,
+Every stage is a plugin slot in the config (renderer, scene_a, scene_b, capture_a, capture_b,
+inpainter, depth, video,
 localizer, reconstructor, metrics.*); the flow's own settings are the top-level sections
 structure, layout, keyframes, selection, base, anchoring, evaluation and export
 (conf/flow/transition.yaml)."""
@@ -24,13 +25,19 @@ def build_upstream(flow: Flow, cfg):
 
     from flows.transition.anchoring import pair_keyframes
     from flows.transition.base import update_with_base
+    from flows.transition.capture import build_capture, record_capture
     from flows.transition.composition import compose_scene, load_scene, record_composite
     from flows.transition.keyframes import plan_base_view, plan_side_views, render_view
     from flows.transition.selection import record_selection, select_keyframe
 
     a = flow.step("scene_a", load_scene, plugins={"source": "scene_a"})
     b = flow.step("scene_b", load_scene, plugins={"source": "scene_b"})
-    comp = flow.step("compose", compose_scene, inputs={"scene_a": a, "scene_b": b},
+    # captures (RGB-D, COLMAP MVS, meshes) become aligned mesh scenes; generated ones pass as is
+    ca = flow.step("capture_a", build_capture, inputs={"data": a}, plugins={"builder": "capture_a"},
+                   record=record_capture)
+    cb = flow.step("capture_b", build_capture, inputs={"data": b}, plugins={"builder": "capture_b"},
+                   record=record_capture)
+    comp = flow.step("compose", compose_scene, inputs={"scene_a": ca, "scene_b": cb},
                      params=OmegaConf.create({"structure": cfg.structure, "layout": cfg.layout}),
                      record=record_composite)
     bview = flow.step("base_view", plan_base_view, inputs={"composite": comp}, params=cfg.keyframes)

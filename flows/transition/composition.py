@@ -72,11 +72,7 @@ class Composite:
 
 def load_scene(source: SceneSource, ctx=None) -> SceneData:
     """Step: one anchor scene from its scene-source plugin."""
-    data = source.load()
-    if data.scene is None or data.scene.mesh is None or not len(data.scene.mesh.faces):
-        raise InputError(f"scene source gave '{data.name}' without a mesh scene; the transition "
-                         "flow connects two mesh scenes (reconstruct captures first)")
-    return data
+    return source.load()  # the capture step (flows.transition.capture) makes it a mesh scene
 
 
 def _yaw(scene: Scene, yaw_deg: float) -> Scene:

@@ -63,14 +63,16 @@ def _ray_box_outside(o, d, lo, hi):
 
 def room_poses(n: int, room=ROOM, height: float = 1.45, radius: float = 0.7,
                pitch_deg: float = -35.0) -> list[np.ndarray]:
-    """A slow turn in the room's middle, looking out at the walls and down at the floor."""
+    """A slow turn in the room's middle, looking out at the walls, down at the floor and (every
+    third frame) up at the ceiling."""
     lo, hi = np.asarray(room["lo"]), np.asarray(room["hi"])
     c = 0.5 * (lo + hi)
     poses = []
     for i in range(n):
         a = 2 * np.pi * i / n
         eye = np.array([c[0] + radius * np.cos(a), c[1] + radius * np.sin(a), height])
-        look = np.array([np.cos(a + 0.3), np.sin(a + 0.3), np.tan(np.radians(pitch_deg))])
+        pitch = 20.0 if i % 3 == 2 else pitch_deg
+        look = np.array([np.cos(a + 0.3), np.sin(a + 0.3), np.tan(np.radians(pitch))])
         poses.append(look_at(eye, eye + look))
     return poses
 
@@ -134,7 +136,8 @@ def write_room_tum(root: str, T=None, **render) -> dict:
         with open(os.path.join(root, name), "w") as fh:
             fh.write("\n".join(lines) + "\n")
     return _truth(T, s, {"path": root, "layout": "tum",
-                         "intrinsics": [K[0, 0], K[1, 1], K[0, 2], K[1, 2]]})
+                         "intrinsics": [K[0, 0], K[1, 1], K[0, 2], K[1, 2]]},
+                  render.get("room", ROOM))
 
 
 def write_room_redwood(root: str, T=None, **render) -> dict:
@@ -151,7 +154,7 @@ def write_room_redwood(root: str, T=None, **render) -> dict:
     h, w = frames[0][1].shape
     with open(os.path.join(root, "camera_intrinsic.json"), "w") as fh:
         json.dump({"width": w, "height": h, "intrinsic_matrix": K.T.reshape(-1).tolist()}, fh)
-    return _truth(T, s, {"path": root, "layout": "redwood"})
+    return _truth(T, s, {"path": root, "layout": "redwood"}, render.get("room", ROOM))
 
 
 def write_room_scannet(root: str, T=None, **render) -> dict:
@@ -171,7 +174,7 @@ def write_room_scannet(root: str, T=None, **render) -> dict:
     K4 = np.eye(4)
     K4[:3, :3] = K
     np.savetxt(os.path.join(root, "intrinsic", "intrinsic_depth.txt"), K4)
-    return _truth(T, s, {"path": root, "layout": "scannet"})
+    return _truth(T, s, {"path": root, "layout": "scannet"}, render.get("room", ROOM))
 
 
 def write_room_nerfstudio(root: str, T=None, **render) -> dict:
@@ -190,7 +193,7 @@ def write_room_nerfstudio(root: str, T=None, **render) -> dict:
     os.makedirs(root, exist_ok=True)
     with open(os.path.join(root, "transforms.json"), "w") as fh:
         json.dump(doc, fh)
-    return _truth(T, s, {"path": root})
+    return _truth(T, s, {"path": root}, render.get("room", ROOM))
 
 
 def write_room_colmap(root: str, T=None, **render) -> dict:
@@ -217,7 +220,8 @@ def write_room_colmap(root: str, T=None, **render) -> dict:
     os.makedirs(os.path.join(dense, "sparse"), exist_ok=True)
     rec.write(os.path.join(dense, "sparse"))
     cams = np.array([P[:3, 3] for _, _, P in frames])
-    return _truth(T, s, {"path": os.path.join(dense, "sparse")}) | {"camera_height": 1.45,
+    return _truth(T, s, {"path": os.path.join(dense, "sparse")},
+                  render.get("room", ROOM)) | {"camera_height": 1.45,
                                                                      "camera_centres": cams}
 
 
