@@ -204,9 +204,18 @@ class Cache:
 def settings(value) -> tuple[str, str]:
     """(mode, fingerprint) from a `cache` config value: a {mode, fingerprint} node, a mode
     string, or a boolean (true: on, false: off)."""
+    from engine.versioning import FINGERPRINTS
+
     if hasattr(value, "get") and not isinstance(value, str):
-        return _mode(value.get("mode", "on")), str(value.get("fingerprint", "stat"))
-    return _mode(value), "stat"
+        mode, fingerprint = _mode(value.get("mode", "on")), str(value.get("fingerprint", "stat"))
+    else:
+        mode, fingerprint = _mode(value), "stat"
+    if mode not in MODES:
+        raise ConfigError(f"cache={mode!r} is not a cache mode; use one of {', '.join(MODES)}")
+    if fingerprint not in FINGERPRINTS:
+        raise ConfigError(f"cache.fingerprint={fingerprint!r} is not a fingerprint; use "
+                          f"{' or '.join(FINGERPRINTS)}")
+    return mode, fingerprint
 
 
 def _mode(value) -> str:

@@ -104,7 +104,7 @@ FINGERPRINTS = ("stat", "content")
 """How input files enter cache keys: "stat" (path, size and mtime of every file; cheap) or
 "content" (a hash of every file's bytes; survives copies and touch, costs a read of the data)."""
 
-_CONTENT: dict[tuple[str, int, int], str] = {}
+_CONTENT: dict[tuple, str] = {}
 
 
 def path_fingerprint(path: str, mode: str = "stat") -> str:
@@ -130,8 +130,9 @@ def path_fingerprint(path: str, mode: str = "stat") -> str:
 
 
 def _file_digest(path: str, st: os.stat_result) -> str:
-    """sha256 of a file's bytes, remembered per (path, size, mtime) within the process."""
-    memo = (os.path.abspath(path), st.st_size, st.st_mtime_ns)
+    """sha256 of a file's bytes, remembered within the process while the file's inode, size,
+    mtime and ctime stay (ctime moves on every write and cannot be set back, unlike mtime)."""
+    memo = (os.path.abspath(path), st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
     if memo not in _CONTENT:
         h = hashlib.sha256()
         with open(path, "rb") as f:
