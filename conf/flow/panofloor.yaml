@@ -5,7 +5,6 @@
 #   doorway run flow=panofloor panofloor.homes.suite=homes panofloor.homes.split=test
 #   doorway run -m flow=panofloor denoiser=none,classical,ldm    # the denoising ablation (ldm: torch)
 defaults:
-  - /scene_source: synthetic
   - /pano_depth: oracle
   - /denoiser: none        # the classical baseline lowers F1 here (docs/results.md)
   - /segmenter: classical
@@ -22,6 +21,8 @@ defaults:
   - /metric@metrics.psnr: psnr
   - /metric@metrics.ssim: ssim
   - _self_
+  # after _self_: the preset's home list (panofloor.homes.seeds, set) replaces the empty one below
+  - /scene_source: synthetic_homes  # synthetic homes; scene_source=zind scene_source.path=DIR: one ZInD home
 
 view_synth:
   supersample: 2           # anti-aliased forward warping (+0.5 dB at 0.25 m, ~2x time; docs/tour.md)
@@ -36,14 +37,12 @@ panofloor:
   homes:
     suite: null          # a scene suite (conf/suite/NAME.yaml), e.g. homes
     split: test          # its split: train | val | test | all
-    seeds: [3048]        # extra homes: scene_source.<key>=<seed> each (one: the default run is the tour demo)
+    seeds: []            # extra homes: scene_source.<key>=<seed> each (synthetic_homes: [3048])
     key: seed
     overrides: []        # extra homes as explicit scene-source overrides
     limit: null          # keep the first N homes
-    set:                 # merged into every home's scene-source config ({} for ZInD/Structured3D)
-      kind: home
-      panoramas: {width: 512}
-      sequences: {count: 0}
+    set: {}              # merged into every home's scene-source config (synthetic_homes: kind home, ...)
+                         # none of suite, seeds, overrides: one home, the source as configured
   input:
     inside_tolerance: 0.3   # metres: a camera farther than this outside every GT room is an error
   density:

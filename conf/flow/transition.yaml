@@ -2,8 +2,8 @@
 # TranSpace (seed 000): connect two scenes with a synthesized transition. `doorway run` runs this.
 defaults:
   - /renderer: raycast
-  - /scene_source@scene_a: synthetic
-  - /scene_source@scene_b: synthetic
+  - /scene_source@scene_a: apartment_room   # the built-in pair (conf/scene_source/); any source:
+  - /scene_source@scene_b: office_room      #   scene_source@scene_b=colmap scene_b.path=DIR
   - /capture@capture_a: fusion              # captures -> aligned mesh (TSDF); generated scenes pass
   - /capture@capture_b: fusion
   - /inpainter: blueprint
@@ -24,17 +24,6 @@ flow:
 
 renderer:
   max_texels: 400000   # texels per baked material: plenty at 320x240, bakes 3x faster
-
-scene_a:  # the built-in pair: an apartment room and an office room
-  seed: 1
-  style: apartment
-  sequences: {count: 0}
-  panoramas: {per_room: 0}
-scene_b:
-  seed: 2
-  style: office
-  sequences: {count: 0}
-  panoramas: {per_room: 0}
 
 layout:
   cut_a: null          # x (scene A's own frame) where A is cut; null: keep_fraction of it stays
