@@ -22,13 +22,14 @@ slots against the stage the parameter is annotated with.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import inspect
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from engine.errors import FlowBuildError, did_you_mean
+from engine.errors import ConfigError, FlowBuildError, did_you_mean
 from engine.stages import Plugin
 
 RESERVED = ("ctx", "params")
@@ -172,6 +173,22 @@ class Flow:
 
     def downstream(self, name: str) -> list[str]:
         return [s.name for s in self.steps.values() if name in s.upstream]
+
+
+def build_flow(cfg) -> Flow:
+    """The Flow that the config's `flow.build` (a dotted path to `build(cfg) -> Flow`) makes."""
+    path = cfg.flow.get("build") if "flow" in cfg else None
+    if not path:
+        raise ConfigError("the config has no flow.build; select a flow with flow=NAME")
+    module, _, attr = path.rpartition(".")
+    try:
+        build = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as err:
+        raise ConfigError(f"flow.build '{path}' cannot be imported: {err}") from err
+    flow = build(cfg)
+    if not isinstance(flow, Flow):
+        raise ConfigError(f"flow.build '{path}' returned {type(flow).__name__}, not a Flow")
+    return flow
 
 
 # -- keys --------------------------------------------------------------------------------------

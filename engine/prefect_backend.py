@@ -42,7 +42,7 @@ def _state(run_id: str, cfg, cache_dir: str, cache_mode: str, seed: int) -> RunS
         state = _LIVE.get(run_id)
         if state is None:  # a worker in another process: same flow, same keys, shared cache
             from engine.cache import Cache, settings
-            from engine.runner import build_flow
+            from engine.dag import build_flow
 
             if cache_mode == "off":
                 raise ConfigError("steps on remote Dask workers exchange results through the "

@@ -19,28 +19,13 @@ import time
 from typing import Any
 
 from engine.cache import Cache
-from engine.dag import Flow
+from engine.dag import build_flow
 from engine.errors import ConfigError, DoorwayError
 from engine.execute import Executor, LocalExecutor, RunState
 from engine.progress import Progress
 
 PACKAGES = ("doorway", "numpy", "open3d-cpu", "open3d", "opencv-python-headless", "pycolmap",
             "hydra-core", "omegaconf", "prefect", "foxglove-sdk", "torch")
-
-
-def build_flow(cfg) -> Flow:
-    path = cfg.flow.get("build") if "flow" in cfg else None
-    if not path:
-        raise ConfigError("the config has no flow.build; select a flow with flow=NAME")
-    module, _, attr = path.rpartition(".")
-    try:
-        build = getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError) as err:
-        raise ConfigError(f"flow.build '{path}' cannot be imported: {err}") from err
-    flow = build(cfg)
-    if not isinstance(flow, Flow):
-        raise ConfigError(f"flow.build '{path}' returned {type(flow).__name__}, not a Flow")
-    return flow
 
 
 def make_executor(cfg) -> Executor:
