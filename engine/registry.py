@@ -113,6 +113,14 @@ class PluginSpec:
         return "|".join(parts)
 
 
+def files_fingerprint(node, mode: str = "stat") -> str:
+    """The fingerprint of the files a plugin config node (with `_target_`) makes its plugin read
+    ("" for a plugin that reads none, or a node no registered plugin owns)."""
+    target = node.get("_target_") if hasattr(node, "get") else None
+    spec = registry().by_target(target) if target else None
+    return spec.settings_fingerprint(node, mode) if spec is not None else ""
+
+
 @dataclass(frozen=True)
 class LoadFailure:
     entry_point: str

@@ -15,6 +15,7 @@ error downstream and is listed as unavailable in the metrics; the rest of the ba
 
 from __future__ import annotations
 
+from engine.cache import settings as cache_settings
 from engine.dag import Flow
 from engine.errors import ConfigError
 from flows.panofloor.clutter import clutter_home
@@ -33,10 +34,12 @@ from flows.panofloor.tour_eval import evaluate_tour, synth_scores
 from flows.panofloor.videos import videos_home
 
 
-def homes_params(homes) -> dict:
-    """The `homes` step's settings plus the suite document they name: every later key derives
-    from this step's key (list elements are keyed by position), so an edited suite file (a
-    split grown from 12 to 52 homes) must change it."""
+def homes_params(homes, source=None, fingerprint: str = "stat") -> dict:
+    """The `homes` step's settings plus what they name: the suite document, and with `source`
+    (the scene_source config) the fingerprint of the files each home's own overrides point the
+    source at (a batch of ZInD folders). Every later key derives from this step's key (list
+    elements are keyed by position), so an edited suite file or an edited file of one home's
+    folder must change it; the whole batch then recomputes."""
     from omegaconf import OmegaConf
 
     params = OmegaConf.to_container(homes, resolve=True) if OmegaConf.is_config(homes) else dict(homes)
@@ -44,6 +47,16 @@ def homes_params(homes) -> dict:
         from flows.scenes import load_suite
 
         params["suite_doc"] = load_suite(params["suite"])
+    if source is not None:
+        from engine.registry import files_fingerprint
+
+        homes_files = {}
+        for home in list_homes(params):
+            if home.overrides:
+                node = OmegaConf.merge(source, OmegaConf.create(home.overrides))
+                homes_files[home.name] = files_fingerprint(node, fingerprint)
+        if any(homes_files.values()):
+            params["home_files"] = homes_files
     return params
 
 
@@ -52,7 +65,8 @@ def build(cfg) -> Flow:
     if p.density.get("source", "predicted") not in ("predicted", "exact"):
         raise ConfigError(f"panofloor.density.source={p.density.source!r}: use predicted or exact")
     flow = Flow("panofloor", cfg)
-    homes = flow.step("homes", list_homes, params=homes_params(p.homes))
+    homes = flow.step("homes", list_homes, params=homes_params(
+        p.homes, cfg.get("scene_source"), cache_settings(cfg.get("cache", "on"))[1]))
     scenes = flow.map("scene", load_home, over=homes, item="home",
                       plugins={"source": "scene_source"}, params=p.input)
     depth = flow.map("depth", predict_depth, over=scenes, item="scene",

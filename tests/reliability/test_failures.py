@@ -80,3 +80,28 @@ def test_a_killed_run_reads_as_interrupted(tmp_path):
         proc.wait()
     (run,) = find_runs([str(tmp_path / "outputs")])
     assert run.status == "interrupted"
+
+
+def test_a_restored_zind_panorama_is_read_again(tmp_path, monkeypatch, capsys):
+    """The issue's case: one corrupt panorama fails its home (the error names the file); after
+    the file is restored at the same path, the rerun reads it instead of the cached failure."""
+    from engine.cli import main
+    from plugins.loaders.fixtures import zind_fixture
+
+    monkeypatch.chdir(tmp_path)
+    home = zind_fixture(str(tmp_path))["path"]
+    pano = os.path.join(home, "panos", sorted(os.listdir(os.path.join(home, "panos")))[0])
+    good = open(pano, "rb").read()
+    args = ["run", "flow=panofloor", "scene_source=zind", f"scene_source.path={home}",
+            "panofloor.tour.enabled=false", "record.enabled=false", "quiet=true"]
+    with open(pano, "wb") as f:
+        f.write(b"not a jpeg")
+    assert main(args) == 1  # the only home failed
+    first = capsys.readouterr().err
+    (line,) = [ln for ln in first.splitlines() if ln.startswith("failed:")]
+    assert line.startswith("failed: home at step scene:") and pano in line
+    with open(pano, "wb") as f:
+        f.write(good)
+    main(args)
+    again = capsys.readouterr().err
+    assert "at step scene" not in again and pano not in again
