@@ -112,3 +112,19 @@ def _below(overrides, name):
                 out.add(down)
                 todo.append(down)
     return out
+
+
+def test_a_batch_of_zind_folders_keys_on_each_folders_files(tmp_path):
+    """`panofloor.homes.overrides=[{path: A}, {path: B}]`: an edit under B changes the batch key."""
+    from flows.panofloor import homes_params
+    from plugins.loaders.fixtures import zind_fixture
+
+    a = zind_fixture(str(tmp_path / "a"))["path"]
+    b = zind_fixture(str(tmp_path / "b"))["path"]
+    source = compose(["flow=panofloor", "scene_source=zind", f"scene_source.path={a}"]).scene_source
+    homes = {"overrides": [{"path": a}, {"path": b}], "seeds": []}
+    before = homes_params(homes, source)
+    assert homes_params(homes, source) == before
+    with open(os.path.join(b, "zind_data.json"), "a") as f:
+        f.write(" ")
+    assert homes_params(homes, source) != before
