@@ -29,6 +29,9 @@ layout:
   cut_a: null          # x (scene A's own frame) where A is cut; null: keep_fraction of it stays
   cut_b: null
   keep_fraction: 0.75
+  placement: auto      # extent (keep_fraction) | geometry (free floor in front of a wall) | auto: geometry for captures
+  free_strip: 2.0      # metres of floor in front of a wall scored as the transition's approach
+  cut_inset: 0.3       # metres inside the chosen wall where a captured room is cut
   yaw_a: 0.0           # degrees, turn each anchor before cutting
   yaw_b: 0.0
   offset_a: 0.0        # metres along x (negative moves A away from T)

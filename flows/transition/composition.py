@@ -5,7 +5,16 @@ side away from the transition, then moved so that the passage axis is world +x: 
 x = -depth/2, B starts at x = +depth/2, both centred on y = 0. The transition region T between
 them is a set of labelled placeholder boxes (space label 3, semantic "transition"), subdivided
 into BASE (the floor slab) and LEFT / RIGHT (the two sides of the opening). The structure presets
-(wing wall, pony wall, internal window) only differ in the LEFT / RIGHT boxes."""
+(wing wall, pony wall, internal window) only differ in the LEFT / RIGHT boxes.
+
+Where each anchor is cut (`layout.placement`): `extent` cuts at `keep_fraction` of the scene's x
+extent (the generated rooms' layout); `geometry` reads the room from its mesh, as captured rooms
+need: the floor footprint (robust percentiles of the floor faces), the obstacles on it (faces
+that are neither floor, ceiling nor the room's outer walls), and for each of the four walls the
+free floor in a strip in front of it; the anchor is turned so that the wall with the most free
+floor faces the transition, and cut `cut_inset` inside that wall (the wall goes, the free floor
+in front of it stays for the keyframe cameras). `auto` (default) takes `geometry` for captures
+(scenes with meta['capture']) and `extent` otherwise. An explicit cut_a / cut_b always wins."""
 
 from __future__ import annotations
 
@@ -58,6 +67,7 @@ class Composite:
     opening: list[float] = field(default_factory=lambda: [-0.7, 0.7])  # y range of the passage
     depth: float = 0.5  # T extent along the passage axis (x)
     height: float = 2.5  # T height
+    placement: dict = field(default_factory=dict)  # per anchor: how it was turned and cut
 
     def region(self, name: str) -> RegionSpec:
         for r in self.regions:
@@ -83,7 +93,7 @@ def _yaw(scene: Scene, yaw_deg: float) -> Scene:
 
 
 def _place(scene: Scene, cut: float | None, keep: str, x_target: float, name: str,
-           keep_fraction: float = 0.75) -> Scene:
+           keep_fraction: float = 0.75, robust: bool = False) -> Scene:
     """Cut `scene` at x = cut (its own frame; None = where `keep_fraction` of its x extent stays),
     keep one side, move the cut to x_target, the kept part's y-centre to 0 and its floor to z = 0."""
     lo, hi = scene_ops.bounds(scene)
@@ -96,9 +106,108 @@ def _place(scene: Scene, cut: float | None, keep: str, x_target: float, name: st
         raise ConfigError(f"transition.layout cut for scene '{scene.name}' at x={x_cut:.2f} lies "
                           f"outside the scene (x from {lo[0]:.2f} to {hi[0]:.2f}); set it inside")
     kept = scene_ops.prune(scene, [x_cut, 0, 0], [1, 0, 0], keep=keep)
-    klo, khi = scene_ops.bounds(kept)
-    T = make_pose(np.eye(3), [x_target - x_cut, -0.5 * (klo[1] + khi[1]), -klo[2]])
+    # robust: a captured room's extent and floor from its floor faces; else the mesh bounds
+    klo, khi = room_extent(kept) if robust else scene_ops.bounds(kept)
+    z0 = floor_height(kept) if robust else klo[2]
+    T = make_pose(np.eye(3), [x_target - x_cut, -0.5 * (klo[1] + khi[1]), -z0])
     return dataclasses.replace(scene_ops.transform_scene(kept, T), name=name)
+
+
+def _floor_faces(scene: Scene) -> np.ndarray:
+    sem = scene_ops.face_labels(scene.mesh, "face_semantic")
+    return sem == SEM["floor"]
+
+
+def floor_height(scene: Scene) -> float:
+    """z of the floor: the median height of the floor faces when there are any (a captured mesh
+    has noise and floaters below its floor), else the lowest vertex."""
+    floor = _floor_faces(scene)
+    if floor.sum() >= 20:
+        v = np.asarray(scene.mesh.vertices)[np.asarray(scene.mesh.faces)[floor]]
+        return float(np.median(v[:, :, 2]))
+    return float(scene_ops.bounds(scene)[0][2])
+
+
+def room_extent(scene: Scene, pct: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the room: x, y from the floor faces' 1st / 99th percentiles (a few floaters do
+    not widen a captured room), z from the mesh; the mesh bounds when no floor is labelled."""
+    lo, hi = scene_ops.bounds(scene)
+    floor = _floor_faces(scene)
+    if floor.sum() >= 20:
+        c = np.asarray(scene.mesh.vertices)[np.asarray(scene.mesh.faces)[floor]].mean(axis=1)
+        lo, hi = lo.copy(), hi.copy()
+        lo[:2] = np.percentile(c[:, :2], pct, axis=0)
+        hi[:2] = np.percentile(c[:, :2], 100 - pct, axis=0)
+    return lo, hi
+
+
+def free_floor_side(scene: Scene, keep: str, strip: float, inset: float,
+                    cell: float = 0.1) -> tuple[float, float, list[dict]]:
+    """(yaw in degrees, cut x in the turned frame, the score of every side): the wall whose
+    strip of floor (`strip` metres deep, the room's width) holds the most free floor, turned to
+    face the transition (+x for the anchor that keeps the negative side, -x for the other)."""
+    mesh = scene.mesh
+    faces = np.asarray(mesh.faces)
+    centres = np.asarray(mesh.vertices)[faces].mean(axis=1)
+    sem = scene_ops.face_labels(mesh, "face_semantic")
+    z0 = floor_height(scene)
+    floor = sem == SEM["floor"]
+    scores, best = [], None
+    for yaw in (0.0, 90.0, 180.0, 270.0):
+        a = np.radians(yaw)
+        R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        xy = centres[:, :2] @ R.T
+        if keep == "positive":
+            xy = -xy  # the transition lies at -x: mirror, score, mirror the cut back
+        f = xy[floor]
+        if len(f) < 20:
+            break
+        (x0, y0), (x1, y1) = np.percentile(f, 1, axis=0), np.percentile(f, 99, axis=0)
+        wall_x = x1
+        in_strip = lambda p: (p[:, 0] > wall_x - strip) & (p[:, 0] < wall_x - inset) & \
+            (p[:, 1] > y0) & (p[:, 1] < y1)  # noqa: E731
+        # obstacles: anything standing on the floor inside the room, away from its outer walls
+        z = centres[:, 2] - z0
+        inner = (xy[:, 0] > x0 + inset) & (xy[:, 0] < x1 - inset) & (xy[:, 1] > y0 + inset) & \
+            (xy[:, 1] < y1 - inset)
+        obstacle = inner & (z > 0.1) & (z < 1.8) & (sem != SEM["ceiling"])
+        cells = lambda p: {tuple(c) for c in np.floor(p / cell).astype(np.int64)}  # noqa: E731
+        seen = cells(f[in_strip(f)])
+        blocked = cells(xy[obstacle][in_strip(xy[obstacle])])
+        free = len(seen - blocked) * cell * cell
+        scores.append({"yaw_deg": yaw, "free_floor_m2": free, "wall_length_m": float(y1 - y0)})
+        if best is None or free > best[2] + 1e-9:
+            cut = wall_x - inset
+            best = (yaw, -cut if keep == "positive" else cut, free)
+    if best is None:
+        raise InputError(f"transition.layout.placement=geometry: scene '{scene.name}' has no floor "
+                         "faces to place the transition on; set layout.cut_a/cut_b or placement=extent")
+    return best[0], best[1], scores
+
+
+def _anchor(data: SceneData, which: str, layout: dict, keep: str, x_target: float,
+            frac: float) -> tuple[Scene, dict]:
+    """Turn, cut and place one anchor; returns the placed scene and how it was placed."""
+    mode = str(layout.get("placement", "auto"))
+    if mode not in ("auto", "extent", "geometry"):
+        raise ConfigError(f"transition.layout.placement={mode!r}; use auto, extent or geometry")
+    if mode == "auto":
+        # geometry for captures that show a floor; a bare object or a generated room: extent
+        mode = "geometry" if "capture" in (data.meta or {}) and \
+            _floor_faces(data.scene).sum() >= 20 else "extent"
+    cut = layout.get(f"cut_{which}")
+    yaw = float(layout.get(f"yaw_{which}", 0.0))
+    scene = _yaw(data.scene, yaw)
+    info = {"placement": mode if cut is None else "config", "yaw_deg": yaw}
+    if cut is None and mode == "geometry":
+        g_yaw, cut, scores = free_floor_side(scene, keep, float(layout.get("free_strip", 2.0)),
+                                             float(layout.get("cut_inset", 0.3)))
+        scene = _yaw(scene, g_yaw)
+        info.update(yaw_deg=yaw + g_yaw, cut=float(cut), sides=scores)
+    robust = mode == "geometry"
+    placed = _place(scene, cut, keep, x_target, f"{data.name}'", frac, robust)
+    info["robust_extent"] = robust
+    return placed, info
 
 
 def structure_boxes(structure: str, depth: float, y_lo: float, y_hi: float, height: float,
@@ -142,12 +251,12 @@ def compose_scene(scene_a: SceneData, scene_b: SceneData, params: dict) -> Compo
     if depth <= 0:
         raise ConfigError(f"transition.structure.depth={depth} must be > 0 (metres along the passage)")
     frac = float(layout.get("keep_fraction", 0.75))
-    a = _place(_yaw(scene_a.scene, float(layout.get("yaw_a", 0.0))), layout.get("cut_a"), "negative",
-               -depth / 2 + float(layout.get("offset_a", 0.0)), f"{scene_a.name}'", frac)
-    b = _place(_yaw(scene_b.scene, float(layout.get("yaw_b", 0.0))), layout.get("cut_b"), "positive",
-               depth / 2 + float(layout.get("offset_b", 0.0)), f"{scene_b.name}'", frac)
-    alo, ahi = scene_ops.bounds(a)
-    blo, bhi = scene_ops.bounds(b)
+    a, place_a = _anchor(scene_a, "a", layout, "negative",
+                         -depth / 2 + float(layout.get("offset_a", 0.0)), frac)
+    b, place_b = _anchor(scene_b, "b", layout, "positive",
+                         depth / 2 + float(layout.get("offset_b", 0.0)), frac)
+    alo, ahi = room_extent(a) if place_a["robust_extent"] else scene_ops.bounds(a)
+    blo, bhi = room_extent(b) if place_b["robust_extent"] else scene_ops.bounds(b)
     width = st.get("width") or max(ahi[1] - alo[1], bhi[1] - blo[1])
     height = st.get("height") or max(ahi[2], bhi[2])
     y_lo, y_hi = -float(width) / 2, float(width) / 2
@@ -168,7 +277,7 @@ def compose_scene(scene_a: SceneData, scene_b: SceneData, params: dict) -> Compo
     scene = scene_ops.compose(parts, name=f"{scene_a.name}+{scene_b.name}")
     prompt = str(st.get("prompt") or f"a {st['kind'].replace('_', ' ')} connecting two rooms")
     return Composite(scene, regions, st["kind"], prompt, [centre - ow / 2, centre + ow / 2], depth,
-                     float(height))
+                     float(height), {"A": place_a, "B": place_b})
 
 
 def check_layout(regions: list[RegionSpec], a: Scene, b: Scene, tol: float = 1e-3) -> None:
@@ -211,4 +320,5 @@ def record_composite(recorder, topic: str, composite: Composite) -> None:
     recorder.log_scene(f"{topic}/transition", ents)
     recorder.log_json(f"{topic}/layout", {"structure": composite.structure, "prompt": composite.prompt,
                                           "opening": composite.opening, "depth": composite.depth,
-                                          "height": composite.height})
+                                          "height": composite.height,
+                                          "placement": composite.placement})
