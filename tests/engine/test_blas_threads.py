@@ -53,5 +53,6 @@ def test_run_flow_applies_the_configured_limit_to_its_steps(tmp_path):
 
 
 def test_a_negative_count_is_one_clear_error(tmp_path):
-    with pytest.raises(ConfigError, match="blas_threads=-2 is negative"):
+    with pytest.raises(ConfigError, match=r"blas_threads=-2 is out of range \[0, inf\)"):
         run_flow(_cfg(tmp_path, -2), str(tmp_path / "run"))
+    assert not (tmp_path / "run").exists()  # refused before the run folder is made

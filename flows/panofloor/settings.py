@@ -1,0 +1,193 @@
+"""Schema of the panofloor flow's own settings (`panofloor.*` in conf/flow/panofloor.yaml).
+
+The steps read their params from the composed config as before; these dataclasses give each key
+its type, valid range and meaning, and engine.config_check checks a run's config against them
+before any step runs (`flow.settings: flows.panofloor.settings.SECTIONS`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional
+
+from engine.ranges import ranged
+
+
+@dataclass
+class HomesSettings:
+    """`panofloor.homes`: which homes the batch holds."""
+
+    suite: Optional[str] = None
+    """A scene suite (conf/suite/NAME.yaml), e.g. homes."""
+    split: str = "test"
+    """The suite's split: train | val | test | all."""
+    seeds: List[int] = ranged([], "any")
+    """Extra homes, one per value: scene_source.<key>=<value> (the scene source checks it)."""
+    key: str = "seed"
+    """The scene-source setting each of `seeds` is given to."""
+    overrides: List[Any] = field(default_factory=list)
+    """Extra homes as explicit scene-source overrides."""
+    limit: Optional[int] = ranged(None, "[1, inf)")
+    """Keep the first N homes (null: all)."""
+    set: Optional[Dict[str, Any]] = field(default_factory=dict)
+    """Merged into every home's scene-source config (null: nothing)."""
+
+
+@dataclass
+class InputSettings:
+    """`panofloor.input`: checks of each home's capture."""
+
+    inside_tolerance: float = ranged(0.3, "[0, inf)")
+    """Metres a camera may lie outside every ground-truth room before the home is an error."""
+
+
+@dataclass
+class DensitySettings:
+    """`panofloor.density`: the point-density map the floorplan is read from."""
+
+    size: int = ranged(256, "[1, inf)")
+    """Map side in pixels."""
+    min_range: float = ranged(0.5, "[0, inf)")
+    """Metres: depth nearer than this to the camera is left out."""
+    xy_step: float = ranged(0.01, "(0, inf)")
+    """Metres, horizontal voxel size of the point cloud."""
+    z_step: float = ranged(0.1, "(0, inf)")
+    """Metres, vertical voxel size of the point cloud."""
+    pad: float = ranged(0.1, "[0, inf)")
+    """Fraction of the home's extent added around it in the map."""
+    floor_band: float = ranged(0.1, "[0, inf)")
+    """Metres above the floor bin left out of the clutter map."""
+    source: str = "predicted"
+    """predicted | exact (the full map from the ground-truth range, on the predicted map's grid)."""
+    exact_drop_beyond: float = ranged(0.0, "[0, inf)")
+    """With source=exact: drop what lies beyond the true walls, as a fraction (0: keep all)."""
+
+
+@dataclass
+class OpeningsSettings:
+    """`panofloor.openings`: windows and doors from a pano_semantics labeller."""
+
+    min_columns: int = ranged(3, "[1, inf)")
+    """Narrowest window run, in columns of a 512-wide panorama."""
+    snap_tolerance: float = ranged(0.5, "[0, inf)")
+    """Metres from a floorplan edge a window run's points may lie."""
+    min_length: float = ranged(0.3, "[0, inf)")
+    """Metres, shortest window."""
+    merge_gap: float = ranged(0.1, "[0, inf)")
+    """Metres between two panoramas' windows on one edge that still merge."""
+    door_radius: float = ranged(0.3, "(0, inf)")
+    """Metres around a door's segment its labelled pixels are counted in."""
+    door_min_pixels: int = ranged(10, "[0, inf)")
+    """Door pixels (at a 512-wide panorama) that confirm a door."""
+    door_keep_connected: bool = True
+    """Keep unconfirmed doors a capture room needs to stay reachable."""
+    doors_from_labels: bool = False
+    """Also place doors from the labelled door pixels."""
+    door_gap: float = ranged(0.9, "[0, inf)")
+    """Metres: door pixels along an edge closer than this are one door."""
+    door_min_length: float = ranged(0.6, "[0, inf)")
+    """Metres, narrowest door placed from labels."""
+    door_max_length: float = ranged(2.2, "(0, inf)")
+    """Metres, widest door placed from labels."""
+    door_merge: float = ranged(0.6, "[0, inf)")
+    """Metres between midpoints: a labelled door replaces the segmenter's door."""
+
+
+@dataclass
+class ClutterSettings:
+    """`panofloor.clutter`: the clutter polygons the paths avoid."""
+
+    threshold: float = ranged(0.1, "[0, 1]")
+    """Occurrence threshold on the below-horizon map (the seed's 10 %)."""
+    wall_margin: float = ranged(0.15, "[0, inf)")
+    """Metres along room outlines that are wall, not clutter."""
+    min_area: float = ranged(0.1, "[0, inf)")
+    """Square metres, smallest clutter polygon."""
+
+
+@dataclass
+class StereoSettings:
+    """`panofloor.tour.stereo`: MCOP stereo panoramas."""
+
+    head_radius: float = ranged(0.10, "[0, inf)")
+    """Metres from the head's centre to the eyes' circle."""
+    ipd: float = ranged(0.065, "(0, inf)")
+    """Metres between the eyes."""
+    slice_deg: float = ranged(56.0, "(0, 360]")
+    """Degrees of longitude each eye view's slice covers."""
+    blend_deg: float = ranged(6.0, "[0, 360]")
+    """Degrees over which neighbouring slices are cross-faded (0: hard seams)."""
+    quality: int = ranged(90, "[0, 100]")
+    """JPEG quality."""
+    max_homes: Optional[int] = ranged(1, "[0, inf)")
+    """Stereo for the first N homes (null: all)."""
+
+
+@dataclass
+class VideoSettings:
+    """`panofloor.tour.video`: the transition videos between nodes."""
+
+    fps: float = ranged(30, "(0, inf)")
+    """Frame rate."""
+    speed: float = ranged(1.5, "(0, inf)")
+    """Metres per second along the path (frames = length / speed * fps)."""
+    width: int = ranged(1024, "[2, inf)")
+    """Output width in pixels (wider than the synthesis: the upsampler fills the gap)."""
+    crf: int = ranged(23, "[0, 51]")
+    """libx264 quality (0 lossless, 51 worst)."""
+    max_homes: Optional[int] = ranged(1, "[0, inf)")
+    """Videos for the first N homes (null: all)."""
+
+
+@dataclass
+class TourEvalSettings:
+    """`panofloor.tour.eval`: the view-synthesis scores."""
+
+    views: int = ranged(3, "[1, inf)")
+    """Target views per node and distance band."""
+    margin: float = ranged(0.3, "[0, inf)")
+    """Metres the targets keep from the room outline."""
+    max_homes: Optional[int] = ranged(1, "[0, inf)")
+    """Scores for the first N homes (null: all)."""
+
+
+@dataclass
+class TourSettings:
+    """`panofloor.tour`: part 2, the explorable tour."""
+
+    enabled: bool = True
+    """False: part 1 only."""
+    floorplan: str = "predicted"
+    """Graph on the predicted floorplan | reference (ground truth)."""
+    room_tolerance: float = ranged(0.3, "[0, inf)")
+    """Metres: a node this close outside a room still belongs to it."""
+    max_homes: Optional[int] = ranged(1, "[0, inf)")
+    """Stereo, videos and view-synthesis scores for the first N homes (null: all)."""
+    stereo: StereoSettings = field(default_factory=StereoSettings)
+    """MCOP stereo panoramas."""
+    video: VideoSettings = field(default_factory=VideoSettings)
+    """Transition videos."""
+    eval: TourEvalSettings = field(default_factory=TourEvalSettings)
+    """View-synthesis scores."""
+
+
+@dataclass
+class PanofloorSettings:
+    """`panofloor`: the flow's own settings."""
+
+    homes: HomesSettings = field(default_factory=HomesSettings)
+    """Which homes the batch holds."""
+    input: InputSettings = field(default_factory=InputSettings)
+    """Checks of each home's capture."""
+    density: DensitySettings = field(default_factory=DensitySettings)
+    """The density map."""
+    openings: OpeningsSettings = field(default_factory=OpeningsSettings)
+    """Windows and doors from labelled panoramas."""
+    clutter: ClutterSettings = field(default_factory=ClutterSettings)
+    """Clutter polygons."""
+    tour: TourSettings = field(default_factory=TourSettings)
+    """The tour (part 2)."""
+
+
+SECTIONS = {"panofloor": PanofloorSettings}
+"""Top-level section -> its schema."""
