@@ -358,10 +358,13 @@ def _print_metrics(result: dict, out_dir: str) -> None:
 
 
 def cmd_plugins(args: list[str]) -> int:
+    import dataclasses
+
     from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
+    from engine.ranges import field_range
     from engine.registry import field_docs, registry
 
     reg = registry()
@@ -381,10 +384,12 @@ def cmd_plugins(args: list[str]) -> int:
             if doc and not doc.startswith(spec.config.__name__ + "("):
                 console.print(escape(" ".join(doc.split())))  # one paragraph; [extras] are not markup
             table = Table(show_header=True)
-            for col in ("field", "type", "default", "description"):
+            for col in ("field", "type", "range", "default", "description"):
                 table.add_column(col)
+            ranges = {f.name: field_range(f) for f in dataclasses.fields(spec.config)}
             for fd in field_docs(spec.config):
-                table.add_row(fd.name, fd.type, escape(fd.default), escape(fd.doc))
+                table.add_row(fd.name, fd.type, escape(str(ranges.get(fd.name) or "")),
+                              escape(fd.default), escape(fd.doc))
             console.print(table)
             console.print(f"select it with: doorway run {spec.stage}={spec.name} "
                           f"{spec.stage}.FIELD=VALUE")
