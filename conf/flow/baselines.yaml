@@ -15,6 +15,7 @@ defaults:
 flow:
   name: baselines
   build: flows.baselines.build
+  settings: flows.baselines.settings.SECTIONS  # types and ranges of its sections, checked before a run
 
 baselines:
   method: anchoring   # anchoring | forward_only | a slot under `estimators` (colmap, sift_chain, prescribed)

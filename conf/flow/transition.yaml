@@ -21,6 +21,7 @@ defaults:
 flow:
   name: transition
   build: flows.transition.build
+  settings: flows.transition.settings.SECTIONS  # types and ranges of its sections, checked before a run
 
 renderer:
   max_texels: 400000   # texels per baked material: plenty at 320x240, bakes 3x faster
