@@ -32,6 +32,7 @@ video_synth:
 flow:
   name: panofloor
   build: flows.panofloor.build
+  settings: flows.panofloor.settings.SECTIONS  # types and ranges of its sections, checked before a run
 
 panofloor:
   homes:
