@@ -13,7 +13,7 @@ import numpy as np
 
 from engine.artifacts import DensityMap
 from engine.geometry import equirect_to_lonlat
-from flows.panofloor.density import _unique_voxels, _voxel_indices
+from flows.panofloor.voxels import unique_voxels, voxel_indices
 
 
 def column_distances(polygon: np.ndarray, pose: np.ndarray, width: int) -> np.ndarray:
@@ -78,12 +78,12 @@ def gt_on_grid(ranges, poses, grid: DensityMap, params: dict) -> np.ndarray:
     the grid are dropped rather than piled on its border."""
     size = grid.density.shape[0]
     steps = (params["xy_step"], params["xy_step"], params["z_step"])
-    per = [_voxel_indices(r, p, params["min_range"], steps)[0] for r, p in zip(ranges, poses)]
+    per = [voxel_indices(r, p, params["min_range"], steps)[0] for r, p in zip(ranges, poses)]
     cols = [np.concatenate([c[i] for c in per]).astype(np.int64) for i in range(3)]
     out = np.zeros((size, size), np.float32)
     if len(cols[0]) == 0:
         return out
-    vox = _unique_voxels(cols)
+    vox = unique_voxels(cols)
     xy = vox[:, :2] * params["xy_step"]
     lo = np.asarray(grid.origin, float)
     span = np.asarray(grid.scale, float) * size

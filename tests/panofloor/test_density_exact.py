@@ -7,6 +7,7 @@ import pytest
 
 from engine import geometry
 from flows.panofloor import density as D
+from flows.panofloor import voxels as V
 
 ROOM_LO, ROOM_HI = np.array([0.0, 0.0, 0.0]), np.array([6.0, 4.0, 2.5])
 
@@ -113,8 +114,9 @@ def test_maps_equal_the_plain_reference(noisy_room, monkeypatch, flags, chunk):
     ranges, poses = noisy_room
     if not flags:
         monkeypatch.setattr(D, "MAX_BITMAP_CELLS", 0)
+        monkeypatch.setattr(V, "MAX_BITMAP_CELLS", 0)
     if chunk:
-        monkeypatch.setattr(D, "CHUNK", chunk)
+        monkeypatch.setattr(V, "CHUNK", chunk)
     ref = reference_maps(ranges, poses)
     assert ref[0].max() == 1.0 and (ref[1] > 0).sum() > 50  # both maps have content
     assert_same(D.density_maps(ranges, poses), ref)
