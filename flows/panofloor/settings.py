@@ -103,6 +103,8 @@ class ClutterSettings:
     """Metres along room outlines that are wall, not clutter."""
     min_area: float = ranged(0.1, "[0, inf)")
     """Square metres, smallest clutter polygon."""
+    capture_radius: float = ranged(0.3, "[0, inf)")
+    """Metres around every capture position that are never clutter (the camera stood there)."""
 
 
 @dataclass
@@ -117,6 +119,8 @@ class StereoSettings:
     """Degrees of longitude each eye view's slice covers."""
     blend_deg: float = ranged(6.0, "[0, 360]")
     """Degrees over which neighbouring slices are cross-faded (0: hard seams)."""
+    width: Optional[int] = ranged(1024, "[2, inf)")
+    """Stereo and mono panoramas at most this wide (wider captures are downscaled; null: as captured)."""
     quality: int = ranged(90, "[0, 100]")
     """JPEG quality."""
     max_homes: Optional[int] = ranged(1, "[0, inf)")
@@ -132,7 +136,9 @@ class VideoSettings:
     speed: float = ranged(1.5, "(0, inf)")
     """Metres per second along the path (frames = length / speed * fps)."""
     width: int = ranged(1024, "[2, inf)")
-    """Output width in pixels (wider than the synthesis: the upsampler fills the gap)."""
+    """Output width in pixels, a multiple of 4 (wider than the synthesis: the upsampler fills it)."""
+    synth_width: Optional[int] = ranged(512, "[2, inf)")
+    """Frames synthesised at most this wide (wider captures are downscaled first; null: as captured)."""
     crf: int = ranged(23, "[0, 51]")
     """libx264 quality (0 lossless, 51 worst)."""
     max_homes: Optional[int] = ranged(1, "[0, inf)")
@@ -161,6 +167,12 @@ class TourSettings:
     """Graph on the predicted floorplan | reference (ground truth)."""
     room_tolerance: float = ranged(0.3, "[0, inf)")
     """Metres: a node this close outside a room still belongs to it."""
+    room_links: int = ranged(2, "[0, inf)")
+    """Arcs inside a room: its nodes' spanning tree plus each node's N nearest nodes."""
+    bridges: bool = True
+    """Join parts of the tour no door links by their closest nodes."""
+    reverse: bool = True
+    """Plan each node pair once; the way back is the same path reversed."""
     max_homes: Optional[int] = ranged(1, "[0, inf)")
     """Stereo, videos and view-synthesis scores for the first N homes (null: all)."""
     stereo: StereoSettings = field(default_factory=StereoSettings)
