@@ -22,7 +22,18 @@ from engine.artifacts import Frame, FrameSequence, PinholeCamera, SceneData
 from engine.errors import InputError
 from engine.stages import SceneSource
 from plugins.loaders import NerfstudioConfig
-from plugins.loaders.files import matrix, read_depth, read_json, read_rgb
+from plugins.loaders.files import (
+    check_settings,
+    count,
+    matrix,
+    number,
+    positive,
+    read_depth,
+    read_json,
+    read_rgb,
+    relative_path,
+    rigid_pose,
+)
 
 OPENGL_TO_OPENCV = np.diag([1.0, -1.0, -1.0, 1.0])
 DISTORTION_KEYS = ("k1", "k2", "k3", "k4", "p1", "p2")
@@ -37,31 +48,44 @@ def transforms_path(path: str, name: str) -> str:
     return os.path.join(path, name)
 
 
-def _intrinsics(entry: dict, top: dict, image_shape, where: str):
+def _intrinsics(entry: dict, top: dict, image_shape, where: str, tpath: str):
+    """PinholeCamera from the frame's or the file's fields, each checked where it was found."""
     def get(key):
-        return entry.get(key, top.get(key))
+        if key in entry:
+            return entry[key], f"{where} {key}"
+        return top.get(key), f"nerfstudio: {tpath} {key}"
+
+    def value(key, check, **kw):
+        v, field = get(key)
+        return None if v is None else check(v, field, **kw)
 
     h_img, w_img = image_shape
-    w = int(get("w") or w_img)
-    h = int(get("h") or h_img)
+    w = value("w", count) or w_img
+    h = value("h", count) or h_img
     if (h, w) != (h_img, w_img):
         raise InputError(f"{where}: image is {w_img}x{h_img} but the file says w={w}, h={h}")
-    fx, fy = get("fl_x"), get("fl_y")
-    if fx is None and get("camera_angle_x") is not None:  # Blender synthetic format
-        fx = 0.5 * w / np.tan(0.5 * float(get("camera_angle_x")))
+    fx, fy = value("fl_x", positive), value("fl_y", positive)
+    if fx is None and get("camera_angle_x")[0] is not None:  # Blender synthetic format
+        angle = value("camera_angle_x", positive)
+        if angle >= np.pi:
+            raise InputError(f"{get('camera_angle_x')[1]} = {angle!r}: a pinhole field of view "
+                             "is below pi radians")
+        fx = 0.5 * w / np.tan(0.5 * angle)
     if fx is None:
         raise InputError(f"{where}: no focal length (fl_x or camera_angle_x)")
     fy = fx if fy is None else fy
-    cx = get("cx") if get("cx") is not None else w / 2.0
-    cy = get("cy") if get("cy") is not None else h / 2.0
-    K = np.array([[float(fx), 0.0, float(cx) - 0.5], [0.0, float(fy), float(cy) - 0.5],
-                  [0.0, 0.0, 1.0]])
-    distorted = any(abs(float(get(k) or 0.0)) > 0 for k in DISTORTION_KEYS)
+    cx = value("cx", number)
+    cy = value("cy", number)
+    cx = w / 2.0 if cx is None else cx
+    cy = h / 2.0 if cy is None else cy
+    K = np.array([[fx, 0.0, cx - 0.5], [0.0, fy, cy - 0.5], [0.0, 0.0, 1.0]])
+    distorted = any(abs(value(k, number) or 0.0) > 0 for k in DISTORTION_KEYS)
     return PinholeCamera(K, w, h), distorted
 
 
 def _undistort_maps(model: str, camera: PinholeCamera, get, where: str):
-    """cv2.remap maps that undistort an image of `camera` onto the same K, or None."""
+    """cv2.remap maps that undistort an image of `camera` onto the same K, or None (the
+    coefficients were checked finite by _intrinsics)."""
     import cv2
 
     def coeff(k):
@@ -82,8 +106,8 @@ def _undistort_maps(model: str, camera: PinholeCamera, get, where: str):
                      f"not {model}")
 
 
-def _image_path(root: str, file_path: str, where: str) -> str:
-    path = os.path.join(root, file_path)
+def _image_path(root: str, file_path, where: str) -> str:
+    path = os.path.join(root, relative_path(file_path, f"{where} file_path"))
     if os.path.isfile(path):
         return path
     for ext in (".png", ".jpg", ".JPG", ".jpeg"):  # Blender files name frames without extension
@@ -109,6 +133,7 @@ class NerfstudioSource(SceneSource):
 
     def load(self) -> SceneData:
         c = self.config
+        check_settings(c, "nerfstudio")
         tpath = transforms_path(c.path, c.transforms)
         doc = read_json(tpath, "nerfstudio")
         if not isinstance(doc, dict) or not isinstance(doc.get("frames"), list):
@@ -135,19 +160,20 @@ class NerfstudioSource(SceneSource):
                 where = f"nerfstudio: {tpath} {label}[{i}]"
                 if not isinstance(e, dict) or "file_path" not in e or "transform_matrix" not in e:
                     raise InputError(f"{where}: needs 'file_path' and 'transform_matrix'")
-                T_gl = matrix(e["transform_matrix"], (4, 4), f"{where} transform_matrix")
-                image = read_rgb(_image_path(root, e["file_path"], where), where)
-                camera, dist = _intrinsics(e, doc, image.shape[:2], where)
+                T_gl = rigid_pose(e["transform_matrix"], f"{where} transform_matrix")
+                image = read_rgb(_image_path(root, e["file_path"], where), where, "file_path")
+                camera, dist = _intrinsics(e, doc, image.shape[:2], where, tpath)
                 maps = None
                 if c.undistort and dist:
                     model = str(e.get("camera_model", doc.get("camera_model", "")))
-                    maps = _undistort_maps(model, camera, lambda k: e.get(k, doc.get(k)), where)
+                    maps = _undistort_maps(model, camera, lambda k, e=e: e.get(k, doc.get(k)), where)
                     image = _remap(image, maps, linear=True)
                 distorted += dist and maps is None
                 depth = None
                 if e.get("depth_file_path"):
-                    depth = read_depth(os.path.join(root, e["depth_file_path"]), c.depth_scale,
-                                       where)
+                    dpath = relative_path(e["depth_file_path"], f"{where} depth_file_path")
+                    depth = read_depth(os.path.join(root, dpath), c.depth_scale, where,
+                                       "depth_file_path")
                     if depth.shape != image.shape[:2]:
                         raise InputError(f"{where}: depth {depth.shape} and image "
                                          f"{image.shape[:2]} differ in size")

@@ -30,7 +30,14 @@ from engine.errors import InputError
 from engine.geometry import check_equirect_shape, yaw_pose
 from engine.stages import SceneSource
 from plugins.loaders import Structured3dConfig
-from plugins.loaders.files import read_depth, read_json, read_rgb, require_dir, require_file
+from plugins.loaders.files import (
+    check_settings,
+    read_depth,
+    read_json,
+    read_rgb,
+    require_dir,
+    require_file,
+)
 
 NOT_ROOMS = {"door", "window", "outwall"}
 MM = 0.001
@@ -72,13 +79,13 @@ class _Annotation:
         for key in ("junctions", "planes", "semantics", "planeLineMatrix", "lineJunctionMatrix"):
             if key not in doc:
                 raise InputError(f"structured3d: '{path}' lacks '{key}'")
+        self.junctions = self._junctions(doc["junctions"]) * MM
         try:
-            self.junctions = np.array([j["coordinate"] for j in doc["junctions"]], float) * MM
             self.plane_lines = np.asarray(doc["planeLineMatrix"], dtype=bool)
             self.line_junctions = np.asarray(doc["lineJunctionMatrix"], dtype=bool)
         except (KeyError, TypeError, ValueError) as err:
-            raise InputError(f"structured3d: '{path}' has malformed junctions or matrices "
-                             f"({type(err).__name__}: {err})") from err
+            raise InputError(f"structured3d: '{path}' has a malformed planeLineMatrix or "
+                             f"lineJunctionMatrix ({type(err).__name__}: {err})") from err
         if self.plane_lines.ndim != 2 or self.line_junctions.ndim != 2 or \
                 self.plane_lines.shape[1] != self.line_junctions.shape[0] or \
                 self.line_junctions.shape[1] != len(self.junctions):
@@ -86,11 +93,49 @@ class _Annotation:
                              f"lineJunctionMatrix {self.line_junctions.shape} do not match "
                              f"{len(self.junctions)} junctions")
         self.planes = doc["planes"]
-        self.semantics = doc["semantics"]
+        self.semantics = self._semantics(doc["semantics"])
+
+    def _junctions(self, items) -> np.ndarray:
+        """Nx3 finite junction coordinates (mm)."""
+        if not isinstance(items, list):
+            raise InputError(f"structured3d: '{self.path}' junctions: expected a list")
+        out = np.zeros((len(items), 3))
+        for i, j in enumerate(items):
+            xyz = j.get("coordinate") if isinstance(j, dict) else None
+            try:
+                out[i] = np.asarray(xyz, dtype=np.float64).reshape(3)
+            except (TypeError, ValueError) as err:
+                raise InputError(f"structured3d: '{self.path}' junctions[{i}].coordinate = "
+                                 f"{xyz!r}: expected [x, y, z] in millimetres") from err
+            if not np.isfinite(out[i]).all():
+                raise InputError(f"structured3d: '{self.path}' junctions[{i}].coordinate = "
+                                 f"{xyz!r}: expected finite [x, y, z] in millimetres")
+        return out
+
+    def _semantics(self, items) -> list[tuple[str, int, list[int]]]:
+        """(type, ID, plane IDs) of each semantic, every field checked."""
+        if not isinstance(items, list):
+            raise InputError(f"structured3d: '{self.path}' semantics: expected a list")
+        out = []
+        for i, sem in enumerate(items):
+            where = f"structured3d: '{self.path}' semantics[{i}]"
+            if not isinstance(sem, dict):
+                raise InputError(f"{where} = {sem!r}: expected an object with type, ID, planeID")
+            pids = sem.get("planeID", [])
+            if not isinstance(pids, list) or not all(
+                    isinstance(p, int) and not isinstance(p, bool) for p in pids):
+                raise InputError(f"{where}.planeID = {pids!r}: expected a list of plane indices")
+            sid = sem.get("ID", -1)
+            if not isinstance(sid, int) or isinstance(sid, bool):
+                raise InputError(f"{where}.ID = {sid!r}: expected an integer")
+            out.append((str(sem.get("type", "")), sid, pids))
+        return out
 
     def plane(self, pid: int) -> dict:
         if not 0 <= pid < len(self.planes) or pid >= len(self.plane_lines):
             raise InputError(f"structured3d: '{self.path}' refers to plane {pid}, which is absent")
+        if not isinstance(self.planes[pid], dict):
+            raise InputError(f"structured3d: '{self.path}' planes[{pid}]: expected an object")
         return self.planes[pid]
 
     def pairs(self, pid: int) -> list[tuple[int, int]]:
@@ -111,13 +156,12 @@ class Structured3dSource(SceneSource):
 
     def load(self) -> SceneData:
         c = self.config
+        check_settings(c, "structured3d")
         root = require_dir(c.path, "structured3d")
         apath = os.path.join(root, "annotation_3d.json")
         ann = _Annotation(read_json(apath, "structured3d"), apath)
         rooms, holes = [], []
-        for sem in ann.semantics:
-            kind = str(sem.get("type", ""))
-            pids = [int(p) for p in sem.get("planeID", [])]
+        for kind, sid, pids in ann.semantics:
             if kind in ("door", "window"):
                 holes.append((kind, pids))
             elif kind not in NOT_ROOMS:
@@ -126,10 +170,9 @@ class Structured3dSource(SceneSource):
                     continue
                 loop = _cycle(ann.pairs(floors[0]))
                 if len(loop) < 3:
-                    raise InputError(f"structured3d: '{apath}' room {sem.get('ID')} ({kind}): its "
+                    raise InputError(f"structured3d: '{apath}' room {sid} ({kind}): its "
                                      "floor plane's lines do not close a polygon")
-                rooms.append(Room(_ccw(ann.junctions[loop, :2]), room_id=int(sem.get("ID", -1)),
-                                  label=kind))
+                rooms.append(Room(_ccw(ann.junctions[loop, :2]), room_id=sid, label=kind))
         openings = [self._opening(ann, kind, pids, rooms) for kind, pids in holes]
         panoramas = self._panoramas(root, rooms)
         name = c.name or os.path.basename(os.path.normpath(root))
@@ -177,10 +220,13 @@ class Structured3dSource(SceneSource):
                     raise ValueError("fewer than 3 numbers")
             except ValueError as err:
                 raise InputError(f"{where}: '{cam}' is not 'x y z' in millimetres ({err})") from err
+            if not np.isfinite(xyz).all():
+                raise InputError(f"{where}: camera_xyz '{cam}' = {(xyz / MM).tolist()}: the "
+                                 "camera centre must be finite 'x y z' in millimetres")
             sub = os.path.join(pano_dir, c.variant)
             rgb_path = os.path.join(sub, f"rgb_{c.lighting}light.png")
-            image = read_rgb(rgb_path, where)
-            depth = read_depth(os.path.join(sub, "depth.png"), MM, where)
+            image = read_rgb(rgb_path, where, "panorama image")
+            depth = read_depth(os.path.join(sub, "depth.png"), MM, where, "depth")
             check_equirect_shape(*image.shape[:2], name=rgb_path)
             if depth.shape != image.shape[:2]:
                 raise InputError(f"{where}: depth {depth.shape} and image {image.shape[:2]} "

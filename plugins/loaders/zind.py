@@ -31,28 +31,50 @@ from engine.errors import InputError
 from engine.geometry import check_equirect_shape, yaw_pose
 from engine.stages import SceneSource
 from plugins.loaders import ZindConfig
-from plugins.loaders.files import read_json, read_rgb, require_dir
+from plugins.loaders.files import (
+    check_settings,
+    matrix,
+    number,
+    positive,
+    read_json,
+    read_rgb,
+    relative_path,
+    require_dir,
+)
 
 WDO_KINDS = {"doors": "door", "windows": "window", "openings": "door"}
 MERGE_DISTANCE = 0.25  # metres: one door annotated from both rooms is one opening
 
 
+def _points(value, where: str) -> np.ndarray:
+    """Finite local xy points (a list of [x, y]) from a layout field."""
+    try:
+        a = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"{where}: not a list of numeric [x, y] points") from err
+    if a.ndim != 2 or a.shape[1] != 2 or not np.isfinite(a).all():
+        raise InputError(f"{where}: expected finite [x, y] points, got "
+                         f"{'shape ' + str(a.shape) if np.isfinite(a).all() else 'NaN/inf'}")
+    return a
+
+
 class _Transform:
     def __init__(self, data: dict, smpc: float, where: str):
-        try:
-            r = np.radians(float(data["rotation"]))
-            self.scale = float(data["scale"])
-            self.translation = np.asarray(data["translation"], dtype=np.float64).reshape(2)
-        except (KeyError, TypeError, ValueError) as err:
-            raise InputError(f"{where}.floor_plan_transformation: needs translation [x, y], "
-                             f"rotation (degrees) and scale ({type(err).__name__}: {err})") from err
+        where = f"{where}.floor_plan_transformation"
+        missing = [k for k in ("translation", "rotation", "scale") if k not in data]
+        if missing:
+            raise InputError(f"{where}: needs translation [x, y], rotation (degrees) and scale; "
+                             f"missing {', '.join(missing)}")
+        r = np.radians(number(data["rotation"], f"{where}.rotation"))
+        self.scale = positive(data["scale"], f"{where}.scale")
+        self.translation = matrix(data["translation"], (2,), f"{where}.translation")
         self.rotation = r
         self.R = np.array([[np.cos(r), np.sin(r)], [-np.sin(r), np.cos(r)]])
         self.smpc = smpc
 
-    def to_metres(self, local) -> np.ndarray:
-        local = np.asarray(local, dtype=np.float64).reshape(-1, 2)
-        return (local @ self.R * self.scale + self.translation) * self.smpc
+    def to_metres(self, local: np.ndarray) -> np.ndarray:
+        return (np.asarray(local).reshape(-1, 2) @ self.R * self.scale + self.translation) * \
+            self.smpc
 
     def length_to_metres(self, value: float) -> float:
         return float(value) * self.scale * self.smpc
@@ -75,8 +97,8 @@ def _wdo(layout: dict, tf: _Transform, camera_height_units: float, where: str,
             raise InputError(f"{where}.{key}: {len(items)} entries; ZInD stores each element as "
                              "3 entries (left xy, right xy, [bottom z, top z])")
         for i in range(0, len(items), 3):
-            seg = tf.to_metres([items[i], items[i + 1]])
-            bottom, top = (float(v) for v in items[i + 2])
+            seg = tf.to_metres(_points(items[i:i + 2], f"{where}.{key}[{i}:{i + 2}]"))
+            bottom, top = matrix(items[i + 2], (2,), f"{where}.{key}[{i + 2}] (bottom z, top z)")
             heights = [tf.length_to_metres(bottom + camera_height_units),
                        tf.length_to_metres(top + camera_height_units)]
             out.append(Opening(segment=seg, kind=kind, rooms=[], height_range=heights))
@@ -106,6 +128,7 @@ class ZindSource(SceneSource):
 
     def load(self) -> SceneData:
         c = self.config
+        check_settings(c, "zind")
         if c.layout not in ("complete", "raw"):
             raise InputError(f"zind: layout='{c.layout}'; use 'complete' or 'raw'")
         if c.openings_as not in ("door", "skip"):
@@ -124,8 +147,10 @@ class ZindSource(SceneSource):
             for pname, partial in sorted(complete.items()):
                 for kname, pano in sorted(partial.items()):
                     where = f"zind: {jpath} merger.{floor}.{cname}.{pname}.{kname}"
+                    if not isinstance(pano, dict):
+                        raise InputError(f"{where}: expected a panorama object")
                     tf = _Transform(pano.get("floor_plan_transformation") or {}, smpc, where)
-                    cam_units = float(pano.get("camera_height", 1.0))
+                    cam_units = positive(pano.get("camera_height", 1.0), f"{where}.camera_height")
                     layout_key = f"layout_{c.layout}"
                     layout = pano.get(layout_key)
                     # as ZInD's own parser: a complete room's polygon comes from the first pano
@@ -134,8 +159,9 @@ class ZindSource(SceneSource):
                         (c.layout == "complete" and polygon is None)
                         or (c.layout == "raw" and pano.get("is_primary", False)))
                     if use:
-                        verts = layout.get("vertices")
-                        if not verts or len(verts) < 3:
+                        verts = _points(layout.get("vertices") or np.zeros((0, 2)),
+                                        f"{where}.{layout_key}.vertices")
+                        if len(verts) < 3:
                             raise InputError(f"{where}.{layout_key}.vertices: a room needs >= 3")
                         poly = _ccw(tf.to_metres(verts))
                         if c.layout == "complete":
@@ -150,8 +176,9 @@ class ZindSource(SceneSource):
                                                     f"{floor}_{cname}_{pname}_{kname}"))
                     meta_panos.append({"name": panoramas[-1].name,
                                        "is_primary": bool(pano.get("is_primary", False)),
-                                       "ceiling_height_m": tf.length_to_metres(
-                                           pano.get("ceiling_height", 0.0))})
+                                       "ceiling_height_m": tf.length_to_metres(number(
+                                           pano.get("ceiling_height", 0.0),
+                                           f"{where}.ceiling_height", low=0.0))})
         for pano in panoramas:  # complete-room index -> id of that room's (first) polygon
             pano.room_id = room_of_complete.get(pano.room_id, -1)
         if not rooms:
@@ -174,11 +201,16 @@ class ZindSource(SceneSource):
             if scales.get(floor) is None:
                 raise InputError(f"zind: {jpath} scale_meters_per_coordinate.{floor} is null: "
                                  "this floor cannot be put in metres; pick another floor")
-            return floor, float(scales[floor])
+            return floor, self._scale(scales, floor, jpath)
         for floor in floors:
             if scales.get(floor) is not None:
-                return floor, float(scales[floor])
+                return floor, self._scale(scales, floor, jpath)
         raise InputError(f"zind: {jpath} has no floor with a scale_meters_per_coordinate")
+
+    @staticmethod
+    def _scale(scales: dict, floor: str, jpath: str) -> float:
+        return positive(scales[floor], f"zind: {jpath} scale_meters_per_coordinate.{floor}",
+                        fix="metres per global coordinate; fix the file or pick another floor")
 
     def _panorama(self, root, pano, tf, cam_units, where, room_index, name) -> Panorama:
         import cv2
@@ -187,8 +219,9 @@ class ZindSource(SceneSource):
         if "image_path" not in pano:
             raise InputError(f"{where}: missing 'image_path'")
         if c.load_images:
-            image = read_rgb(os.path.join(root, pano["image_path"]), where)
-            check_equirect_shape(*image.shape[:2], name=os.path.join(root, pano["image_path"]))
+            path = os.path.join(root, relative_path(pano["image_path"], f"{where}.image_path"))
+            image = read_rgb(path, where, "image_path")
+            check_equirect_shape(*image.shape[:2], name=path)
             if c.pano_height and image.shape[0] != c.pano_height:
                 image = cv2.resize(image, (2 * c.pano_height, c.pano_height),
                                    interpolation=cv2.INTER_AREA)
