@@ -5,6 +5,7 @@ two known box rooms (plugins.loaders.room_captures) in arbitrary capture worlds.
 import numpy as np
 import pytest
 
+from engine.record import summarize
 from engine.registry import registry
 from engine.runner import run_flow
 from plugins.loaders import room_captures as rc
@@ -48,3 +49,5 @@ def test_captured_rooms_connect(fmt_a, fmt_b, tmp_path):
     assert m["pnp_reproj_px"] < 1.0
     assert m["rot_err_med_deg"] < 1.0 and m["trans_err_med_m"] < 0.05
     assert np.isfinite(m["psnr"])
+    topics = summarize(str(tmp_path / "run" / "run.mcap"))["topics"]
+    assert "/capture_a/alignment" in topics and "/capture_b/alignment" in topics
