@@ -47,6 +47,9 @@ class FusionConfig:
     """Voxels seen by fewer frames are left out of the mesh."""
     min_component_faces: int = ranged(200, "[0, inf)")
     """Connected mesh pieces with fewer faces are dropped (TSDF floaters); 0 keeps all."""
+    max_faces: int = ranged(0, "[0, inf)")
+    """Decimate the mesh to at most this many faces (quadric error, colours kept): a room fused
+    at 2 cm has millions of faces; 0 keeps all."""
     block_count: int = ranged(20000, "[1, inf)")
     """Initial capacity of the TSDF block hash map (it grows when needed)."""
 

@@ -92,6 +92,22 @@ def drop_small_components(mesh: Mesh, min_faces: int) -> Mesh:
                 vertex_colors=colors)
 
 
+def decimate(mesh: Mesh, max_faces: int) -> Mesh:
+    """Quadric-error decimation to at most `max_faces` faces (open3d), vertex colours kept."""
+    if max_faces <= 0 or len(mesh.faces) <= max_faces:
+        return mesh
+    import open3d as o3d
+
+    m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(mesh.vertices)),
+                                  o3d.utility.Vector3iVector(np.asarray(mesh.faces)))
+    if mesh.vertex_colors is not None:
+        m.vertex_colors = o3d.utility.Vector3dVector(np.asarray(mesh.vertex_colors, np.float64))
+    m = m.simplify_quadric_decimation(int(max_faces))
+    colors = np.asarray(m.vertex_colors, np.float32) if m.has_vertex_colors() else None
+    return Mesh(np.asarray(m.vertices, np.float64), np.asarray(m.triangles, np.int32),
+                vertex_colors=None if colors is None else np.clip(colors, 0, 1))
+
+
 def _transform_mesh(mesh: Mesh, A: np.ndarray) -> Mesh:
     v = np.asarray(mesh.vertices, np.float64) @ A[:3, :3].T + A[:3, 3]
     faces = np.asarray(mesh.faces)
@@ -147,7 +163,7 @@ class FusionCapture(CaptureBuilder):
             base = Scene(name=data.name)
             record["source"] = f"tsdf of {len(moved)} frames"
             record["frames_fused"] = len(moved)
-        mesh = drop_small_components(mesh, c.min_component_faces)
+        mesh = decimate(drop_small_components(mesh, c.min_component_faces), c.max_faces)
         if not len(mesh.faces):
             raise InputError(f"{where}: the fused mesh is empty (depth beyond capture.depth_max="
                              f"{c.depth_max} m, or poses that do not agree)")

@@ -115,3 +115,12 @@ def test_rgbd_loader_layouts_agree(tmp_path):
             assert np.allclose(a.camera.K, b.camera.K)
             assert np.abs(a.depth - b.depth).max() < 1.1e-3  # mm vs 1/5000 m quantisation
             assert a.image.shape == b.image.shape
+
+
+def test_decimated_room_keeps_its_floor_and_walls(tmp_path):
+    data, truth = _load("redwood", tmp_path)
+    full = _build(data)
+    out = _build(data, max_faces=8000)
+    assert len(out.scene.mesh.faces) <= 8000 < len(full.scene.mesh.faces)
+    assert out.scene.mesh.vertex_colors is not None
+    _check_room(out, truth)
