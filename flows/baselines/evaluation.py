@@ -42,16 +42,7 @@ def evaluate_method(result: MethodResult, composite: Composite, base: SelectedKe
     values, unavailable = dict(m.values), dict(m.unavailable)
     values[f"{r}/failed"] = 0.0
     values[f"{r}/method_s"] = float(result.seconds)
-    from engine.artifacts import PoseTrack
-
-    track = PoseTrack([np.where(ok, p, np.eye(4)) for p, ok in zip(result.poses, result.registered)],
-                      list(result.registered), method=result.method)
-    pm = pose.compute(track, result.gt)  # over every frame of the shared video, keyframes included
-    for k in ("registered_fraction", "ate_se3_rmse_m", "ate_sim3_rmse_m"):
-        if k in pm.values:
-            values[f"{r}/{k}"] = pm.values[k]
-        elif k in pm.unavailable:
-            unavailable[f"{r}/{k}"] = pm.unavailable[k]
+    _pose_scores(result, pose, values, unavailable)
     task = result.result
     if not any(lf.stats.inliers for lf in task.localized):  # no PnP evidence (prescribed, ...)
         for k in ("pnp_inliers", "pnp_reproj_px"):
@@ -67,30 +58,56 @@ def evaluate_method(result: MethodResult, composite: Composite, base: SelectedKe
     else:
         why = "no epipolar metric or shared video given to the evaluation"
         unavailable.update({f"{r}/inliers": why, f"{r}/reproj_px": why})
+    _end_gap_scores(result, end_gap, values, unavailable)
+    if ctx is not None and ctx.out_dir:
+        _write_series(result, per_frame, os.path.join(ctx.out_dir, "series", r))
+    return Metrics(values, unavailable)
+
+
+def _pose_scores(result: MethodResult, pose: Metric, values: dict, unavailable: dict) -> None:
+    """The `pose` metric (registered fraction, ATE) over every frame of the shared video,
+    keyframes included."""
+    from engine.artifacts import PoseTrack
+
+    r = result.region
+    track = PoseTrack([np.where(ok, p, np.eye(4)) for p, ok in zip(result.poses, result.registered)],
+                      list(result.registered), method=result.method)
+    pm = pose.compute(track, result.gt)
+    for k in ("registered_fraction", "ate_se3_rmse_m", "ate_sim3_rmse_m"):
+        if k in pm.values:
+            values[f"{r}/{k}"] = pm.values[k]
+        elif k in pm.unavailable:
+            unavailable[f"{r}/{k}"] = pm.unavailable[k]
+
+
+def _end_gap_scores(result: MethodResult, end_gap: Metric, values: dict, unavailable: dict) -> None:
+    """End-Gap at the far keyframe, for methods that carry poses from the front keyframe."""
+    r = result.region
     if result.own_frame and result.end_estimated:
-        g = end_gap.compute(result.end_pose, task.end.pose)
+        g = end_gap.compute(result.end_pose, result.result.end.pose)
         values.update({f"{r}/{k}": v for k, v in g.values.items()})
         unavailable.update({f"{r}/{k}": v for k, v in g.unavailable.items()})
-    else:
-        why = ("the method ends at the far keyframe by construction (bidirectional anchoring or "
-               "prescribed path)" if not result.own_frame else
-               f"{result.method} never estimated the far keyframe's frame")
-        unavailable.update({f"{r}/end_gap_translation_m": why, f"{r}/end_gap_rotation_deg": why})
-    if ctx is not None and ctx.out_dir:
-        d = os.path.join(ctx.out_dir, "series", r)
-        os.makedirs(d, exist_ok=True)
-        stats = {lf.index: lf.stats for lf in task.localized if lf.video == 0}
-        scored = [m.values for m in per_frame if "geo_reproj_px" in m.values]  # paired lists
-        series = {"rotation_error_deg": [x for x in result.rotation_error_deg if np.isfinite(x)],
-                  "translation_error_m": [x for x in result.translation_error_m if np.isfinite(x)],
-                  "inliers": [float(v["geo_inliers"]) for v in scored],
-                  "reprojection_error": [float(v["geo_reproj_px"]) for v in scored],
-                  "pnp_inliers": [float(s.inliers) for s in stats.values() if s.inliers],
-                  "pnp_reprojection_error": [float(s.reprojection_error) for s in stats.values()
-                                             if s.inliers]}
-        with open(os.path.join(d, "series.json"), "w") as f:
-            json.dump(series, f)
-    return Metrics(values, unavailable)
+        return
+    why = ("the method ends at the far keyframe by construction (bidirectional anchoring or "
+           "prescribed path)" if not result.own_frame else
+           f"{result.method} never estimated the far keyframe's frame")
+    unavailable.update({f"{r}/end_gap_translation_m": why, f"{r}/end_gap_rotation_deg": why})
+
+
+def _write_series(result: MethodResult, per_frame: list[Metrics], folder: str) -> None:
+    """Per-frame errors and Inliers / Reproj to `series.json` for `doorway report`."""
+    os.makedirs(folder, exist_ok=True)
+    stats = {lf.index: lf.stats for lf in result.result.localized if lf.video == 0}
+    scored = [m.values for m in per_frame if "geo_reproj_px" in m.values]  # paired lists
+    series = {"rotation_error_deg": [x for x in result.rotation_error_deg if np.isfinite(x)],
+              "translation_error_m": [x for x in result.translation_error_m if np.isfinite(x)],
+              "inliers": [float(v["geo_inliers"]) for v in scored],
+              "reprojection_error": [float(v["geo_reproj_px"]) for v in scored],
+              "pnp_inliers": [float(s.inliers) for s in stats.values() if s.inliers],
+              "pnp_reprojection_error": [float(s.reprojection_error) for s in stats.values()
+                                         if s.inliers]}
+    with open(os.path.join(folder, "series.json"), "w") as f:
+        json.dump(series, f)
 
 
 def summarize_methods(results: list[MethodResult], regions: list[Metrics]) -> Metrics:

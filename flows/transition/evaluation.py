@@ -146,6 +146,33 @@ def summarize(results: list[AnchoringResult], regions: list[Metrics]) -> Metrics
     """Step: the flow's headline figures over all regions (Table 2 columns + GT pose errors)."""
     values: dict[str, float] = {}
     unavailable: dict[str, str] = {}
+    values.update(_pose_summary(results))
+    # Inliers per scored frame, Reproj per inlier, over all regions
+    for key, weight in (("inliers", "geo_frames"), ("reproj_px", "geo_inlier_total")):
+        v = _weighted(regions, key, weight)
+        if v is not None:
+            values[key] = v
+        else:
+            _first_reason(regions, key, unavailable)
+    # medians do not pool: the mean of the regions' medians, weighted by their inliers
+    v = _weighted(regions, "reproj_median_px", "geo_inlier_total")
+    if v is not None:
+        values["reproj_median_px"] = v
+    frames = _region_values(regions, "geo_frames")
+    if frames:
+        values["geo_frames"] = float(sum(frames))
+    for name in ("psnr", "ssim", "lpips"):
+        vals = _region_values(regions, name)
+        if vals:
+            values[name] = float(np.mean(vals))
+        else:
+            _first_reason(regions, name, unavailable)
+    return Metrics(values, unavailable)
+
+
+def _pose_summary(results: list[AnchoringResult]) -> dict[str, float]:
+    """GT pose errors (median, max), localized fraction and count, videos, PnP statistics."""
+    values: dict[str, float] = {}
     errs = np.concatenate([pose_errors(r) for r in results]) if results else np.zeros((0, 2))
     if len(errs):
         values["rot_err_med_deg"] = float(np.median(errs[:, 0]))
@@ -161,28 +188,16 @@ def summarize(results: list[AnchoringResult], regions: list[Metrics]) -> Metrics
     if stats:
         values["pnp_inliers"] = float(np.mean([s.inliers for s in stats]))
         values["pnp_reproj_px"] = float(np.mean([s.reprojection_error for s in stats]))
-    # Inliers per scored frame, Reproj per inlier, over all regions
-    for key, weight in (("inliers", "geo_frames"), ("reproj_px", "geo_inlier_total")):
-        v = _weighted(regions, key, weight)
-        if v is not None:
-            values[key] = v
-        else:
-            reasons = [why for m in regions for k, why in m.unavailable.items() if k.endswith("/" + key)]
-            if reasons:
-                unavailable[key] = reasons[0]
-    # medians do not pool: the mean of the regions' medians, weighted by their inliers
-    v = _weighted(regions, "reproj_median_px", "geo_inlier_total")
-    if v is not None:
-        values["reproj_median_px"] = v
-    frames = [v for m in regions for k, v in m.values.items() if k.endswith("/geo_frames")]
-    if frames:
-        values["geo_frames"] = float(sum(frames))
-    for name in ("psnr", "ssim", "lpips"):
-        vals = [v for m in regions for k, v in m.values.items() if k.endswith("/" + name)]
-        if vals:
-            values[name] = float(np.mean(vals))
-        else:
-            reasons = [why for m in regions for k, why in m.unavailable.items() if k.endswith("/" + name)]
-            if reasons:
-                unavailable[name] = reasons[0]
-    return Metrics(values, unavailable)
+    return values
+
+
+def _region_values(regions: list[Metrics], key: str) -> list[float]:
+    """Every region's `<region>/<key>` value."""
+    return [v for m in regions for k, v in m.values.items() if k.endswith("/" + key)]
+
+
+def _first_reason(regions: list[Metrics], key: str, unavailable: dict[str, str]) -> None:
+    """The first region's reason for `<region>/<key>` being unavailable, as the pooled reason."""
+    reasons = [why for m in regions for k, why in m.unavailable.items() if k.endswith("/" + key)]
+    if reasons:
+        unavailable[key] = reasons[0]
