@@ -84,13 +84,6 @@ class LayoutSettings:
     """Metres of floor in front of a wall scored as the transition's approach."""
     cut_inset: float = ranged(0.3, "[0, inf)")
     """Metres inside the chosen wall where a captured room is cut."""
-    placement: str = "auto"
-    """extent (keep_fraction of the x extent) | geometry (the wall with the most free floor in
-    front of it, from the mesh) | auto (geometry for captures, extent for generated scenes)."""
-    free_strip: float = ranged(2.0, "(0, inf)")
-    """Metres of floor in front of a wall scored as free approach (placement=geometry)."""
-    cut_inset: float = ranged(0.3, "[0, inf)")
-    """Metres inside the chosen wall where the anchor is cut (placement=geometry)."""
     yaw_a: float = ranged(0.0, "any")
     """Degrees scene A is turned before cutting."""
     yaw_b: float = ranged(0.0, "any")
