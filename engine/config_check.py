@@ -159,46 +159,58 @@ def _check_plugin_nodes(node, path: str, skip: set) -> None:
 # -- types -----------------------------------------------------------------------------------------
 
 
+_SCALARS = {bool: (lambda v: isinstance(v, bool), "true or false"),
+            int: (lambda v: isinstance(v, int) and not isinstance(v, bool), "an integer"),
+            float: (lambda v: _is_number(v), "a number"),
+            str: (lambda v: isinstance(v, str), "a string")}
+
+
 def _expected(value, t) -> str | None:
     """None when `value` fits type `t`, else what was expected ("an integer", ...)."""
     if t is Any or t is object or isinstance(t, typing.TypeVar):
         return None
     origin = typing.get_origin(t)
-    args = typing.get_args(t)
     if origin is typing.Union or origin is types.UnionType:
-        options = [a for a in args if a is not type(None)]
-        if value is None and len(options) < len(args):
-            return None
-        wanted = [_expected(value, a) for a in options]
-        if any(w is None for w in wanted):
-            return None
-        return " or ".join(dict.fromkeys(w for w in wanted if w))
-    if t is bool:
-        return None if isinstance(value, bool) else "true or false"
-    if t is int:
-        return None if isinstance(value, int) and not isinstance(value, bool) else "an integer"
-    if t is float:
-        return None if _is_number(value) else "a number"
-    if t is str:
-        return None if isinstance(value, str) else "a string"
+        return _expected_union(value, typing.get_args(t))
+    if t in _SCALARS:
+        fits, what = _SCALARS[t]
+        return None if fits(value) else what
     if t in (list, tuple) or origin in (list, tuple):
-        if not isinstance(value, (list, tuple)):
-            return "a list"
-        inner = None
-        if origin is list and args:
-            inner = args[0]
-        elif origin is tuple and len(args) == 2 and args[1] is Ellipsis:
-            inner = args[0]
-        if inner is not None and any(_expected(v, inner) for v in value):
-            return f"a list of {_plural(_expected(None, inner) or 'values')}"
-        return None
+        return _expected_list(value, origin, typing.get_args(t))
     if t is dict or origin in (dict, Mapping):
-        if not isinstance(value, dict):
-            return "a mapping of settings"
-        inner = args[1] if len(args) == 2 else None
-        if inner is not None and any(_expected(v, inner) for v in value.values()):
-            return f"a mapping to {_plural(_expected(None, inner) or 'values')}"
+        return _expected_mapping(value, typing.get_args(t))
+    return None
+
+
+def _expected_union(value, args) -> str | None:
+    options = [a for a in args if a is not type(None)]
+    if value is None and len(options) < len(args):
         return None
+    wanted = [_expected(value, a) for a in options]
+    if any(w is None for w in wanted):
+        return None
+    return " or ".join(dict.fromkeys(w for w in wanted if w))
+
+
+def _expected_list(value, origin, args) -> str | None:
+    if not isinstance(value, (list, tuple)):
+        return "a list"
+    inner = None
+    if origin is list and args:
+        inner = args[0]
+    elif origin is tuple and len(args) == 2 and args[1] is Ellipsis:
+        inner = args[0]
+    if inner is not None and any(_expected(v, inner) for v in value):
+        return f"a list of {_plural(_expected(None, inner) or 'values')}"
+    return None
+
+
+def _expected_mapping(value, args) -> str | None:
+    if not isinstance(value, dict):
+        return "a mapping of settings"
+    inner = args[1] if len(args) == 2 else None
+    if inner is not None and any(_expected(v, inner) for v in value.values()):
+        return f"a mapping to {_plural(_expected(None, inner) or 'values')}"
     return None
 
 
