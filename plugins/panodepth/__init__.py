@@ -31,6 +31,26 @@ class OracleConfig:
 
 
 @dataclass
+class LayoutJsonConfig:
+    """Room layouts predicted by another model (HorizonNet's JSON: the floor boundary per column
+    and/or the corners, one file per panorama) as per-pixel range: floor, walls at the predicted
+    distance, ceiling (plugins/panodepth/layout_json.py)."""
+
+    path: str = ""
+    """Folder of the prediction files, `<panorama name>.json` each (ZInD names match without
+    their `complete_room_<n>_` part)."""
+    floor_z: float = ranged(0.0, "any")
+    """World z of the floor plane (metres): camera height = pose z - floor_z."""
+    boundary: str = "auto"
+    """Wall distances from `floor_boundary` (per column), `corners` (the polygon of the floor
+    corners) or `auto` (the boundary when the file has one)."""
+    ceiling_height: float = ranged(2.5, "(0, inf)")
+    """Metres above the floor of the ceiling when the file has no ceiling corners."""
+    max_distance: float = ranged(20.0, "(0, inf)")
+    """Metres: farthest wall (a boundary at or above the horizon is put there)."""
+
+
+@dataclass
 class CubemapConfig:
     """Any pinhole `depth` plugin on the six 90-degree cube faces, stitched back to equirect range."""
 
@@ -133,6 +153,12 @@ class NetConfig:
 
 
 SPECS = [
+    PluginSpec(
+        name="layout_json", stage="pano_depth", config=LayoutJsonConfig,
+        target="plugins.panodepth.layout_json.LayoutJsonDepth",
+        description="layouts from another model (HorizonNet JSON per panorama) as floor / wall / ceiling range",
+        fixture="plugins.panodepth.layout_fixtures.horizonnet_fixture", path_settings=("path",),
+    ),
     PluginSpec(
         name="oracle", stage="pano_depth", config=OracleConfig,
         target="plugins.panodepth.oracle.OraclePanoramaDepth",

@@ -56,6 +56,27 @@ class HFSegmentationConfig(ModelLoadConfig):
     """Cube face size in pixels; 0 = panorama height / 2."""
 
 
+@dataclass
+class LayoutJsonSemanticsConfig:
+    """Doors and windows predicted by another model (HorizonNet's JSON `wall_features` spans, one
+    file per panorama) as labels on the predicted wall (plugins/panosemantics/layout_json.py)."""
+
+    path: str = ""
+    """Folder of the prediction files, `<panorama name>.json` each (as pano_depth/layout_json)."""
+    floor_z: float = ranged(0.0, "any")
+    """World z of the floor plane (metres): camera height = pose z - floor_z."""
+    boundary: str = "auto"
+    """Wall distance from `floor_boundary`, `corners` or `auto` (as pano_depth/layout_json)."""
+    door_top: float = ranged(2.0, "(0, inf)")
+    """Metres above the floor a door's labels reach (a typical door; the files give no height)."""
+    window_bottom: float = ranged(0.9, "[0, inf)")
+    """Metres above the floor a window's labels start (a typical sill)."""
+    window_top: float = ranged(2.0, "(0, inf)")
+    """Metres above the floor a window's labels end."""
+    openings_as: str = "door"
+    """`opening` spans (passages without a door leaf) are labelled as doors, or `skip`ped."""
+
+
 SPECS = [
     PluginSpec(
         name="none", stage="pano_semantics", config=NoSemanticsConfig,
@@ -66,6 +87,12 @@ SPECS = [
         name="oracle", stage="pano_semantics", config=OracleSemanticsConfig,
         target="plugins.panosemantics.labels.OracleSemantics",
         description="the panorama's ground-truth labels (an upper bound for learned labellers)",
+    ),
+    PluginSpec(
+        name="layout_json", stage="pano_semantics", config=LayoutJsonSemanticsConfig,
+        target="plugins.panosemantics.layout_json.LayoutJsonSemantics",
+        description="doors and windows from another model's spans (HorizonNet JSON per panorama)",
+        fixture="plugins.panodepth.layout_fixtures.horizonnet_fixture", path_settings=("path",),
     ),
     PluginSpec(
         name="net", stage="pano_semantics", config=NetSemanticsConfig,
