@@ -158,6 +158,11 @@ class FrameLocalizer(Plugin):
     @abstractmethod
     def localize(self, query: Frame, anchor: Frame) -> Localization: ...
 
+    def derived_anchor(self, source: Frame, anchor: Frame) -> None:
+        """Told that `anchor` was made from `source` (a frame it localized, blended at the
+        estimated pose) and may serve as an anchor next: a localizer may carry what it computed
+        on `source` over to `anchor` instead of computing it again. Default: nothing."""
+
 
 class SequencePoseEstimator(Plugin):
     """Estimates poses for a whole sequence whose first and last frames are known keyframes."""

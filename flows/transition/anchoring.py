@@ -169,6 +169,7 @@ class _Loop:
 
     def accept(self, loc, frame, gt, video, index, direction, into: list | None = None) -> Frame:
         anchor = self.make_anchor(frame, loc.pose)
+        self.localizer.derived_anchor(frame, anchor)  # e.g. sift_pnp carries the frame's features
         (self.localized if into is None else into).append(
             LocalizedFrame(anchor, gt, loc, video, index, direction))
         return anchor

@@ -60,6 +60,20 @@ class SiftPnPConfig(PnPGatesConfig):
     """SIFT results kept per localizer, keyed by image content, so an image localized or used as
     an anchor again (the closing iteration, a pass resumed after re-generation, one anchor for
     several queries) is not extracted twice; 0 disables. Results are identical either way."""
+    carry_features: bool = True
+    """An anchor blended from a frame this localizer localized takes that frame's SIFT features
+    instead of a second extraction: descriptors as extracted on the frame, points moved onto the
+    anchor image by pyramidal Lucas-Kanade flow. Outside the blend mask the anchor shows the
+    scene rendered at the estimated pose, a fraction of a pixel away from what the frame showed;
+    the moved points read that render's exact depth, so pose errors do not carry over from anchor
+    to anchor. false: every anchor is extracted."""
+    carry_window: int = ranged(11, "[3, 101]")
+    """Lucas-Kanade window side in pixels for moving carried features."""
+    carry_levels: int = ranged(1, "[0, 8]")
+    """Lucas-Kanade pyramid levels above full resolution."""
+    carry_max_shift: float = ranged(4.0, "(0, inf)")
+    """A carried feature whose flow moves it further than this (pixels, per axis) is dropped: the
+    anchor does not show what the frame showed there (a hallucinated blob, a frame's drift)."""
 
 
 @dataclass

@@ -3,10 +3,13 @@
 SIFT on query and anchor, brute-force L2 kNN matching with Lowe's ratio test; the space-balanced
 PnP and the gates are plugins.pose.gated_pnp, shared with the learned-matcher localizer.
 
-SIFT dominates the cost (two extractions per localization at 320x240; matching is one BLAS
-product, engine.matching; PnP ~3 %). Extractions are cached by image content: a frame that comes
-back (an anchor used for several queries, the closing iteration's middle frame tried against both
-anchors, a pass resumed after re-generation) is not extracted again."""
+SIFT dominates the cost (matching is one BLAS product, engine.matching; PnP ~3 %), so each image
+is extracted at most once. Extractions are cached by image content: a frame that comes back (an
+anchor used for several queries, the closing iteration's middle frame tried against both anchors,
+a pass resumed after re-generation) is not extracted again. An anchor blended from a localized
+frame (`derived_anchor`) is not extracted at all: it carries the frame's features, their points
+moved onto the anchor by optical flow (`carry_features`), so the loop extracts one image per
+generated frame instead of two."""
 
 from __future__ import annotations
 
@@ -14,7 +17,8 @@ import cv2
 import numpy as np
 
 from engine.artifacts import Frame, Localization
-from engine.matching import FeatureCache, ratio_test_matches, to_gray_u8
+from engine.matching import (CarriedFeatures, FeatureCache, ratio_test_matches, to_gray_u8,
+                             track_points)
 from engine.stages import FrameLocalizer
 from plugins.pose import SiftPnPConfig
 from plugins.pose.gated_pnp import check_pair, gated_pnp
@@ -28,6 +32,7 @@ class SiftPnPLocalizer(FrameLocalizer):
     def __init__(self, config=None, **fields):
         super().__init__(config, **fields)
         self.cache = FeatureCache(int(self.config.feature_cache))
+        self.carried = CarriedFeatures()
 
     def _extract(self, gray: np.ndarray):
         # a detector per call: flows localize regions (and passes) on parallel threads
@@ -41,7 +46,28 @@ class SiftPnPLocalizer(FrameLocalizer):
         return pts, desc
 
     def features(self, image: np.ndarray):
-        return self.cache.get(to_gray_u8(image), self._extract)
+        """(points N x 2, descriptors N x 128 or None) of an image: carried over to it, or
+        extracted (once per content, through the cache)."""
+        gray = to_gray_u8(image)
+        carried = self.carried.get(gray)
+        return carried if carried is not None else self.cache.get(gray, self._extract)
+
+    def derived_anchor(self, source: Frame, anchor: Frame) -> None:
+        c = self.config
+        if not c.carry_features:
+            return
+        src, dst = to_gray_u8(source.image), to_gray_u8(anchor.image)
+        if np.array_equal(src, dst):  # an unblended anchor: the cache already has its features
+            return
+        pts, desc = self.features(source.image)
+        moved, found = track_points(src, dst, pts, window=c.carry_window, levels=c.carry_levels,
+                                    max_shift=c.carry_max_shift)
+        moved = moved[found]
+        desc = None if desc is None else desc[found]
+        for a in (moved, desc):
+            if a is not None:
+                a.setflags(write=False)
+        self.carried.put(anchor, dst, (moved, desc))
 
     def localize(self, query: Frame, anchor: Frame) -> Localization:
         c = self.config

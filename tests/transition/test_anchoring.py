@@ -65,6 +65,30 @@ def test_concurrent_passes_record_what_sequential_passes_record(region_task, com
         np.testing.assert_array_equal(a, b)
 
 
+def test_the_loop_extracts_one_image_per_generated_frame(region_task, composite, renderer, make_plugin):
+    """Each localized frame's blended anchor carries the frame's SIFT features (sift_pnp
+    carry_features): the loop extracts the two keyframes and each attempted frame once; with
+    carrying off, every anchor is extracted again."""
+    from flows.transition.anchoring import _Loop
+
+    video, depth = make_plugin("video", "blueprint"), make_plugin("depth", "oracle")
+    frames, gt = _Loop(region_task, composite, video, None, depth, renderer, ANCHORING, None).generate(
+        region_task.front.blended, region_task.rear.blended, 10)
+    counts = {}
+    for carry in (True, False):
+        loc = make_plugin("localizer", "sift_pnp", carry_features=carry)
+        loop = _Loop(region_task, composite, video, loc, depth, renderer, ANCHORING, None)
+        loop.bidirectional(frames, gt, region_task.front.blended, region_task.rear.blended, 0)
+        assert len(loop.localized) >= 4
+        keyframes = {region_task.front.blended.name, region_task.rear.blended.name}
+        used = len({d["anchor"] for d in loop.decisions} - keyframes)  # blended anchors localized against
+        counts[carry] = (loc.cache.misses, loop.attempted, len(loop.localized), len(loc.carried), used)
+    misses, attempted, accepted, carried, used = counts[True]
+    assert misses == attempted + 2 and carried == accepted and used >= 3
+    misses, attempted, accepted, carried, used = counts[False]
+    assert misses == attempted + 2 + used and carried == 0
+
+
 class NoiseVideo(VideoGenerator):
     """A 'video' of pure noise between the keyframes: nothing can localize."""
 
