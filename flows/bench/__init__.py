@@ -1,7 +1,9 @@
-"""`doorway bench NAME`: benchmark flows that print figures and record them in docs/benchmarks.md.
+"""`doorway bench NAME`: benchmark flows that print figures (and, with `--record`, record them in
+docs/benchmarks.md).
 
 Each benchmark is a module `flows.bench.<name>` with `run(args) -> BenchResult`. Figures are medians
-over repeats measured side by side in one process; `--no-write` prints without touching docs/.
+over repeats measured side by side in one process. A benchmark only prints by default: it never
+modifies tracked files unless `--record` asks it to replace its section of docs/benchmarks.md.
 """
 
 from __future__ import annotations
@@ -114,7 +116,10 @@ def write_section(name: str, text: str, path: str | None = None) -> None:
 def main(args: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="doorway bench", description=__doc__)
     parser.add_argument("name", help=f"one of {', '.join(BENCHMARKS)}")
-    parser.add_argument("--no-write", action="store_true", help="print only; leave docs/ alone")
+    parser.add_argument("--record", action="store_true",
+                        help="also write the table into its section of docs/benchmarks.md")
+    parser.add_argument("--no-write", action="store_true",
+                        help="print only (the default; kept for older command lines)")
     parser.add_argument("--quick", action="store_true", help="fewer repeats (for smoke tests)")
     opts, rest = parser.parse_known_args(args)
     if opts.name not in BENCHMARKS:
@@ -130,7 +135,9 @@ def main(args: list[str]) -> int:
     command = "doorway bench " + " ".join([opts.name] + rest)
     text = result.markdown(command)
     print(text)
-    if not opts.no_write:
+    if opts.record and opts.no_write:
+        raise ConfigError("--record and --no-write contradict each other; pass one of them")
+    if opts.record:
         write_section(opts.name, text)
         print(f"\nwritten to {os.path.abspath(DOCS)}")
     return 0

@@ -1,25 +1,30 @@
 """`doorway bench transition`: Progressive Anchoring speed at 320x240 on the built-in pair.
 
-Measured: video generation per frame; localization (SIFT on anchor and target, BF matching,
-balanced PnP-RANSAC + LM) and volumetric blending (render at the estimated pose, depth estimate,
-eq. 4 alignment, 3D filter, Laplacian blending) per generated frame, in three patterns:
+Measured: video generation per frame; localization (SIFT on the query, BF matching, balanced
+PnP-RANSAC + LM, and carrying the query's features onto the anchor blended from it) and
+volumetric blending (render at the estimated pose, depth estimate, eq. 4 alignment, 3D filter,
+Laplacian blending) per generated frame, in three patterns:
 
 * one anchor for several frames (frames 1-4 against the front keyframe; the anchor's SIFT comes
   from the localizer's feature cache after the first frame);
 * one pass as the loop runs it on one thread: each localized frame is blended and becomes the
-  next anchor, so every localization extracts SIFT on two new images;
+  next anchor, carrying the frame's features (`localizer.carry_features`), so one image is
+  extracted per frame;
 * both passes of the first video as the loop runs them (forward and backward on two threads):
-  the loop's localization + blending throughput, which the >= 10 frames/s target applies to;
+  the loop's localization + blending throughput and CPU per frame, which the >= 20 frames/s and
+  <= 80 ms targets apply to; side by side (interleaved repeats) with the BLAS library's default
+  threads and with `carry_features=false` (every anchor extracted again);
 
-and the wall time of the whole anchoring loop per sub-region (videos, passes, densification,
-closing). Everything runs under the run's BLAS thread limit (`blas_threads`, engine.runner), as
-`doorway run` does; the both-passes figure is also measured with the BLAS library's default
-threads, interleaved with the limited repeats, to show what the limit is worth. Also the ratio-test matcher (engine.matching) against OpenCV's BFMatcher on 1000 x 1000
+where the CPU of one frame goes (process CPU time, one thread, a chained pass); and the wall time
+of the whole anchoring loop per sub-region (videos, passes, densification, closing). Everything
+runs under the run's BLAS thread limit (`blas_threads`, engine.runner), as `doorway run` does.
+Also the ratio-test matcher (engine.matching) against OpenCV's BFMatcher on 1000 x 1000
 SIFT-like descriptors, side by side (their matches are identical: tests/engine/test_matching.py)."""
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 from flows.bench import BenchResult, median_time
@@ -74,14 +79,24 @@ def _cores() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
-def fresh(localizer):
-    """The same localizer with nothing cached (each timed repeat starts cold)."""
-    return type(localizer)(localizer.config)
+def fresh(localizer, **settings):
+    """The same localizer (optionally with some settings changed) with nothing cached, so each
+    timed repeat starts cold."""
+    import dataclasses
+
+    return type(localizer)(dataclasses.replace(localizer.config, **settings))
+
+
+def extractions(localizer) -> int | None:
+    """Images the localizer has extracted features from (its feature cache's misses), if it
+    keeps such a count."""
+    return getattr(getattr(localizer, "cache", None), "misses", None)
 
 
 def chained_pass(loop, localizer, frames, gt, anchor, order):
-    """One pass on this thread, timing localization and blending apart. Returns (seconds
-    localizing, seconds blending, frames attempted)."""
+    """One pass on this thread, timing localization (with carrying the frame's features onto the
+    anchor made from it) and blending apart. Returns (seconds localizing, seconds blending,
+    frames attempted)."""
     t_loc = t_blend = 0.0
     n = 0
     for i in order:
@@ -93,8 +108,51 @@ def chained_pass(loop, localizer, frames, gt, anchor, order):
         if not loc.success:
             break
         anchor = loop.make_anchor(frames[i], loc.pose)
-        t_blend += time.perf_counter() - t1
+        t2 = time.perf_counter()
+        localizer.derived_anchor(frames[i], anchor)
+        t_blend += t2 - t1
+        t_loc += time.perf_counter() - t2
     return t_loc, t_blend, n
+
+
+def cpu_breakdown(loop, localizer, frames, gt, anchor, order) -> dict[str, list[float]]:
+    """Process CPU seconds per frame of each piece of a chained pass on this thread: the query's
+    feature extraction (when the localizer exposes `features`), the rest of the localizer's call,
+    carrying features onto the new anchor, and the anchor's render, depth estimate and blend (as
+    `_Loop.make_anchor` runs them)."""
+    from engine.artifacts import SPACE_T
+    from flows.transition.blending import volumetric_blend
+
+    out: dict[str, list[float]] = {k: [] for k in ("extract", "localize", "carry", "render", "depth",
+                                                   "blend")}
+
+    def timed(key, fn, *args, **kw):
+        c0 = time.process_time()
+        value = fn(*args, **kw)
+        out[key].append(time.process_time() - c0)
+        return value
+
+    P = loop.params
+    features = getattr(localizer, "features", None)  # sift_pnp: extraction timed on its own
+    if features is not None:
+        features(anchor.image)
+    for i in order:
+        if features is not None:
+            timed("extract", features, frames[i].image)
+        loc = timed("localize", localizer.localize, frames[i], anchor)
+        if not loc.success:
+            break
+        if not P.get("blending", True):
+            anchor = timed("blend", loop.make_anchor, frames[i], loc.pose)
+            timed("carry", localizer.derived_anchor, frames[i], anchor)
+            continue
+        rendered = timed("render", loop.renderer.render, loop.composite.scene, frames[i].camera, loc.pose)
+        est = timed("depth", loop.depth.estimate, frames[i])
+        anchor = timed("blend", volumetric_blend, frames[i].image, est, rendered, loop.composite.boxes,
+                       levels=int(P.get("levels", 5)), transition=rendered.space == SPACE_T)
+        anchor.name = frames[i].name
+        timed("carry", localizer.derived_anchor, frames[i], anchor)
+    return out
 
 
 def matching_rows(out: BenchResult, repeats: int) -> None:
@@ -175,35 +233,73 @@ def _measure(cfg, comp, tasks, renderer, depth, video, localizer, params, *, qui
             "frames/s", note="not the loop's pattern: there each anchor is a new blended frame")
 
     mid = (n - 1) // 2
-    runs = [chained_pass(loop, fresh(localizer), frames, gt, front, range(1, mid + 1))
-            for _ in range(repeats)]
-    t_loc, t_bl, count = sorted(runs, key=lambda r: (r[0] + r[1]) / r[2])[len(runs) // 2]
+    runs = []
+    for _ in range(repeats):
+        lz = fresh(localizer)
+        runs.append(chained_pass(loop, lz, frames, gt, front, range(1, mid + 1)) + (extractions(lz),))
+    t_loc, t_bl, count, extracted = sorted(runs, key=lambda r: (r[0] + r[1]) / r[2])[len(runs) // 2]
+    per = "" if extracted is None else f"; {extracted} images extracted for {count} frames and the keyframe"
     out.add(f"localization (sift_pnp), one pass, chained anchors, {w}x{h}", t_loc / count * 1e3, "ms/frame",
-            note=f"{count} frames; two SIFT extractions per frame")
+            note=f"{count} frames{per}")
     out.add(f"localization + blending, one pass on one thread, {w}x{h}", count / (t_loc + t_bl), "frames/s")
 
-    def both_passes():
-        """(frames/s, CPU seconds of this process per frame)."""
-        lp = _Loop(task, comp, video, fresh(localizer), depth, renderer, params, None)
+    parts: dict[str, list[float]] = {}
+    for _ in range(repeats):
+        for k, v in cpu_breakdown(loop, fresh(localizer), frames, gt, front, range(1, mid + 1)).items():
+            parts.setdefault(k, []).extend(v)
+    labels = {"extract": "SIFT extraction of the query",
+              "localize": "localization without extraction (matching, PnP + gates)",
+              "carry": "carrying the frame's features onto its anchor (optical flow)",
+              "render": "render at the estimated pose", "depth": "depth estimate",
+              "blend": "blending (align, 3D filter, feathering, pyramid)"}
+    total = sum(statistics.median(v) for v in parts.values() if v)
+    for k, label in labels.items():
+        if parts.get(k):
+            med = statistics.median(parts[k])
+            out.add(f"CPU per frame, one thread: {label}", med * 1e3, "ms",
+                    note=f"{100 * med / total:.0f} % of {total * 1e3:.0f} ms")
+
+    carry_settings = {"carry_features": False} if hasattr(localizer.config, "carry_features") else None
+
+    def both_passes(**settings):
+        """(frames/s, CPU seconds of this process per frame, images extracted per frame)."""
+        lz = fresh(localizer, **settings)
+        lp = _Loop(task, comp, video, lz, depth, renderer, params, None)
         c0, t0 = _cpu_seconds(), time.perf_counter()
         lp.bidirectional(frames, gt, front, rear, 0)
         wall, cpu = time.perf_counter() - t0, _cpu_seconds() - c0
-        return lp.attempted / wall, cpu / lp.attempted
+        got = extractions(lz)
+        return lp.attempted / wall, cpu / lp.attempted, (float("nan") if got is None else got / lp.attempted)
 
-    limited, default = [], []
-    for _ in range(repeats):  # interleaved: both see the same machine load
+    limited, default, uncarried = [], [], []
+    for _ in range(repeats):  # interleaved: all see the same machine load
         limited.append(both_passes())
         with threadpool_limits(limits=library_default, user_api="blas"):
             default.append(both_passes())
-    fps, cpu = (sorted(r[k] for r in limited)[repeats // 2] for k in (0, 1))
-    fps_default, cpu_default = (sorted(r[k] for r in default)[repeats // 2] for k in (0, 1))
+        if carry_settings:
+            uncarried.append(both_passes(**carry_settings))
+
+    def med(runs, k):
+        return sorted(r[k] for r in runs)[len(runs) // 2]
+
+    fps, cpu, per_frame = (med(limited, k) for k in (0, 1, 2))
     threads = "two threads" if params.get("concurrent_passes", True) else "one thread"
     out.add(f"localization + blending, forward + backward passes ({threads}), {w}x{h}", fps, "frames/s",
-            ">= 10", fps >= 10, note=f"{n - 2} frames of the first video; blas_threads={blas_threads}")
+            ">= 20", fps >= 20, note=f"{n - 2} frames of the first video; blas_threads={blas_threads}")
+    out.add(f"CPU time per frame, both passes, blas_threads={blas_threads}", cpu * 1e3, "ms", "<= 80",
+            cpu <= 0.080, note=f"{_cores()} cores give at most {_cores() / cpu:.1f} frames/s at this CPU cost")
+    if per_frame == per_frame:
+        out.add("SIFT extractions per generated frame, both passes", per_frame, "images",
+                note="the two keyframes included")
+    if uncarried:
+        fps_u, cpu_u, per_u = (med(uncarried, k) for k in (0, 1, 2))
+        out.add(f"the same with carry_features=false (every anchor extracted), {w}x{h}", fps_u, "frames/s",
+                note=f"carrying is {fps / fps_u:.2f}x this; {per_u:.2f} extractions per frame")
+        out.add("CPU time per frame, both passes, carry_features=false", cpu_u * 1e3, "ms",
+                note=f"{cpu_u / cpu:.2f}x the carried run's")
+    fps_default, cpu_default = med(default, 0), med(default, 1)
     out.add(f"the same with the BLAS library's default ({library_default} threads), {w}x{h}",
             fps_default, "frames/s", note=f"blas_threads={blas_threads} is {fps / fps_default:.2f}x this")
-    out.add(f"CPU time per frame, both passes, blas_threads={blas_threads}", cpu * 1e3, "ms",
-            note=f"{_cores()} cores give at most {_cores() / cpu:.1f} frames/s at this CPU cost")
     out.add(f"CPU time per frame, both passes, BLAS default ({library_default} threads)",
             cpu_default * 1e3, "ms", note=f"{cpu_default / cpu:.2f}x the limited run's; idle "
             "OpenBLAS threads spin")

@@ -151,6 +151,8 @@ def test_bench_engine_smoke(capsys, tmp_path, monkeypatch):
     out = capsys.readouterr().out
     for row in ("local executor overhead", "cache hit", "record a 640x480 image"):
         assert row in out
+    assert not (tmp_path / "benchmarks.md").exists()  # printing only unless --record
+    assert main(["bench", "engine", "--quick", "--no-prefect", "--record"]) == 0
     doc = (tmp_path / "benchmarks.md").read_text()
     assert "<!-- bench:engine -->" in doc and "doorway bench engine --no-prefect" in doc
     assert main(["bench", "engien"]) == 2
