@@ -358,14 +358,11 @@ def _print_metrics(result: dict, out_dir: str) -> None:
 
 
 def cmd_plugins(args: list[str]) -> int:
-    import dataclasses
-
     from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
-    from engine.ranges import field_range
-    from engine.registry import field_docs, registry
+    from engine.registry import registry
 
     reg = registry()
     console = Console()
@@ -383,16 +380,14 @@ def cmd_plugins(args: list[str]) -> int:
             doc = inspect.cleandoc(spec.config.__doc__ or "")
             if doc and not doc.startswith(spec.config.__name__ + "("):
                 console.print(escape(" ".join(doc.split())))  # one paragraph; [extras] are not markup
-            table = Table(show_header=True)
-            for col in ("field", "type", "range", "default", "description"):
-                table.add_column(col)
-            ranges = {f.name: field_range(f) for f in dataclasses.fields(spec.config)}
-            for fd in field_docs(spec.config):
-                table.add_row(fd.name, fd.type, escape(str(ranges.get(fd.name) or "")),
-                              escape(fd.default), escape(fd.doc))
-            console.print(table)
+            console.print(settings_table(spec.config))
             console.print(f"select it with: doorway run {spec.stage}={spec.name} "
                           f"{spec.stage}.FIELD=VALUE")
+            for trainer in spec.trainers:
+                console.print(f"trains with: [bold]doorway train {trainer.name}[/] KEY=VALUE ...  "
+                              f"{escape(trainer.description)} ({trainer.data} data; "
+                              f"`doorway train {trainer.name} --help` adds the data's settings)")
+                console.print(settings_table(trainer.config))
         return 0
     if args and args[0] not in ("list",):
         raise ConfigError(f"unknown plugins command '{args[0]}'; use `doorway plugins` or "
@@ -408,6 +403,26 @@ def cmd_plugins(args: list[str]) -> int:
         console.print(f"[red]failed to load[/] {failure.entry_point} from package "
                       f"'{failure.package}': {failure.reason}")
     return 0
+
+
+def settings_table(config: type):
+    """A rich table of a settings dataclass: field, type, range, default, description."""
+    import dataclasses
+
+    from rich.markup import escape
+    from rich.table import Table
+
+    from engine.ranges import field_range
+    from engine.registry import field_docs
+
+    table = Table(show_header=True)
+    for col in ("field", "type", "range", "default", "description"):
+        table.add_column(col)
+    ranges = {f.name: field_range(f) for f in dataclasses.fields(config)}
+    for fd in field_docs(config):
+        table.add_row(fd.name, fd.type, escape(str(ranges.get(fd.name) or "")),
+                      escape(fd.default), escape(fd.doc))
+    return table
 
 
 # -- cache ---------------------------------------------------------------------------------------

@@ -1,4 +1,5 @@
-"""Shared loading plumbing for the real-model adapters (diffusers, transformers, kornia).
+"""Shared loading plumbing for the real-model adapters (diffusers, transformers, kornia) and the
+project's own small torch networks.
 
 Every adapter plugin resolves the same four things before it touches weights:
 - the device: `auto` (CUDA when torch sees one, else CPU), `cpu`, `cuda` or `cuda:N`;
@@ -9,12 +10,18 @@ Every adapter plugin resolves the same four things before it touches weights:
 - the optional package (diffusers, transformers, kornia), imported lazily with a one-line error
   naming the extra to install.
 
+The project's own networks (`net` depth and semantics, the `ldm` denoiser) share the rest:
+`import_torch(plugin)` (the missing-torch error names the plugin that asked), `resolve_device`,
+`torch_threads` (one inference at a time at a fixed thread count) and the tensors-only
+checkpoint format (`write_checkpoint` / `read_checkpoint`).
+
 Nothing heavy is imported at module import time: torch and the model packages are imported inside
 the functions, so the core install and the default flows never load them.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import re
@@ -194,3 +201,72 @@ class LazyModel:
     @property
     def loaded(self) -> bool:
         return self._value is not None
+
+
+# -- the project's own small torch networks (net depth, net semantics, ldm denoiser) -------------
+
+
+def import_torch(plugin: str):
+    """torch, or one ConfigError line naming `plugin` (e.g. "pano_semantics 'net'") and the
+    extra that installs it."""
+    try:
+        import torch
+    except ImportError as err:
+        raise ConfigError(f"{plugin} needs torch, which is not installed ({err}); "
+                          "install it with pip install 'doorway[torch]'") from None
+    return torch
+
+
+_INFERENCE = threading.Lock()
+
+
+@contextlib.contextmanager
+def torch_threads(torch, threads: int):
+    """torch's intra-op thread count set to `threads` (0: unchanged) while inside, then restored
+    (the setting is process-wide: other torch plugins of the run keep theirs). One inference at a
+    time: the flow's workers would otherwise restore each other's setting mid-run, and a result
+    computed with another thread count differs in the last bits (runs must repeat exactly)."""
+    with _INFERENCE:
+        before = torch.get_num_threads()
+        if threads > 0 and threads != before:
+            torch.set_num_threads(threads)
+        try:
+            yield
+        finally:
+            if threads > 0 and threads != before:
+                torch.set_num_threads(before)
+
+
+def file_sha256(path: str) -> str:
+    import hashlib
+
+    with open(path, "rb") as f:
+        return hashlib.sha256(f.read()).hexdigest()
+
+
+def write_checkpoint(model, path: str, fmt: str, plugin: str, **values) -> None:
+    """Write `model`'s architecture (`model.arch`), float32 tensors and plain `values` as a `fmt`
+    checkpoint: a file of tensors and plain values only, which `read_checkpoint` loads with
+    `weights_only=True` (no code runs)."""
+    torch = import_torch(plugin)
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    torch.save({"format": fmt, "arch": model.arch, **values, "state_dict": state}, path)
+
+
+def read_checkpoint(path: str, fmt: str, plugin: str, hint: str, build):
+    """`build(checkpoint dict)` of a `fmt` checkpoint read with `weights_only=True`; one
+    InputError line naming `plugin` and `hint` for a missing or unreadable file (one that
+    `build` fails on included)."""
+    torch = import_torch(plugin)
+    if not os.path.isfile(path):
+        raise InputError(f"{plugin}: weights file '{path}' does not exist; {hint}")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+        if not isinstance(ckpt, dict) or ckpt.get("format") != fmt:
+            raise ValueError(f"not a {fmt} checkpoint")
+        return build(ckpt)
+    except Exception as err:  # noqa: BLE001 - any unreadable file is the same one-line error
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise InputError(f"{plugin}: weights file '{path}' is unreadable ({reason[:120]}); "
+                         f"{hint}") from None

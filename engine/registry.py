@@ -29,6 +29,23 @@ ENTRY_POINT_GROUP = "doorway.plugins"
 
 
 @dataclass(frozen=True)
+class TrainerSpec:
+    """A trainer a plugin declares: `doorway train NAME` trains the plugin's own model by calling
+    `train(cfg, data)` of its class (engine.stages.Trainable)."""
+
+    name: str
+    """The command's name: `doorway train NAME` (unique over all plugins)."""
+    config: type
+    """Dataclass of the trainer's settings (docstrings under the fields are the help text); the
+    flow adds the settings of the data it hands over (conf/train/NAME.yaml composes both)."""
+    description: str
+    data: str = "homes"
+    """The kind of engine.stages.TrainData `train` is handed (its `kind`)."""
+    out: str = ""
+    """Folder written when the settings name none ("" = outputs/train/NAME)."""
+
+
+@dataclass(frozen=True)
 class PluginSpec:
     """What a plugin package declares for one plugin."""
 
@@ -52,6 +69,8 @@ class PluginSpec:
     inputs: str = ""
     """Dotted path of a light `fn(settings) -> list[str]` naming further files or folders the plugin
     reads that no single setting names (a loader's default image folder); fingerprinted likewise."""
+    trainers: tuple = field(default=(), compare=False)
+    """TrainerSpecs of the models this plugin trains itself (its class is then Trainable)."""
     package: str = field(default="", compare=False)  # distribution, filled in by discovery
 
     def __str__(self) -> str:
@@ -160,6 +179,13 @@ class Registry:
         known = self.specs[spec.stage].get(spec.name)
         if known is not None and known.target_path != spec.target_path:
             raise ValueError(f"'{spec.stage}/{spec.name}' is already registered by '{known.package}'")
+        for trainer in spec.trainers:
+            if not isinstance(trainer, TrainerSpec) or not dataclasses.is_dataclass(trainer.config):
+                raise TypeError(f"trainers of '{spec.name}' must be TrainerSpecs with a dataclass config")
+            other = self.trainers().get(trainer.name)
+            if other is not None and other[0].target_path != spec.target_path:
+                raise ValueError(f"trainer '{trainer.name}' of '{spec}' is already declared by "
+                                 f"'{other[0]}'")
         self.specs[spec.stage][spec.name] = spec
         self._by_target[spec.target_path] = spec
 
@@ -203,6 +229,10 @@ class Registry:
 
     def all(self) -> list[PluginSpec]:
         return [spec for stage in self.specs.values() for spec in stage.values()]
+
+    def trainers(self) -> dict[str, tuple[PluginSpec, TrainerSpec]]:
+        """Every declared trainer by name, with the plugin that declares it."""
+        return {t.name: (spec, t) for spec in self.all() for t in spec.trainers}
 
     # Hydra ---------------------------------------------------------------------------------
     def remove(self, stage: str, name: str) -> None:

@@ -258,3 +258,127 @@ STAGES: dict[str, type[Plugin]] = {
         PathPlanner, ViewSynthesizer, Upsampler, Exporter, Metric,
     )
 }
+
+
+
+# -- training --------------------------------------------------------------------------------------
+# A plugin that trains its own model is also `Trainable`: its PluginSpec declares each trainer
+# (engine.registry.TrainerSpec: name, settings dataclass, the kind of data it needs) and
+# `doorway train NAME` (flows/train) composes those settings from conf/train/NAME.yaml and the
+# command line, loads the data and calls `train`. The plugin owns its model, losses and weights
+# format; the flow owns the data (a plugin never imports a flow).
+
+
+@dataclasses.dataclass
+class TrainReport:
+    """What one training run wrote and measured."""
+
+    files: dict[str, str]
+    """Role -> path of each file written, e.g. {"weights": ".../net.pt", "card": ".../net.json"}."""
+    metrics: dict[str, float] = dataclasses.field(default_factory=dict)
+    """Validation figures (flat name -> number); a sweep's objective is one of them."""
+
+
+class TrainData(ABC):
+    """What a training flow hands `Trainable.train`: the data, loaded by the flow, and how the run
+    was asked for. Each subclass is one kind of data (`kind`), which a TrainerSpec names."""
+
+    kind: ClassVar[str] = ""
+
+    def __init__(self, trainer: str = "", command: str = "", overrides: list[str] | None = None,
+                 log=None):
+        self.trainer = trainer
+        """The trainer's name (`doorway train NAME`)."""
+        self.command = command
+        """The command line of this run, for the weights card."""
+        self.overrides = list(overrides or [])
+        """This run's `key=value` overrides of conf/train/NAME.yaml: with the same code they
+        reproduce its weights."""
+        self._log = log
+
+    def log(self, msg: str) -> None:
+        """One progress line (the flow decides where it goes)."""
+        if self._log is not None:
+            self._log(msg)
+
+    def describe(self) -> dict:
+        """The data's part of a weights card's `data` section (which homes...), plain values."""
+        return {}
+
+    def settings(self) -> dict:
+        """The data's own settings (its part of the composed config), plain values."""
+        return {}
+
+    def command_with(self, **settings) -> str:
+        """This run's command with `settings` set instead (None: left out), e.g. the command that
+        repeats a time-limited run by the step counts it reached."""
+        import shlex
+
+        keep = [o for o in self.overrides if o.split("=", 1)[0].lstrip("+~") not in settings]
+        set_ = [f"{k}={v}" for k, v in settings.items() if v is not None]
+        return shlex.join(["doorway", "train", self.trainer, *keep, *set_])
+
+
+class HomesTrainData(TrainData):
+    """Homes of panoramas with ground truth (range, per-pixel labels, the floorplan), e.g. the
+    synthetic homes of a scene suite (flows/train/data.py)."""
+
+    kind = "homes"
+
+    @abstractmethod
+    def homes(self, split: str) -> list[SceneData]:
+        """The homes to train on (`split` "train") or to validate on ("val"; [] for none)."""
+
+    @abstractmethod
+    def random_panoramas(self, home: SceneData, per_room: int, width: int,
+                         rng: np.random.Generator) -> list[Panorama]:
+        """`per_room` panoramas (with range and labels) rendered at random free poses in every
+        ground-truth room of `home`, `width` pixels wide, drawn from `rng`."""
+
+    @abstractmethod
+    def metric(self, name: str) -> Metric:
+        """The metric plugin `name` (e.g. "depth"), as the flows score with it."""
+
+    @abstractmethod
+    def room_distances(self, home: SceneData, pose: np.ndarray, width: int) -> np.ndarray | None:
+        """Metres from a camera at `pose` to the outline of the ground-truth room it stands in,
+        along the horizontal ray of each of `width` columns (None when it stands in no room)."""
+
+    def home_name(self, home: SceneData) -> str:
+        """The home's name as its scene suite gives it."""
+        return str(home.meta.get("home", home.name))
+
+
+@dataclasses.dataclass
+class DensityPairs:
+    """Pixel-aligned (noisy, ground-truth) density maps: N x S x S float32 each, and per pair a
+    dict saying where it came from ({"home", "depth", ...})."""
+
+    noisy: np.ndarray
+    gt: np.ndarray
+    info: list[dict]
+    val_noisy: np.ndarray
+    val_gt: np.ndarray
+    val_info: list[dict]
+    params: dict
+    """The density-map settings the maps were made with."""
+
+
+class DensityPairsTrainData(TrainData):
+    """(noisy, GT) density-map pairs for a density denoiser (flows/train/density.py)."""
+
+    kind = "density_pairs"
+
+    @abstractmethod
+    def pairs(self, rng: np.random.Generator) -> DensityPairs:
+        """The training and validation pairs; random choices (error models, poses) from `rng`."""
+
+
+class Trainable(ABC):
+    """Mixin of a plugin class that trains its own model(s): `train(cfg, data)` for each trainer
+    its PluginSpec declares, `cfg` an instance of that TrainerSpec's settings dataclass and `data`
+    the kind of TrainData it names."""
+
+    @classmethod
+    @abstractmethod
+    def train(cls, cfg, data: TrainData) -> TrainReport: ...

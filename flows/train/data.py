@@ -1,7 +1,8 @@
 """Training data for `doorway train`: the synthetic homes of a scene suite split, loaded through
 the panofloor flow's own `homes` and `scene` steps so the step cache is shared with `doorway run
 flow=panofloor` (a home generated once, by either, is a cache hit for both), plus extra panoramas
-rendered at random positions inside each room.
+rendered at random positions inside each room. `HomesData` hands them to a trainer of `homes`
+data (engine.stages.HomesTrainData; its settings: `HomesSettings`).
 
     homes = load_split("train")                    # list[TrainHome], one per home of the split
     homes = load_split("val", limit=2, overrides=["panofloor.homes.set.panoramas.width=64"])
@@ -19,11 +20,14 @@ import dataclasses
 import os
 import sys
 from collections.abc import Sequence
+from typing import List, Optional
 
 import numpy as np
 
 from engine.artifacts import Floorplan, Panorama, SceneData
 from engine.errors import ConfigError
+from engine.ranges import ranged
+from engine.stages import HomesTrainData
 
 
 @dataclasses.dataclass
@@ -41,43 +45,85 @@ class TrainHome:
         return self.data.floorplan
 
 
-def add_data_arguments(p, *, views_per_room: int, render_width: int,
-                       render_help: str = "width of those renders") -> None:
-    """The options every `doorway train` network trainer shares: which homes (`load_split`),
-    extra views per room (`random_panoramas`), the step cache, data overrides, threads."""
-    p.add_argument("--suite", default="homes", help="scene suite (conf/suite/NAME.yaml)")
-    p.add_argument("--homes", default="train", help="training split of the suite")
-    p.add_argument("--val-homes", default="val", help="validation split ('' to skip)")
-    p.add_argument("--limit", type=int, default=0, help="first N homes of the training split (0: all)")
-    p.add_argument("--val-limit", type=int, default=0, help="first N validation homes (0: all)")
-    p.add_argument("--views-per-room", type=int, default=views_per_room,
-                   help="extra panoramas rendered at random positions in each room")
-    p.add_argument("--render-width", type=int, default=render_width, help=render_help)
-    p.add_argument("--threads", type=int, default=2, help="torch CPU threads")
-    p.add_argument("--cache-dir", default=None, help="step cache (default: the config's cache_dir)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="Hydra override of the data config (the panofloor preset), repeatable, "
-                        "e.g. panofloor.homes.set.panoramas.width=64")
+@dataclasses.dataclass
+class HomesSettings:
+    """Which homes a trainer of `homes` data learns from (flows/train/data.py): a split of a
+    scene suite, loaded through the panofloor flow's cached `homes` and `scene` steps."""
+
+    suite: str = "homes"
+    """Scene suite (conf/suite/NAME.yaml)."""
+    homes: str = "train"
+    """Its split the trainer learns from (train | val | test | all)."""
+    val_homes: str = "val"
+    """Its split the card's validation figures come from ('' for none)."""
+    limit: int = ranged(0, "[0, inf)")
+    """First N homes of the training split (0: all)."""
+    val_limit: int = ranged(0, "[0, inf)")
+    """First N homes of the validation split (0: all)."""
+    cache_dir: Optional[str] = None
+    """Step cache (null: the run config's cache_dir, $DOORWAY_CACHE)."""
+    overrides: List[str] = dataclasses.field(default_factory=list)
+    """Hydra overrides of the panofloor config the homes come from, e.g.
+    `panofloor.homes.set.panoramas.width=64`; on the command line give them bare (any override
+    that is not a trainer setting lands here)."""
 
 
-def training_homes(args, log) -> list[TrainHome]:
-    """The `--homes` split as `add_data_arguments` options name it; a ConfigError when none is
-    usable."""
-    log(f"loading split '{args.homes}' of suite '{args.suite}'")
-    homes = load_split(args.homes, suite=args.suite, limit=args.limit or None, overrides=args.set,
-                       cache_dir=args.cache_dir)
-    if not homes:
-        raise ConfigError(f"suite '{args.suite}' split '{args.homes}': no usable homes to train on")
-    return homes
+class HomesData(HomesTrainData):
+    """The homes of `HomesSettings` for `Trainable.train`, loaded when first asked for; random
+    views rendered with the `raycast` renderer."""
 
+    def __init__(self, settings: HomesSettings, **kwargs):
+        super().__init__(**kwargs)
+        self.opts = settings
+        self._renderer = None
 
-def validation_homes(args, log) -> list[TrainHome]:
-    """The `--val-homes` split ([] when it is '')."""
-    if not args.val_homes:
-        return []
-    log(f"validating on split '{args.val_homes}'")
-    return load_split(args.val_homes, suite=args.suite, limit=args.val_limit or None,
-                      overrides=args.set, cache_dir=args.cache_dir)
+    def homes(self, split: str) -> list[SceneData]:
+        s = self.opts
+        if split == "train":
+            self.log(f"loading split '{s.homes}' of suite '{s.suite}'")
+            homes = load_split(s.homes, suite=s.suite, limit=s.limit or None, overrides=s.overrides,
+                               cache_dir=s.cache_dir)
+            if not homes:
+                raise ConfigError(f"suite '{s.suite}' split '{s.homes}': no usable homes to train on")
+        elif split == "val":
+            if not s.val_homes:
+                return []
+            self.log(f"validating on split '{s.val_homes}'")
+            homes = load_split(s.val_homes, suite=s.suite, limit=s.val_limit or None,
+                               overrides=s.overrides, cache_dir=s.cache_dir)
+        else:
+            raise ConfigError(f"homes data: no split role '{split}'; use train or val")
+        return [h.data for h in homes]
+
+    def random_panoramas(self, home: SceneData, per_room: int, width: int,
+                         rng: np.random.Generator) -> list[Panorama]:
+        if per_room <= 0:
+            return []
+        if self._renderer is None:
+            from engine.registry import registry
+
+            self._renderer = registry().build("renderer", "raycast")
+        return random_panoramas(as_train_home(home), self._renderer, per_room=per_room,
+                                width=width, rng=rng)
+
+    def metric(self, name: str):
+        from engine.registry import registry
+
+        return registry().build("metric", name)
+
+    def room_distances(self, home: SceneData, pose: np.ndarray, width: int) -> np.ndarray | None:
+        from flows.panofloor.exact import camera_room, column_distances
+
+        room = camera_room(home.floorplan, pose)
+        return None if room is None else column_distances(room, pose, width)
+
+    def describe(self) -> dict:
+        s = self.opts
+        return {"suite": s.suite, "split": s.homes, "val_split": s.val_homes,
+                "overrides": list(s.overrides)}
+
+    def settings(self) -> dict:
+        return dataclasses.asdict(self.opts)
 
 
 def panofloor_config(split: str, *, suite: str = "homes", overrides: Sequence[str] = (),
@@ -199,3 +245,13 @@ def random_panoramas(home: TrainHome, renderer, *, per_room: int, width: int,
             out.append(pano)
             made += 1
     return out
+
+
+def make_data(settings: HomesSettings, cfg, *, trainer: str, command: str,
+              overrides: list[str]) -> HomesData:
+    """The `homes` data of `settings` for the trainer `trainer` (its settings `cfg`), logging
+    `[train NAME] ...` lines to stderr."""
+    def log(msg: str) -> None:
+        print(f"[train {trainer}] {msg}", file=sys.stderr, flush=True)
+
+    return HomesData(settings, trainer=trainer, command=command, overrides=overrides, log=log)

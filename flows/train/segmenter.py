@@ -1,33 +1,34 @@
 """`doorway train segmenter`: tune the `classical` segmenter's thresholds for one kind of density
 map (the maps a given depth plugin and denoiser produce) and write them as a segmenter preset.
+Settings: `SegmenterTrainConfig` (conf/train/segmenter.yaml).
 
-    doorway train segmenter pano_depth=net --out conf/segmenter/classical_mine.yaml \
-        --select val --select dev:homes_dev      # then: doorway run ... segmenter=classical_mine
+    doorway train segmenter pano_depth=net out=conf/segmenter/classical_mine.yaml \
+        select=[val,dev:homes_dev]      # then: doorway run ... segmenter=classical_mine
 
 The thresholds of plugins/floorplan/classical.py were set on maps from measured depth; maps from
 predicted depth have weaker, dotted walls and partly filled door gaps, and need other values.
 
-Data: the density maps (after the denoiser) and GT floorplans of the `--split` homes of
-`--suite`, computed by the panofloor flow's own steps (positional Hydra overrides choose its
-plugins, e.g. `pano_depth=net denoiser=ldm`), so a warm DOORWAY_CACHE makes loading quick.
-Objective: room + corner + angle + openings F1 as the flow aggregates them, minus 5 x the room
-F1's shortfall below 0.95 (a setting that loses rooms is not traded for sharper corners).
-Search: the plugin's defaults plus `--random` settings drawn uniformly from SPACE, then
-`--rounds` rounds of local search: `--perturb` perturbations of each of the `--keep` best so far
-(each parameter redrawn with probability 0.3: Gaussian steps of 15 % of its range, times 1/round).
-`--start LOG` continues an earlier search from its log (its settings count as evaluated);
-`--include PRESET` adds a preset's settings to the first draws (a local search around it).
+Data: the density maps (after the denoiser) and GT floorplans of the `split` homes of `suite`,
+computed by the panofloor flow's own steps (the overrides that are not settings of this trainer
+choose its plugins, e.g. `pano_depth=net denoiser=ldm`), so a warm DOORWAY_CACHE makes loading
+quick. Objective: room + corner + angle + openings F1 as the flow aggregates them, minus 5 x the
+room F1's shortfall below 0.95 (a setting that loses rooms is not traded for sharper corners).
+Search: the plugin's defaults plus `random` settings drawn uniformly from SPACE, then `rounds`
+rounds of local search: `perturb` perturbations of each of the `keep` best so far (each
+parameter redrawn with probability 0.3: Gaussian steps of 15 % of its range, times 1/round).
+`start=[LOG]` continues an earlier search from its log (its settings count as evaluated);
+`include=[PRESET]` adds a preset's settings to the first draws (a local search around it).
 With a `pano_semantics` labeller among the overrides (`pano_semantics=net`) the flow's
 `openings` step (flows/panofloor/openings.py: windows from the panoramas, doors they confirm)
 is applied before scoring, so the thresholds are tuned for the floorplan `doorway run` makes.
-Choice: the `--select-top` best are run on every `--select SPLIT[:SUITE]` (held-out homes) and
-the best there is written; with no --select, the best on the tuning homes. The YAML preset's
-header records the command, seed and figures; `--log` keeps every evaluated setting (JSON lines).
+Choice: the `select_top` best are run on every `select` entry SPLIT[:SUITE] (held-out homes) and
+the best there is written; with no `select`, the best on the tuning homes. The YAML preset's
+header records the command, seed and figures; `log=FILE` keeps every evaluated setting (JSON
+lines).
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import os
@@ -36,8 +37,11 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
+from typing import List, Optional
 
 from engine.errors import ConfigError
+from engine.ranges import ranged
+from engine.stages import TrainData, TrainReport
 
 # parameter -> ("float", low, high) | ("choice", [values]); ranges around the defaults, wide
 # enough that none of the best settings of the search behind conf/segmenter/classical_net.yaml
@@ -222,7 +226,7 @@ def read_log(path: str) -> list[tuple[dict, dict]]:
         rows = [json.loads(line) for line in open(path) if line.strip()]
         return [({**default_settings(), **r["settings"]}, r["metrics"]) for r in rows]
     except (OSError, ValueError, KeyError, TypeError) as err:
-        raise ConfigError(f"--start {path}: not a `doorway train segmenter --log` file ({err})") from None
+        raise ConfigError(f"start={path}: not a `doorway train segmenter log=FILE` file ({err})") from None
 
 
 def read_preset(name: str) -> dict:
@@ -236,12 +240,12 @@ def read_preset(name: str) -> dict:
     try:
         values = OmegaConf.to_container(OmegaConf.load(path))
     except (OSError, ValueError) as err:
-        raise ConfigError(f"--include {name}: cannot read {path} ({err})") from None
+        raise ConfigError(f"include: cannot read preset {name}: {path} ({err})") from None
     values = {k: v for k, v in (values or {}).items() if k != "defaults"}
     defaults = default_settings()
     unknown = sorted(set(values) - set(defaults))
     if unknown:
-        raise ConfigError(f"--include {name}: not classical settings: {', '.join(unknown)}")
+        raise ConfigError(f"include: preset {name} has settings `classical` lacks: {', '.join(unknown)}")
     return {**defaults, **values}
 
 
@@ -258,41 +262,60 @@ def preset_yaml(settings: dict, header: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def parse(argv: list[str]) -> argparse.Namespace:
-    ap = argparse.ArgumentParser(prog="doorway train segmenter", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("overrides", nargs="*", help="Hydra overrides of the panofloor flow "
-                    "(which maps: pano_depth=net, denoiser=ldm, ...)")
-    ap.add_argument("--out", required=True, help="the preset YAML to write "
-                    "(conf/segmenter/NAME.yaml makes it `segmenter=NAME`)")
-    ap.add_argument("--suite", default="homes")
-    ap.add_argument("--split", default="train", help="homes the settings are tuned on")
-    ap.add_argument("--select", action="append", default=[], metavar="SPLIT[:SUITE]",
-                    help="held-out homes the final choice is made on (repeatable)")
-    ap.add_argument("--select-top", type=int, default=14, help="best settings run on --select")
-    ap.add_argument("--random", type=int, default=200, help="uniformly drawn settings")
-    ap.add_argument("--rounds", type=int, default=6, help="local-search rounds")
-    ap.add_argument("--perturb", type=int, default=10, help="perturbations per kept setting")
-    ap.add_argument("--keep", type=int, default=5, help="settings kept per round")
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--workers", type=int, default=2, help="evaluation processes")
-    ap.add_argument("--log", default=None, help="JSON lines of every evaluated setting")
-    ap.add_argument("--start", action="append", default=[], metavar="LOG",
-                    help="continue the search whose --log this is (same maps; repeatable): its "
-                         "settings count as evaluated and seed the local search")
-    ap.add_argument("--include", action="append", default=[], metavar="PRESET",
-                    help="a segmenter preset (conf/segmenter/NAME.yaml or a path) evaluated with "
-                         "the first draws, so the local search can start from it (repeatable)")
-    ap.add_argument("--cache-dir", default=None)
-    args = ap.parse_args(argv)
-    if args.split == "test" or any(s.split(":")[0] == "test" for s in args.select):
-        raise ConfigError("doorway train segmenter: tune and choose on train/val homes; the test "
-                          "split is for the final figures only")
-    return args
+@dataclasses.dataclass
+class SegmenterTrainConfig:
+    """The `classical` segmenter's thresholds tuned for one kind of density map (the maps the
+    panofloor flow makes with the depth plugin and denoiser its overrides choose), written as a
+    segmenter preset (conf/segmenter/NAME.yaml makes it `segmenter=NAME`)."""
+
+    out: Optional[str] = None
+    """The preset YAML to write (required; in a sweep, null = each job's folder/segmenter.yaml)."""
+    suite: str = "homes"
+    """Scene suite (conf/suite/NAME.yaml) of the tuning homes."""
+    split: str = "train"
+    """Its split the settings are tuned on (never test)."""
+    select: List[str] = dataclasses.field(default_factory=list)
+    """Held-out homes the final choice is made on, each SPLIT or SPLIT:SUITE (never test)."""
+    select_top: int = ranged(14, "[1, inf)")
+    """Best tuning settings run on `select`."""
+    random: int = ranged(200, "[0, inf)")
+    """Settings drawn uniformly from SPACE."""
+    rounds: int = ranged(6, "[0, inf)")
+    """Local-search rounds."""
+    perturb: int = ranged(10, "[0, inf)")
+    """Perturbations per kept setting and round."""
+    keep: int = ranged(5, "[1, inf)")
+    """Settings kept per round."""
+    seed: int = ranged(1, "[0, inf)")
+    """Seed of the draws."""
+    workers: int = ranged(2, "[1, inf)")
+    """Evaluation processes."""
+    log: Optional[str] = None
+    """JSON lines of every evaluated setting."""
+    start: List[str] = dataclasses.field(default_factory=list)
+    """Logs of earlier searches (same maps) this one continues: their settings count as evaluated
+    and seed the local search."""
+    include: List[str] = dataclasses.field(default_factory=list)
+    """Segmenter presets (conf/segmenter/NAME.yaml or a path) evaluated with the first draws, so
+    the local search can start from them."""
+    cache_dir: Optional[str] = None
+    """Step cache (null: the run config's cache_dir, $DOORWAY_CACHE)."""
+    overrides: List[str] = dataclasses.field(default_factory=list)
+    """Hydra overrides of the panofloor flow whose maps are tuned for (pano_depth=net,
+    denoiser=ldm, ...); on the command line give them bare (any override that is not a setting
+    of this trainer lands here)."""
+
+    def __post_init__(self):
+        if self.split == "test" or any(str(s).split(":")[0] == "test" for s in self.select):
+            raise ConfigError("doorway train segmenter: tune and choose on train/val homes; the test "
+                              "split is for the final figures only")
 
 
-def main(argv: list[str]) -> int:
-    args = parse(argv)
+def train(args: SegmenterTrainConfig, data: TrainData) -> TrainReport:
+    """The search, the choice on the `select` homes and the preset written to `args.out`."""
+    if not args.out:
+        raise ConfigError("doorway train segmenter: set out=FILE, the preset YAML to write "
+                          "(conf/segmenter/NAME.yaml makes it `segmenter=NAME`)")
     started = time.time()
     start = [row for path in args.start for row in read_log(path)]  # a bad log fails first
     include = [read_preset(name) for name in args.include]
@@ -333,9 +356,9 @@ def main(argv: list[str]) -> int:
     chosen = candidates[best]
     header = [
         "Written by `doorway train segmenter` (flows/train/segmenter.py):",
-        "  doorway train segmenter " + " ".join(argv),
+        "  " + data.command,
         f"{len(ranked)} settings evaluated on {len(tuning)} homes ({args.suite}/{args.split}; "
-        f"{len(start)} of them by the --start searches), seed {args.seed}, "
+        f"{len(start)} of them by the earlier searches of `start`), seed {args.seed}, "
         f"{(time.time() - started) / 60:.0f} min.",
         "Room / corner / angle / openings F1, defaults -> these settings:",
         f"  tuning homes: {f1_line(defaults)} -> {f1_line(chosen[1])}",
@@ -349,4 +372,5 @@ def main(argv: list[str]) -> int:
         f.write(preset_yaml(chosen[0], header))
     os.replace(tmp, args.out)  # never a half-written preset
     print(f"wrote {args.out}: tuning homes {f1_line(defaults)} -> {f1_line(chosen[1])}")
-    return 0
+    figures = held_out[best + 1] if held_out else chosen[1]
+    return TrainReport({"preset": args.out}, {k: float(figures[k]) for k in F1S})

@@ -1,12 +1,14 @@
 """Density-map denoisers: specs here (light imports only), implementations in submodules."""
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Optional
 
 from engine.errors import ConfigError
 from engine.ranges import ranged
-from engine.registry import PluginSpec
+from engine.registry import PluginSpec, TrainerSpec
+from plugins.density.train_settings import LdmTrainConfig
 
 
 @dataclass
@@ -91,5 +93,10 @@ SPECS = [
                target="plugins.density.ldm.LdmDenoiser",
                description="gated dilated autoencoder + latent diffusion on delta (seed 002; torch)",
                test_overrides={"steps": 2},
-               data_files=("weights/ldm_v3.pt",), path_settings=("weights",)),
+               data_files=("weights/ldm_v3.pt",), path_settings=("weights",),
+               trainers=(TrainerSpec("density", LdmTrainConfig, "the gated autoencoder, then the "
+                                     "latent diffusion, on (noisy, GT) density-map pairs",
+                                     data="density_pairs",
+                                     out=os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                                      "weights")),)),
 ]

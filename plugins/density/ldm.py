@@ -15,6 +15,7 @@ by `doorway train density`; the default is the file committed in plugins/density
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import importlib.resources
 import json
 import os
@@ -24,12 +25,15 @@ import numpy as np
 
 from engine.artifacts import DensityMap
 from engine.errors import ConfigError, InputError
-from engine.stages import DensityDenoiser
+from engine.models import import_torch as _import_torch
+from engine.models import resolve_device
+from engine.stages import DensityDenoiser, Trainable, TrainData, TrainReport
 from plugins.density import LdmConfig
 
+PLUGIN = "denoiser 'ldm'"
 WEIGHTS_FILE = "ldm_v3.pt"  # ldm.pt: the first weights, kept for the seed-decoding ablation
 TRAIN_HINT = ("the shipped weights are plugins/density/weights/ldm_v3.pt; train your own with "
-              "`doorway train density --out DIR` and set denoiser.weights=DIR/ldm.pt")
+              "`doorway train density out=DIR` and set denoiser.weights=DIR/ldm.pt")
 MULTIPLE = 32  # the AE halves twice, the UNet three times: maps are padded to a multiple of 32
 
 
@@ -38,12 +42,8 @@ def default_weights() -> str:
 
 
 def import_torch():
-    try:
-        import torch
-    except ImportError as err:
-        raise ConfigError("denoiser=ldm needs PyTorch: pip install 'doorway[torch]' "
-                          f"(or pip install torch) ({err})") from err
-    return torch
+    """torch, or one ConfigError line naming this plugin and how to install torch."""
+    return _import_torch(PLUGIN)
 
 
 def load_models(path: str, device: str = "cpu"):
@@ -114,39 +114,60 @@ def finish_map(out: np.ndarray, d_in: np.ndarray, zero_below: float, fill_above:
     return out.astype(np.float32)
 
 
-class LdmDenoiser(DensityDenoiser):
+class LdmDenoiser(DensityDenoiser, Trainable):
     Config = LdmConfig
 
-    # for `doorway train density`, which reaches them through the registry
-    torch = staticmethod(import_torch)
-    save_weights = staticmethod(save_weights)
-    load_models = staticmethod(load_models)
-    finish_map = staticmethod(finish_map)
-
-    @staticmethod
-    def load_autoencoder(path: str, device: str = "cpu"):
-        """The frozen autoencoder of a weights file, and that file's card."""
-        ae, _, _, meta = load_models(path, device)
-        for p in ae.parameters():
-            p.requires_grad_(False)
-        return ae, meta["card"]
-
-    @staticmethod
-    def networks():
+    @classmethod
+    def train(cls, cfg, data: TrainData) -> TrainReport:
+        """`doorway train density` (ldm_train.py, settings train_settings.py)."""
         import_torch()
+        # by name: the trainer's code is not part of the denoised maps' cache key
+        return importlib.import_module("plugins.density.ldm_train").train(cfg, data)
+
+    DIAGNOSIS_ROWS = {
+        "plain": "the input map d_in (denoiser=none)",
+        "gt": "the GT density d_gt on d_in's grid (what a perfect denoiser returns)",
+        "ae": "autoencoder only, D(E(d_in)) (z_hat_d = 0): what the GAE loses",
+        "ideal": "ideal latent, D(z_in - z_d) = D(E(d_gt)): a perfect UNet, decoded output",
+        "ideal_residual": "ideal latent, residual output d_in + D(E(d_gt)) - D(E(d_in))",
+        "sampled": "the sampler's z_hat_d, decoded output D(z_in - z_hat_d) (the seed's)",
+        "sampled_residual": "the sampler's z_hat_d, residual output d_in + D(z_in - z_hat_d) - D(z_in)",
+    }
+    """The maps `diagnosis_maps` returns, and what each one shows."""
+
+    def _device(self) -> str:
+        return str(resolve_device(self.config.device, PLUGIN, "denoiser.device"))
+
+    def models(self):
+        """(autoencoder, unet, schedule, metadata) of the configured weights (loaded once)."""
+        import_torch()
+        return cached_models(self.config.weights or default_weights(), self._device())
+
+    def diagnosis_maps(self, d_in: np.ndarray, d_gt: np.ndarray, steps: int,
+                       seed: int) -> dict[str, np.ndarray]:
+        """The maps of DIAGNOSIS_ROWS for one map d_in and its GT d_gt (pixel-aligned), finished
+        as `denoise` finishes its output (zero_below, fill_above): which part of the denoiser
+        loses (autoencoder, UNet or sampler)."""
+        torch = import_torch()
         from plugins.density import ldm_nets
 
-        return ldm_nets
-
-    def _device(self, torch) -> str:
-        want = self.config.device
-        if want not in ("auto", "cpu", "cuda"):
-            raise ConfigError(f"denoiser.device={want!r}: use auto, cpu or cuda")
-        if want == "cuda" and not torch.cuda.is_available():
-            raise ConfigError("denoiser.device=cuda but torch sees no CUDA device; use auto or cpu")
-        if want == "auto":
-            return "cuda" if torch.cuda.is_available() else "cpu"
-        return want
+        ae, unet, schedule, meta = self.models()
+        cond_scale, diff_scale = meta["scales"]
+        device = self._device()
+        finish = lambda out, d: finish_map(out, d, self.config.zero_below,  # noqa: E731
+                                           self.config.fill_above)
+        with torch.no_grad():
+            x = torch.from_numpy(d_in / max(float(d_in.max()), 1e-9))[None, None].to(device)
+            z_in, z_gt = ae.encode(x), ae.encode(torch.from_numpy(d_gt)[None, None].to(device))
+            dec = lambda z: ae.decode(z)[0, 0].cpu().numpy()  # noqa: E731
+            rec_in, rec_gt = dec(z_in), dec(z_gt)
+            gen = torch.Generator().manual_seed(int(seed))
+            z_hat = ldm_nets.sample_difference(unet, schedule, z_in * cond_scale, steps, gen) / diff_scale
+            sampled = dec(z_in - z_hat)
+        x = x[0, 0].cpu().numpy()
+        return {"plain": d_in, "gt": d_gt, "ae": finish(rec_in, d_in), "ideal": finish(rec_gt, d_in),
+                "ideal_residual": finish(x + rec_gt - rec_in, d_in),
+                "sampled": finish(sampled, d_in), "sampled_residual": finish(x + sampled - rec_in, d_in)}
 
     def denoise(self, density: DensityMap) -> DensityMap:
         cfg = self.config
@@ -158,7 +179,7 @@ class LdmDenoiser(DensityDenoiser):
 
         if cfg.threads > 0:
             torch.set_num_threads(int(cfg.threads))
-        device = self._device(torch)
+        device = self._device()
         ae, unet, schedule, meta = cached_models(cfg.weights or default_weights(), device)
         peak = float(d.max())
         if peak <= 0:

@@ -5,7 +5,8 @@ from dataclasses import dataclass, field
 from typing import Any, Dict, Optional
 
 from engine.ranges import ranged
-from engine.registry import PluginSpec
+from engine.registry import PluginSpec, TrainerSpec
+from plugins.panodepth.train_settings import DepthTrainConfig, WallsTrainConfig
 
 
 @dataclass
@@ -177,5 +178,9 @@ SPECS = [
         description="small gravity-aware U-Net (asymmetric convs), trained by `doorway train depth`",
         data_files=("weights/net.pt", "weights/walls.pt"), path_settings=("weights", "wall_weights"),
         test_overrides={"device": "cpu"},
+        trainers=(TrainerSpec("depth", DepthTrainConfig, "the depth network (BerHu - SSIM + "
+                              "density-map loss) on the homes", data="homes"),
+                  TrainerSpec("walls", WallsTrainConfig, "the wall head on the frozen depth "
+                              "network's features", data="homes")),
     ),
 ]

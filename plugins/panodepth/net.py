@@ -1,5 +1,6 @@
-"""The `net` panoramic depth plugin: the project's gravity-aware U-Net (plugins/panodepth/
-net_model.py) with weights from `doorway train depth`.
+"""The `net` panoramic depth plugin: the project's gravity-aware U-Net (engine/gravity_net.py, at
+the architecture of net_model.py) with weights from `doorway train depth` (train_depth.py; its
+wall head's from `doorway train walls`, train_walls.py).
 
 The panorama is resized (area) to the working resolution the weights were trained at, the network
 predicts metric range there, and the range is upsampled (bilinear, wrapping in longitude) back to
@@ -14,36 +15,32 @@ the plugin is built, never at package import: the core install has no torch.
 
 from __future__ import annotations
 
-import contextlib
+import importlib
 import importlib.resources
-import os
-import threading
 
 import cv2
 import numpy as np
 
-from engine import geometry
 from engine.artifacts import Panorama
 from engine.errors import ConfigError, InputError
-from engine.stages import PanoramaDepthEstimator
+from engine.models import (file_sha256, import_torch as _import_torch, read_checkpoint,
+                           resolve_device, torch_threads, write_checkpoint)
+from engine.panorama_input import panorama_image, working_image
+from engine.stages import PanoramaDepthEstimator, Trainable, TrainData, TrainReport
 from plugins.panodepth import NetConfig
 
+PLUGIN = "pano_depth 'net'"
 FORMAT = "doorway.panodepth.net/1"
-TRAIN_HINT = "run `doorway train depth --out DIR` and set pano_depth.weights=DIR/net.pt"
+TRAIN_HINT = "run `doorway train depth out=DIR` and set pano_depth.weights=DIR/net.pt"
 
 
 def import_torch():
-    """torch, or one ConfigError line saying how to install it."""
-    try:
-        import torch
-    except ImportError as err:
-        raise ConfigError(f"pano_depth 'net' needs torch, which is not installed ({err}); "
-                          "install it with pip install 'doorway[torch]'") from None
-    return torch
+    """torch, or one ConfigError line naming this plugin and how to install torch."""
+    return _import_torch(PLUGIN)
 
 
 WALL_FORMAT = "doorway.panodepth.walls/1"
-WALL_HINT = ("run `doorway train walls --out DIR` and set pano_depth.wall_weights=DIR/walls.pt "
+WALL_HINT = ("run `doorway train walls out=DIR` and set pano_depth.wall_weights=DIR/walls.pt "
              "(or pano_depth.wall_head=false)")
 
 
@@ -52,51 +49,17 @@ def default_weights(name: str = "net.pt") -> str:
     return str(importlib.resources.files("plugins.panodepth") / "weights" / name)
 
 
-def file_sha256(path: str) -> str:
-    import hashlib
-
-    with open(path, "rb") as f:
-        return hashlib.sha256(f.read()).hexdigest()
-
-
 def new_model(arch: dict | None = None):
     """A freshly initialised network (what `doorway train depth` trains)."""
     import_torch()
-    from plugins.panodepth.net_model import DEFAULT_ARCH, GravityUNet
+    from plugins.panodepth.net_model import new_network
 
-    return GravityUNet(**{**DEFAULT_ARCH, **(arch or {})})
-
-
-def write_checkpoint(model, path: str, fmt: str, **values) -> None:
-    """Write `model`'s architecture, float32 tensors and plain `values` as a `fmt` checkpoint
-    (the format of the project's small trained networks)."""
-    torch = import_torch()
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    torch.save({"format": fmt, "arch": model.arch, **values, "state_dict": state}, path)
-
-
-def read_checkpoint(path: str, fmt: str, plugin: str, hint: str, build):
-    """`build(checkpoint dict)` of a `fmt` checkpoint read with `weights_only=True`; one
-    InputError line naming `plugin` and `hint` for a missing or unreadable file (one that
-    `build` fails on included)."""
-    torch = import_torch()
-    if not os.path.isfile(path):
-        raise InputError(f"{plugin}: weights file '{path}' does not exist; {hint}")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-        if not isinstance(ckpt, dict) or ckpt.get("format") != fmt:
-            raise ValueError(f"not a {fmt} checkpoint")
-        return build(ckpt)
-    except Exception as err:  # noqa: BLE001 - any unreadable file is the same one-line error
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise InputError(f"{plugin}: weights file '{path}' is unreadable ({reason[:120]}); "
-                         f"{hint}") from None
+    return new_network(arch)
 
 
 def save_weights(model, path: str, width: int) -> None:
     """Write `model` (its architecture and float32 tensors) for `weights: path`."""
-    write_checkpoint(model, path, FORMAT, width=int(width))
+    write_checkpoint(model, path, FORMAT, PLUGIN, width=int(width))
 
 
 def load_weights(path: str, device: str = "cpu"):
@@ -107,7 +70,7 @@ def load_weights(path: str, device: str = "cpu"):
         model.load_state_dict(ckpt["state_dict"])
         return model, int(ckpt["width"])
 
-    model, width = read_checkpoint(path, FORMAT, "pano_depth 'net'", TRAIN_HINT, build)
+    model, width = read_checkpoint(path, FORMAT, PLUGIN, TRAIN_HINT, build)
     return model.to(device).eval(), width
 
 
@@ -122,7 +85,7 @@ def new_wall_head(arch: dict | None = None):
 def save_wall_head(model, path: str, width: int, depth_weights_sha256: str) -> None:
     """Write a wall head for `wall_weights: path`, with the depth weights it was trained on (its
     inputs are that network's features)."""
-    write_checkpoint(model, path, WALL_FORMAT, width=int(width),
+    write_checkpoint(model, path, WALL_FORMAT, PLUGIN, width=int(width),
                      depth_weights_sha256=str(depth_weights_sha256))
 
 
@@ -133,20 +96,8 @@ def load_wall_head(path: str, device: str = "cpu"):
         model.load_state_dict(ckpt["state_dict"])
         return model, int(ckpt["width"]), str(ckpt["depth_weights_sha256"])
 
-    model, width, sha = read_checkpoint(path, WALL_FORMAT, "pano_depth 'net' wall head",
-                                        WALL_HINT, build)
+    model, width, sha = read_checkpoint(path, WALL_FORMAT, f"{PLUGIN} wall head", WALL_HINT, build)
     return model.to(device).eval(), width, sha
-
-
-def resolve_device(name: str) -> str:
-    torch = import_torch()
-    if name == "auto":
-        return "cuda" if torch.cuda.is_available() else "cpu"
-    if name not in ("cpu", "cuda"):
-        raise ConfigError(f"pano_depth.device={name!r}: use auto, cpu or cuda")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise ConfigError("pano_depth.device=cuda but torch sees no CUDA device; use auto or cpu")
-    return name
 
 
 LAYOUT_FITS = ("polygon", "columns")
@@ -160,63 +111,27 @@ def fit_settings(cfg: NetConfig) -> dict:
             "votes": votes}
 
 
-_INFERENCE = threading.Lock()
-
-
-@contextlib.contextmanager
-def torch_threads(torch, threads: int):
-    """torch's intra-op thread count set to `threads` (0: unchanged) while inside, then restored
-    (the setting is process-wide: other torch plugins of the run keep theirs). One inference at a
-    time: the flow's workers would otherwise restore each other's setting mid-run, and a result
-    computed with another thread count differs in the last bits (runs must repeat exactly)."""
-    with _INFERENCE:
-        before = torch.get_num_threads()
-        if threads > 0 and threads != before:
-            torch.set_num_threads(threads)
-        try:
-            yield
-        finally:
-            if threads > 0 and threads != before:
-                torch.set_num_threads(before)
-
-
-def panorama_image(panorama: Panorama) -> np.ndarray:
-    """The panorama's HxWx3 RGB image, checked (one InputError line naming the panorama)."""
-    name = panorama.name or "panorama"
-    image = np.asarray(panorama.image)
-    if image.ndim != 3 or image.shape[2] != 3:
-        raise InputError(f"{name}: expected an HxWx3 RGB image, got shape {image.shape}")
-    geometry.check_equirect_shape(*image.shape[:2], name)
-    return image
-
-
-def working_image(image: np.ndarray, width: int) -> np.ndarray:
-    """float32 RGB resized to width x width/2 (area averaging when shrinking)."""
-    image = np.clip(np.asarray(image, np.float32), 0.0, 1.0)
-    h, w = image.shape[:2]
-    if (w, h) == (width, width // 2):
-        return np.ascontiguousarray(image)
-    interp = cv2.INTER_AREA if w > width else cv2.INTER_LINEAR
-    return cv2.resize(image, (width, width // 2), interpolation=interp)
-
-
-class NetPanoramaDepth(PanoramaDepthEstimator):
+class NetPanoramaDepth(PanoramaDepthEstimator, Trainable):
     Config = NetConfig
-    # what `doorway train depth` uses, reached through the registry (flows import no plugin)
-    new_model = staticmethod(new_model)
-    save_weights = staticmethod(save_weights)
-    load_weights = staticmethod(load_weights)
-    working_image = staticmethod(working_image)
-    new_wall_head = staticmethod(new_wall_head)
-    save_wall_head = staticmethod(save_wall_head)
-    default_weights = staticmethod(default_weights)
-    file_sha256 = staticmethod(file_sha256)
+
+    @classmethod
+    def train(cls, cfg, data: TrainData) -> TrainReport:
+        """`doorway train depth` (train_depth.py) or `doorway train walls` (train_walls.py), by
+        the type of `cfg` (train_settings.py)."""
+        from plugins.panodepth.train_settings import DepthTrainConfig, WallsTrainConfig
+
+        modules = {DepthTrainConfig: "train_depth", WallsTrainConfig: "train_walls"}
+        if type(cfg) not in modules:
+            raise ConfigError(f"{PLUGIN} trains with DepthTrainConfig or WallsTrainConfig, "
+                              f"not {type(cfg).__name__}")
+        # by name: the trainers' code is not part of the inference results' cache key
+        return importlib.import_module(f"plugins.panodepth.{modules[type(cfg)]}").train(cfg, data)
 
     def __init__(self, config=None, **fields):
         super().__init__(config, **fields)
         import_torch()
         cfg = self.config
-        self.device = resolve_device(cfg.device)
+        self.device = resolve_device(cfg.device, PLUGIN, "pano_depth.device")
         weights = cfg.weights or default_weights()
         self.model, trained_width = load_weights(weights, self.device)
         if cfg.layout_fit not in LAYOUT_FITS:
@@ -233,7 +148,7 @@ class NetPanoramaDepth(PanoramaDepthEstimator):
             if sha != file_sha256(weights) or head_width != self.width:
                 raise ConfigError(f"pano_depth.wall_weights '{path}' was trained on another depth "
                                   f"network or width than '{weights}' at {self.width}; retrain it "
-                                  "with `doorway train walls --depth-weights ...` or set "
+                                  "with `doorway train walls depth_weights=...` or set "
                                   "pano_depth.wall_head=false")
 
     def estimate(self, panorama: Panorama) -> np.ndarray:
@@ -324,7 +239,7 @@ class NetPanoramaDepth(PanoramaDepthEstimator):
     def _infer(self, image: np.ndarray, with_inputs: bool):
         """The network on one image at its working size, the range upsampled back (and the wall
         head's inputs, or None)."""
-        from plugins.panodepth.net_model import upsample_range
+        from engine.gravity_net import upsample_range
         from plugins.panodepth.net_walls_model import head_inputs
 
         torch = import_torch()

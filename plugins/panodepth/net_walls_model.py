@@ -28,7 +28,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from plugins.panodepth.net_model import circular_pad_lon
+from engine.gravity_net import circular_pad_lon
 
 DEFAULT_WALL_ARCH = {"channels": [32, 48, 64, 64], "feature_channels": 8}
 GEOMETRY_CHANNELS = 2  # fitted walls, floor boundary

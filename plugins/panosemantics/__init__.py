@@ -7,7 +7,8 @@ from typing import Dict, List, Optional
 
 from engine.models import ModelLoadConfig
 from engine.ranges import ranged
-from engine.registry import PluginSpec
+from engine.registry import PluginSpec, TrainerSpec
+from plugins.panosemantics.train_settings import SemanticsTrainConfig
 
 
 @dataclass
@@ -100,6 +101,8 @@ SPECS = [
         description="gravity-aware U-Net labelling doors and windows, trained by `doorway train semantics`",
         data_files=("weights/net.pt",), path_settings=("weights",),
         test_overrides={"device": "cpu"},
+        trainers=(TrainerSpec("semantics", SemanticsTrainConfig, "the door / window labeller on "
+                              "the homes' rendered labels", data="homes"),),
     ),
     PluginSpec(
         name="hf_segmentation", stage="pano_semantics", config=HFSegmentationConfig,

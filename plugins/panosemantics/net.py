@@ -1,5 +1,5 @@
 """The `net` panorama labeller: plugins/panosemantics/net_model.py with weights from `doorway
-train semantics`. The panorama is resized (area) to the working resolution the weights were
+train semantics` (train.py). The panorama is resized (area) to the working resolution the weights were
 trained at; the class scores are upsampled (bilinear, wrapping in longitude) to the panorama's
 size and the best class is the label. A weights file is a torch checkpoint holding only tensors
 and plain values ({"format", "arch", "width", "classes", "state_dict"}), read with
@@ -8,19 +8,27 @@ and plain values ({"format", "arch", "width", "classes", "state_dict"}), read wi
 
 from __future__ import annotations
 
+import importlib
 import importlib.resources
 
 import numpy as np
 
 from engine.artifacts import SEM, Panorama
 from engine.errors import ConfigError
-from engine.stages import PanoramaSemantics
-from plugins.panodepth.net import (import_torch, panorama_image, read_checkpoint, resolve_device,
-                                   torch_threads, working_image, write_checkpoint)
+from engine.models import import_torch as _import_torch
+from engine.models import read_checkpoint, resolve_device, torch_threads, write_checkpoint
+from engine.panorama_input import panorama_image, working_image
+from engine.stages import PanoramaSemantics, Trainable, TrainData, TrainReport
 from plugins.panosemantics import NetSemanticsConfig
 
+PLUGIN = "pano_semantics 'net'"
 FORMAT = "doorway.panosemantics.net/1"
-TRAIN_HINT = "run `doorway train semantics --out DIR` and set pano_semantics.weights=DIR/semantics.pt"
+TRAIN_HINT = "run `doorway train semantics out=DIR` and set pano_semantics.weights=DIR/semantics.pt"
+
+
+def import_torch():
+    """torch, or one ConfigError line naming this plugin and how to install torch."""
+    return _import_torch(PLUGIN)
 
 
 def default_weights() -> str:
@@ -45,7 +53,7 @@ def class_names() -> tuple[str, ...]:
 def save_weights(model, path: str, width: int) -> None:
     from plugins.panosemantics.net_model import CLASSES
 
-    write_checkpoint(model, path, FORMAT, width=int(width), classes=list(CLASSES))
+    write_checkpoint(model, path, FORMAT, PLUGIN, width=int(width), classes=list(CLASSES))
 
 
 def load_weights(path: str, device: str = "cpu"):
@@ -60,22 +68,23 @@ def load_weights(path: str, device: str = "cpu"):
         model.load_state_dict(ckpt["state_dict"])
         return model, int(ckpt["width"]), classes
 
-    model, width, classes = read_checkpoint(path, FORMAT, "pano_semantics 'net'", TRAIN_HINT, build)
+    model, width, classes = read_checkpoint(path, FORMAT, PLUGIN, TRAIN_HINT, build)
     return model.to(device).eval(), width, classes
 
 
-class NetSemantics(PanoramaSemantics):
+class NetSemantics(PanoramaSemantics, Trainable):
     Config = NetSemanticsConfig
-    new_model = staticmethod(new_model)
-    class_names = staticmethod(class_names)
-    save_weights = staticmethod(save_weights)
-    load_weights = staticmethod(load_weights)
-    working_image = staticmethod(working_image)
+
+    @classmethod
+    def train(cls, cfg, data: TrainData) -> TrainReport:
+        """`doorway train semantics` (train.py, settings train_settings.py)."""
+        # by name: the trainer's code is not part of the labels' cache key
+        return importlib.import_module("plugins.panosemantics.train").train(cfg, data)
 
     def __init__(self, config=None, **fields):
         super().__init__(config, **fields)
         import_torch()
-        self.device = resolve_device(self.config.device)
+        self.device = resolve_device(self.config.device, PLUGIN, "pano_semantics.device")
         self.model, trained_width, classes = load_weights(self.config.weights or default_weights(),
                                                           self.device)
         self.codes = np.array([SEM.get(c, SEM["none"]) for c in classes], np.uint8)
@@ -89,7 +98,7 @@ class NetSemantics(PanoramaSemantics):
 
     def scores(self, image: np.ndarray) -> np.ndarray:
         """Class scores (C x H x W float32 logits) of an HxWx3 RGB image at its own size."""
-        from plugins.panodepth.net_model import upsample_range
+        from engine.gravity_net import upsample_range
 
         torch = import_torch()
         h, w = image.shape[:2]

@@ -1,7 +1,7 @@
-"""The `net` semantics network: the gravity-aware U-Net of the `net` depth plugin
-(plugins/panodepth/net_model.py: k x 1 then 1 x k convolutions, circular in longitude, the
-latitude as an input channel, column and row context at the bottleneck) with a per-pixel class
-head instead of the range head. Doors and windows are tall, vertical structures whose extent
+"""The `net` semantics network: the gravity-aware U-Net of engine/gravity_net.py (shared with the
+`net` depth plugin: k x 1 then 1 x k convolutions, circular in longitude, the latitude as an input
+channel, column and row context at the bottleneck) with a per-pixel class head instead of the
+range head. Doors and windows are tall, vertical structures whose extent
 along longitude is what the floorplan needs, which is what those features are shaped for.
 
 Input: RGB in [0, 1], B x 3 x H x W (W = 2H); output: class logits B x len(CLASSES) x H x W.
@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 import torch.nn as nn
 
-from plugins.panodepth.net_model import GravityUNet, circular_pad_lon
+from engine.gravity_net import GravityUNet, circular_pad_lon
 
 CLASSES = ("other", "door", "window")  # output channels; engine.artifacts.SEM names
 DEFAULT_ARCH = {"channels": [16, 24, 32, 48], "kernels": [3, 3, 5, 5]}

@@ -24,17 +24,16 @@ def grid_source():
     registry().remove("scene_source", GRID.name)
 
 
-@pytest.mark.parametrize("extra", [[], ["--ae-detail", "--unet-zero-out", "--last-t-share", "0.5",
-                                         "--balance-depth"]])
+@pytest.mark.parametrize("extra", [[], ["ae_detail=true", "unet_zero_out=true", "last_t_share=0.5",
+                                         "balance_depth=true"]])
 def test_tiny_training_run_writes_weights_the_plugin_loads(grid_source, tmp_path, extra):
     from flows.train import main as train
 
     out = tmp_path / "weights"
-    argv = ["density", "--out", str(out), "--seed", "1", "--train-seeds", "0,1", "--val-seeds", "1",
-            "--map-size", "64", "--variants", "2", "--ae-steps", "3", "--diffusion-steps", "3",
-            "--batch", "2", "--ae-crop", "32", "--diffusion-crop", "32", "--val-steps", "2",
-            "--threads", "1", "--override", f"scene_source={GRID.name}",
-            "--override", "scene_source.width=128", "--override", "panofloor.homes.set=null", *extra]
+    argv = ["density", f"out={out}", "seed=1", "train_seeds=[0,1]", "val_seeds=[1]", "map_size=64",
+            "variants=2", "ae_steps=3", "diffusion_steps=3", "batch=2", "ae_crop=32",
+            "diffusion_crop=32", "val_steps=2", "threads=1", f"scene_source={GRID.name}",
+            "scene_source.width=128", "panofloor.homes.set=null", *extra]
     assert train(argv) == 0
     if extra:
         from plugins.density import ldm
@@ -42,7 +41,7 @@ def test_tiny_training_run_writes_weights_the_plugin_loads(grid_source, tmp_path
         assert ldm.load_models(str(out / "ldm.pt"))[0].detail
         assert json.loads((out / "ldm.json").read_text())["options"]["last_t_share"] == 0.5
     card = json.loads((out / "ldm.json").read_text())
-    assert card["command"].startswith("doorway train density --out")
+    assert card["command"].startswith("doorway train density out=")
     assert card["seed"] == 1 and card["steps"] == {"autoencoder": 3, "diffusion": 3, "batch": 2}
     assert card["data"]["train_pairs"] == 4 and card["data"]["val_pairs"] == 1
     assert set(card["data"]["train"]) == {"seed0", "seed1"}
@@ -76,31 +75,29 @@ def test_diagnosis_rows_are_the_input_gt_and_autoencoder_maps_they_name(tiny_wei
     """Known answers of the diagnosis maps: plain and gt pass through; with a UNet that predicts
     no difference the sampled map is the AE reconstruction and its residual form the input; the
     ideal latent of d_gt = d_in is the AE reconstruction too."""
-    from flows.train.density import diagnosis_maps
-    from plugins.density import ldm, ldm_nets
-
-    models = ldm.load_models(tiny_weights)
+    denoiser = registry().build("denoiser", "ldm", {"weights": tiny_weights, "device": "cpu",
+                                                    "zero_below": 0.0, "fill_above": 0.0})
+    models = denoiser.models()
     with torch.no_grad():
         models[1].out.weight.zero_()
         models[1].out.bias.zero_()
-    finish = lambda out, d: ldm.finish_map(out, d, 0.0, 0.0)  # noqa: E731
     rng = np.random.default_rng(0)
     d_in = (rng.random((32, 32)) * (rng.random((32, 32)) > 0.5)).astype(np.float32)
     d_in /= d_in.max()
     d_gt = np.roll(d_in, 3, axis=1)
-    maps = diagnosis_maps(torch, ldm_nets, models, d_in, d_gt, 2, 0, finish)
+    maps = denoiser.diagnosis_maps(d_in, d_gt, 2, 0)
     assert set(maps) == {"plain", "gt", "ae", "ideal", "ideal_residual", "sampled", "sampled_residual"}
     assert np.array_equal(maps["plain"], d_in) and np.array_equal(maps["gt"], d_gt)
     assert np.allclose(maps["sampled"], maps["ae"], atol=1e-6)
     assert np.allclose(maps["sampled_residual"], d_in, atol=1e-5)
     assert not np.allclose(maps["ideal"], maps["ae"], atol=1e-3)  # a different latent decodes differently
-    same = diagnosis_maps(torch, ldm_nets, models, d_in, d_in.copy(), 2, 0, finish)
+    same = denoiser.diagnosis_maps(d_in, d_in.copy(), 2, 0)
     assert np.allclose(same["ideal"], same["ae"], atol=1e-6)
     assert np.allclose(same["ideal_residual"], d_in, atol=1e-5)
 
 
 def test_balanced_pair_sampler_draws_each_depth_plugin_equally_often():
-    from flows.train.density import pair_sampler
+    from plugins.density.ldm_train import pair_sampler
 
     info = [{"depth": "oracle"}] * 90 + [{"depth": "net"}] * 10
     idx = pair_sampler(info, True, np.random.default_rng(0))(4000)

@@ -1,4 +1,4 @@
-"""The seed's depth loss terms (flows/train/losses.py) on constructed inputs."""
+"""The seed's depth loss terms (plugins/panodepth/losses.py) on constructed inputs."""
 
 import math
 
@@ -7,7 +7,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from flows.train.losses import berhu, density_term, depth_loss, floor_density, splat, ssim  # noqa: E402
+from plugins.panodepth.losses import berhu, density_term, depth_loss, floor_density, splat, ssim  # noqa: E402
 
 
 def box_room_range(h=32, w=64, half=(2.0, 1.5), cam_height=1.5, ceiling=2.8):

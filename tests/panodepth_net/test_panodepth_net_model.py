@@ -6,7 +6,7 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from plugins.panodepth.net import new_model  # noqa: E402
-from plugins.panodepth.net_model import upsample2x, upsample_range  # noqa: E402
+from engine.gravity_net import upsample2x, upsample_range  # noqa: E402
 
 
 @pytest.fixture(scope="module")

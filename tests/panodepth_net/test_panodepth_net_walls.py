@@ -133,12 +133,9 @@ def test_train_walls_writes_a_head_and_a_card_the_plugin_loads(tmp_path):
     from engine.testing import samples
 
     out = tmp_path / "run"
-    argv = ["train", "walls", "--out", str(out), "--cache-dir", str(tmp_path / "cache"),
-            "--steps", "3", "--batch", "2", "--limit", "1", "--val-homes", "train",
-            "--val-limit", "1", "--views-per-room", "1", "--render-width", "64", "--seed", "3",
-            "--threads", "1"]
-    for ov in TINY_HOME:
-        argv += ["--set", ov]
+    argv = ["train", "walls", f"out={out}", f"cache_dir={tmp_path / 'cache'}", "steps=3", "batch=2",
+            "limit=1", "val_homes=train", "val_limit=1", "views_per_room=1", "render_width=64",
+            "seed=3", "threads=1", *TINY_HOME]
     assert main(argv) == 0
     card = json.loads((out / "walls.json").read_text())
     assert card["command"] == "doorway train walls " + " ".join(argv[2:])

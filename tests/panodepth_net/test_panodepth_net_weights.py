@@ -64,7 +64,7 @@ def test_missing_torch_names_the_extra(monkeypatch):
 
 
 def test_device_and_width_are_checked(tmp_path):
-    with pytest.raises(ConfigError, match="auto, cpu or cuda"):
+    with pytest.raises(ConfigError, match="auto, cpu, cuda or cuda:N"):
         NetPanoramaDepth(NetConfig(device="tpu"))
     with pytest.raises(ConfigError, match="multiple of"):
         NetPanoramaDepth(NetConfig(device="cpu", width=100))

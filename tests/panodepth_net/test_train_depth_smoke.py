@@ -16,12 +16,9 @@ TINY_HOME = ["panofloor.homes.set.panoramas.width=64", "+panofloor.homes.set.roo
 
 def test_train_depth_writes_weights_and_card_the_plugin_loads(tmp_path):
     out = tmp_path / "run"
-    argv = ["train", "depth", "--out", str(out), "--cache-dir", str(tmp_path / "cache"),
-            "--steps", "2", "--batch", "2", "--width", "32", "--limit", "1",
-            "--val-homes", "train", "--val-limit", "1", "--views-per-room", "1", "--seed", "3",
-            "--threads", "1"]
-    for ov in TINY_HOME:
-        argv += ["--set", ov]
+    argv = ["train", "depth", f"out={out}", f"cache_dir={tmp_path / 'cache'}", "steps=2", "batch=2",
+            "width=32", "limit=1", "val_homes=train", "val_limit=1", "views_per_room=1", "seed=3",
+            "threads=1", *TINY_HOME]
     assert main(argv) == 0
     card = json.loads((out / "net.json").read_text())
     assert card["command"] == "doorway train depth " + " ".join(argv[2:])
@@ -39,7 +36,7 @@ def test_train_depth_writes_weights_and_card_the_plugin_loads(tmp_path):
 
 
 def test_train_depth_rejects_a_bad_width(capsys):
-    assert main(["train", "depth", "--width", "48"]) == 2
+    assert main(["train", "depth", "width=48"]) == 2
     assert "multiple of 32" in capsys.readouterr().err
 
 
@@ -49,6 +46,7 @@ def test_train_depth_continues_from_given_weights_and_stops_where_told(tmp_path)
     from plugins.panodepth.net import default_weights, load_weights
 
     out = tmp_path / "run"
+    # the `--name value` spelling of the settings (the shipped cards' commands use it)
     argv = ["train", "depth", "--out", str(out), "--cache-dir", str(tmp_path / "cache"),
             "--steps", "3", "--stop-after", "1", "--batch", "2", "--width", "32", "--limit", "1",
             "--val-homes", "",
@@ -68,7 +66,6 @@ def test_train_depth_continues_from_given_weights_and_stops_where_told(tmp_path)
     s, t = start.state_dict(), tuned.state_dict()
     convs = [k for k in s if k.endswith("weight") and s[k].ndim == 4]
     assert convs and all(float((s[k] - t[k]).abs().max()) < 1e-6 for k in convs)
-    assert main(["train", "depth", "--init", str(tmp_path / "missing.pt"), "--out", str(out),
-                 "--cache-dir", str(tmp_path / "cache"), "--limit", "1", "--steps", "1",
-                 "--views-per-room", "0", "--val-homes", ""]
-                + [a for ov in TINY_HOME for a in ("--set", ov)]) == 2
+    assert main(["train", "depth", f"init={tmp_path / 'missing.pt'}", f"out={out}",
+                 f"cache_dir={tmp_path / 'cache'}", "limit=1", "steps=1", "views_per_room=0",
+                 "val_homes=", *TINY_HOME]) == 2

@@ -7,6 +7,7 @@ from omegaconf import OmegaConf
 
 from engine.errors import ConfigError
 from flows.panofloor.density import density_maps
+from flows.train import main as train
 from flows.train import segmenter as tune
 from flows.panofloor.artifacts import HomeDepth, HomeLabels
 from synthhome import grid_home, scene_data
@@ -100,10 +101,10 @@ def test_main_chooses_on_the_selection_homes_and_writes_a_classical_preset(tmp_p
     monkeypatch.setattr(tune, "load_maps", fake_load)
     monkeypatch.setattr(tune, "evaluate", fake_evaluate)
     out = tmp_path / "segmenter" / "classical_mine.yaml"
-    argv = ["pano_depth=net", "--out", str(out), "--random", "12", "--rounds", "2", "--perturb", "3",
-            "--keep", "2", "--workers", "1", "--select", "val", "--select", "dev:homes_dev",
-            "--select-top", "6", "--log", str(tmp_path / "log.jsonl")]
-    assert tune.main(argv) == 0
+    argv = ["segmenter", "pano_depth=net", f"out={out}", "random=12", "rounds=2", "perturb=3",
+            "keep=2", "workers=1", "select=[val,dev:homes_dev]", "select_top=6",
+            f"log={tmp_path / 'log.jsonl'}"]
+    assert train(argv) == 0
     assert loaded == [("train", "homes", ("pano_depth=net",)), ("val", "homes", ("pano_depth=net",)),
                       ("dev", "homes_dev", ("pano_depth=net",))]
     preset = OmegaConf.to_container(OmegaConf.load(out))
@@ -119,13 +120,13 @@ def test_main_chooses_on_the_selection_homes_and_writes_a_classical_preset(tmp_p
     assert chosen in top
     assert chosen == min(top, key=lambda s: abs(s["wall_contrast"] - 2.0))
     text = out.read_text()
-    assert "doorway train segmenter pano_depth=net --out" in text and "selection homes" in text
+    assert "doorway train segmenter pano_depth=net out=" in text and "selection homes" in text
     assert not (tmp_path / "segmenter" / "classical_mine.yaml.tmp").exists()
 
 
 def test_tuning_or_choosing_on_the_test_split_is_refused(tmp_path):
     with pytest.raises(ConfigError, match="test split"):
-        tune.main(["--out", str(tmp_path / "x.yaml"), "--select", "test"])
+        train(["segmenter", f"out={tmp_path / 'x.yaml'}", "select=[test]"])
 
 
 def test_a_search_continues_from_the_log_of_an_earlier_one(tmp_path):
@@ -148,7 +149,7 @@ def test_a_search_continues_from_the_log_of_an_earlier_one(tmp_path):
     assert len(second) == len(first) + 6
     assert tune.score(second[0][1]) >= tune.score(first[0][1])
     (tmp_path / "bad.jsonl").write_text("not json\n")
-    with pytest.raises(ConfigError, match="--start"):
+    with pytest.raises(ConfigError, match="start="):
         tune.read_log(str(tmp_path / "bad.jsonl"))
 
 

@@ -57,12 +57,9 @@ def test_bad_weights_get_one_line(tmp_path):
 
 def test_train_semantics_writes_weights_and_a_card_the_plugin_loads(tmp_path):
     out = tmp_path / "run"
-    argv = ["train", "semantics", "--out", str(out), "--cache-dir", str(tmp_path / "cache"),
-            "--steps", "2", "--batch", "2", "--width", "32", "--limit", "1", "--val-homes", "train",
-            "--val-limit", "1", "--views-per-room", "1", "--render-width", "64", "--seed", "3",
-            "--threads", "1"]
-    for ov in TINY_HOME:
-        argv += ["--set", ov]
+    argv = ["train", "semantics", f"out={out}", f"cache_dir={tmp_path / 'cache'}", "steps=2",
+            "batch=2", "width=32", "limit=1", "val_homes=train", "val_limit=1", "views_per_room=1",
+            "render_width=64", "seed=3", "threads=1", *TINY_HOME]
     assert main(argv) == 0
     card = json.loads((out / "semantics.json").read_text())
     assert card["command"] == "doorway train semantics " + " ".join(argv[2:])
@@ -76,5 +73,5 @@ def test_train_semantics_writes_weights_and_a_card_the_plugin_loads(tmp_path):
 
 
 def test_train_semantics_rejects_a_bad_width(capsys):
-    assert main(["train", "semantics", "--width", "48"]) == 2
+    assert main(["train", "semantics", "width=48"]) == 2
     assert "multiple of 32" in capsys.readouterr().err

@@ -1,5 +1,5 @@
-"""Loss terms of the seed's depth training (Sec. 4.1, Eq. 1): L = BerHu - 0.5 SSIM + density
-term, shared by the `doorway train` trainers (torch, imported by them only).
+"""Loss terms of the `net` depth network's training (the seed's Sec. 4.1, Eq. 1): L = BerHu -
+0.5 SSIM + density term (torch; imported by train_depth.py only).
 
 - `berhu`: the adaptive reverse Huber loss (Laina et al. 2016): |e| below c, (e^2 + c^2) / 2c
   above, with c = 0.2 max|e| over the batch's valid pixels (detached: c is a threshold, not a
