@@ -1,5 +1,5 @@
 # @package _global_
-# Learned pose (issue 8): the kornia learned matcher (localizer `learned_pnp`: LoFTR, or DISK +
+# Learned pose: the kornia learned matcher (localizer `learned_pnp`: LoFTR, or DISK +
 # LightGlue, then the same space-balanced gated PnP as sift_pnp) in both localizer slots of the
 # baselines flow: Progressive Anchoring's frame localizer, and the frame-to-frame chain estimator
 # added here as `learned_chain` (the sift_chain estimator with localizer=learned_pnp).

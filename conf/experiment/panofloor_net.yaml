@@ -1,14 +1,9 @@
 # @package _global_
-# PanoFloor part 1 with the learned stages (issue 6): `net` depth with its wall head (and, with
-# walls that can be trusted, the floor flattened and what is seen through openings dropped), the
-# segmenter preset tuned for those maps, and the `net` labeller's windows and door checks
-# (docs/panofloor.md, "Wall head" and "Openings from labelled panoramas"), doors placed from the
-# labelled door pixels too (session 10: the wall head's maps show few door gaps). Needs torch
-# (`pip install 'doorway[torch]'`).
+# PanoFloor part 1 with the learned stages: `net` depth with its wall head (the floor flattened,
+# what is seen through openings dropped), the segmenter preset tuned for those maps
+# (`classical_walls`), and the `net` labeller's windows, door checks and doors. Needs torch
+# (`pip install 'doorway[torch]'`); which data chose each value: docs/results.md.
 #   doorway run +experiment=panofloor_net panofloor.homes.suite=homes panofloor.homes.split=test
-# Session 7's experiment (no wall head, `classical_net`) is
-#   +experiment=panofloor_net segmenter=classical_net pano_depth.wall_head=false
-#   pano_depth.flatten_floor=false pano_depth.drop_beyond=0
 defaults:
   - override /flow: panofloor
   - override /pano_depth: net

@@ -1,5 +1,5 @@
 # @package _global_
-# Table 1 analogue (issue 5): every method x every pair of the built-in 12-pair suite, one run
+# Table 1 analogue: every method x every pair of the built-in 12-pair suite, one run
 # per (method, pair); each run scores both regions (LEFT, RIGHT) of its pair.
 #   doorway run +experiment=table1 -m                                  # local, joblib workers
 #   doorway run +experiment=table1 -m hydra/launcher=submitit_slurm     # cluster (add partition etc.)

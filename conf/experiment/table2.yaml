@@ -1,5 +1,5 @@
 # @package _global_
-# Table 2 analogue (issue 5): Progressive Anchoring and its two ablations (w/o iterative
+# Table 2 analogue: Progressive Anchoring and its two ablations (w/o iterative
 # generation, w/o volumetric blending) on the first 6 pairs of the built-in suite.
 #   doorway run +experiment=table2 -m
 #   doorway run +experiment=table2 -m hydra/launcher=submitit_slurm

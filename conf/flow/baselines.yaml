@@ -1,5 +1,5 @@
 # @package _global_
-# Baselines (issue 5): pose-estimation methods on the same generated videos as the transition flow.
+# Baselines: pose-estimation methods on the same generated videos as the transition flow.
 #   doorway run flow=baselines baselines.method=colmap baselines.pair=3
 # Everything upstream (scenes, keyframes, the one video per region) is the transition preset, so
 # the two flows share cached steps; this file adds the estimator slots and two pose metrics.

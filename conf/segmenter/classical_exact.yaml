@@ -1,13 +1,8 @@
-# The `classical` segmenter tuned for maps from the exact range (`panofloor.density.source=exact
-# panofloor.density.exact_drop_beyond=0.2` with +experiment=panofloor_net): the segmenter for the
-# denoiser ablation's ceiling, so that the perfect map is judged with thresholds of its own, as
-# plain maps are with `classical_walls` (docs/panofloor.md, `ldm`, "Session 12").
-# Written by `doorway train segmenter` (flows/train/segmenter.py):
-#   doorway train segmenter +experiment=panofloor_net panofloor.density.source=exact panofloor.density.exact_drop_beyond=0.2 --suite homes_dev --split dev --select val:homes --select dev2:homes_dev2 --include classical_walls --random 40 --rounds 3 --perturb 15 --keep 4 --workers 2 --seed 0 --log /tmp/s12/tune_exact.jsonl --out /tmp/s12/classical_exact.yaml
-# 222 settings evaluated on 24 homes (homes_dev/dev; 0 of them by the --start searches), seed 0, 8 min.
-# Room / corner / angle / openings F1, defaults -> these settings:
-#   tuning homes: 0.987 / 0.891 / 0.843 / 0.906 -> 0.997 / 0.944 / 0.905 / 0.925
-#   selection homes (val:homes, dev2:homes_dev2): 0.980 / 0.877 / 0.838 / 0.871 -> 0.998 / 0.948 / 0.923 / 0.870
+# The `classical` segmenter for maps from the exact range (panofloor.density.source=exact,
+# exact_drop_beyond 0.2, with +experiment=panofloor_net): the denoiser's ceiling judged with
+# thresholds of its own. Searched on homes_dev (222 settings, seed 0), chosen on homes' val split
+# + homes_dev2:
+#   doorway train segmenter +experiment=panofloor_net panofloor.density.source=exact panofloor.density.exact_drop_beyond=0.2 --suite homes_dev --split dev --select val:homes --select dev2:homes_dev2 --include classical_walls --random 40 --rounds 3 --perturb 15 --keep 4 --workers 2 --seed 0 --out conf/segmenter/classical_exact.yaml
 defaults:
   - classical
   - _self_

@@ -1,17 +1,7 @@
-# The `classical` segmenter tuned for density maps from predicted depth (pano_depth=net):
-#   doorway run flow=panofloor pano_depth=net segmenter=classical_net
-# Such maps have weaker, dotted outer walls, doubled ridges where neighbouring panoramas'
-# walls disagree and filled door gaps; these settings accept weaker walls (wall_contrast,
-# wall_min), simplify outlines harder (simplify_px, min_edge_px, collinear_deg,
-# corner_min_turn_deg), let the line fit move corners further, snap more walls to the axes and
-# accept weaker door gaps (door_ratio, wall_window_px). Session 7 added spike_turn_deg (outline
-# spikes from spill beyond broken wall ridges dropped; docs/panofloor.md).
-# Found by a random and then local search (about 600 settings; a scratch version of what is
-# now `doorway train segmenter`) on the 40 training homes' `net` maps (denoiser none),
-# chosen among the 14 best on the 32 selection homes (val split + homes_dev suite); the test
-# split was run once, after the choice. With oracle depth the `classical` defaults stay better
-# (openings F1). Procedure and figures: docs/panofloor.md ("Preset classical_net"),
-# docs/results.md.
+# The `classical` segmenter for density maps from `net` depth (`pano_depth=net segmenter=classical_net`):
+# weaker walls accepted, outlines simplified harder, more walls snapped to the axes, weaker door
+# gaps accepted. About 600 settings searched on the `net` maps of homes' train split, chosen on
+# its val split + homes_dev; spike_turn_deg set by hand on the train split.
 defaults:
   - classical
   - _self_
@@ -40,4 +30,4 @@ window_widening_px: 0.182  # classical: 0.2
 door_max: 1.96  # classical: 2.2
 window_min: 0.631  # classical: 0.6
 window_max: 2.441  # classical: 2.5
-spike_turn_deg: 150.0  # classical: 180.0 (session 7, chosen by hand on the training homes)
+spike_turn_deg: 150.0  # classical: 180.0 (chosen by hand on the training homes)

@@ -1,16 +1,7 @@
-# The `classical` segmenter tuned for the maps of +experiment=panofloor_net (`net` depth with its
-# wall head, flatten_floor, drop_beyond 0.2): thin, straight walls, no spill, tighter bounds.
-# The search ran in two calls: the first (random 40, 3 rounds of 15 perturbations of the 4
-# best, --include classical_net) stopped before its choice, because this preset's name did not
-# exist yet; the second continued from its log and made the choice. Tuned on homes_dev, not on
-# the training homes: the wall head fits those much better than new homes (docs/panofloor.md,
-# "Wall head"). Written by `doorway train segmenter` (flows/train/segmenter.py):
-#   doorway train segmenter +experiment=panofloor_net pano_depth.wall_head=true pano_depth.flatten_floor=true pano_depth.drop_beyond=0.2 --suite homes_dev --split dev --select val:homes --select dev2:homes_dev2 --include classical_net --random 40 --rounds 3 --perturb 15 --keep 4 --workers 2 --seed 0 --log /tmp/s8/tune_wh.jsonl --out conf/segmenter/classical_walls.yaml
-#   doorway train segmenter +experiment=panofloor_net pano_depth.wall_head=true pano_depth.flatten_floor=true pano_depth.drop_beyond=0.2 --suite homes_dev --split dev --select val:homes --select dev2:homes_dev2 --start /tmp/s8/tune_wh_r1.jsonl --random 0 --rounds 0 --workers 2 --seed 0 --log /tmp/s8/tune_wh2.jsonl --out conf/segmenter/classical_walls.yaml
-# 222 settings evaluated on 24 homes (homes_dev/dev; 222 of them by the --start searches), seed 0, 1 min.
-# Room / corner / angle / openings F1, defaults -> these settings:
-#   tuning homes: 0.978 / 0.647 / 0.467 / 0.702 -> 0.995 / 0.773 / 0.656 / 0.750
-#   selection homes (val:homes, dev2:homes_dev2): 0.968 / 0.675 / 0.508 / 0.661 -> 0.991 / 0.825 / 0.713 / 0.729
+# The `classical` segmenter for the maps of +experiment=panofloor_net (`net` depth with its wall
+# head, flatten_floor, drop_beyond 0.2). Searched on homes_dev (222 settings, seed 0), chosen on
+# homes' val split + homes_dev2 (`doorway train segmenter`); the last five settings by hand (below):
+#   doorway train segmenter +experiment=panofloor_net pano_depth.wall_head=true pano_depth.flatten_floor=true pano_depth.drop_beyond=0.2 --suite homes_dev --split dev --select val:homes --select dev2:homes_dev2 --include classical_net --random 40 --rounds 3 --perturb 15 --keep 4 --workers 2 --seed 0 --out conf/segmenter/classical_walls.yaml
 defaults:
   - classical
   - _self_
@@ -44,13 +35,10 @@ door_min: 0.466  # classical: 0.6
 door_max: 2.144  # classical: 2.2
 window_min: 0.517  # classical: 0.6
 window_max: 2.0  # classical: 2.5
-# Added after the search (session 9), chosen by hand on val, homes_dev2 and homes_dev among 0.85 /
-# 1.0 / 1.2 (docs/panofloor.md, "Support snap"):
-support_snap_ratio: 1.0  # classical: 0 (off)
+# Chosen by hand on val, homes_dev and homes_dev2 (56 homes):
+support_snap_ratio: 1.0  # classical: 0 (off); among 0.85 / 1.0 / 1.2
 corner_cut_px: 40.0  # classical: 0 (off); chosen the same way among 30 / 40 / 50 / 80
 corner_cut_edges: 2  # classical: 1; chosen on val, homes_dev2 and homes_dev among 1 / 2 / 3 (2 and 3 tie)
-# Added in session 11, chosen on 156 homes (val, homes_dev, homes_dev2 and homes_walls' 100,
-# which no tuning had used) among pair_snap_deg 10-20, pair_agree_deg 2-5, pair_shift_px 15 / 25 /
-# unlimited (docs/panofloor.md, "Paired slants"):
-pair_snap_deg: 14.0  # classical: 0 (off)
+# Chosen on those 56 homes and homes_walls (156 homes):
+pair_snap_deg: 14.0  # classical: 0 (off); among 10-20
 clash_fallback_single: true  # classical: false

@@ -1,7 +1,6 @@
-# Built-in suite: 24 more homes for model selection (seeds 3100-3123), made with exactly the
-# settings of the `homes` suite (conf/suite/homes.yaml) but outside its seed range, so that no
-# shipped model has seen them. Session 5 chose the `ldm` v3 weights on this split plus homes'
-# val split (docs/results.md); the test split of `homes` stays for final figures only.
+# Built-in suite: 24 homes for model selection (seeds 3100-3123), made with exactly the settings
+# of the `homes` suite (conf/suite/homes.yaml) outside its seed range, so no shipped model was
+# trained on them; the `ldm` weights and the segmenter presets were chosen on them.
 #   doorway run flow=panofloor panofloor.homes.suite=homes_dev panofloor.homes.split=dev
 name: homes_dev
 description: 24 held-out homes for model selection (homes-suite settings, seeds 3100-3123)

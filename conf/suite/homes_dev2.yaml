@@ -1,7 +1,5 @@
-# Built-in suite: a second set of 24 held-out homes (seeds 3124-3147), made with exactly the
-# settings of the `homes` suite (conf/suite/homes.yaml) and of homes_dev, outside both seed
-# ranges. Session 8 tuned a segmenter preset on homes_dev and chose it here and on homes' val
-# split (docs/panofloor.md, "Preset `classical_walls`"); homes' test split stays for final figures.
+# Built-in suite: 24 more homes for model selection (seeds 3124-3147), made with exactly the
+# settings of the `homes` suite (conf/suite/homes.yaml), outside its and homes_dev's seed ranges.
 #   doorway run flow=panofloor panofloor.homes.suite=homes_dev2 panofloor.homes.split=dev2
 name: homes_dev2
 description: 24 more held-out homes for model selection (homes-suite settings, seeds 3124-3147)

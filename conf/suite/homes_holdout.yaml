@@ -1,8 +1,7 @@
 # Built-in suite: 100 held-out homes (seeds 3300-3399), made with exactly the settings of the
-# `homes` suite (conf/suite/homes.yaml), outside the seed ranges of every other suite. Added in
-# session 11, after homes' test split had been run once per session for several sessions:
-# no model, preset or setting was trained, tuned or chosen on these homes, and each shipped
-# experiment is to be run here once, for figures on homes nothing has seen (docs/results.md).
+# `homes` suite (conf/suite/homes.yaml), outside every other suite's seeds. No model, preset or
+# setting is trained, tuned or chosen on them: each shipped preset is run here once, for figures
+# on homes no choice has seen (docs/results.md).
 #   doorway run flow=panofloor panofloor.homes.suite=homes_holdout panofloor.homes.split=holdout
 name: homes_holdout
 description: 100 held-out homes, never used for any choice (homes-suite settings, seeds 3300-3399)

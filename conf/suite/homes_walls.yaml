@@ -1,9 +1,6 @@
-# Built-in suite: 100 more homes for training the `net` plugin's wall head (seeds 3200-3299), made
-# with exactly the settings of the `homes` suite (conf/suite/homes.yaml), outside its seed range and
-# those of homes_dev and homes_dev2. The depth network was trained on homes' train split, so a
-# head trained here sees the errors it makes on new homes. Session 9 trained one (val columns
-# more than 10 % off: 7.4 % -> 6.5 %), but through the maps it did not beat the shipped head, which
-# was trained on homes' train split; it was not shipped (docs/panofloor.md, "Wall head").
+# Built-in suite: 100 homes (seeds 3200-3299) made with exactly the settings of the `homes` suite
+# (conf/suite/homes.yaml), outside the seeds of homes, homes_dev and homes_dev2: homes the depth
+# network was not trained on, for training a wall head on its errors there, and for selection.
 #   doorway train walls --suite homes_walls --seed 0 --steps 5000 --views-per-room 6 --threads 2 --out DIR
 name: homes_walls
 description: 100 training homes for the wall head (homes-suite settings, seeds 3200-3299)
