@@ -38,20 +38,17 @@ class LdmConfig:
     """Gated autoencoder + latent diffusion on delta = d_in - d_gt (seed 002, Sec. 4.2); needs torch."""
 
     steps: int = ranged(1, "[1, inf)")
-    """Denoising (DDIM) steps of the latent diffusion. The seed uses 100; the shipped ldm_v3 (and
-    ldm_v2) weights were trained for 1 (their UNet's x0 estimate at t = T-1, trained on half of each
-    batch) and at 100 steps their sampler drifts (val oracle room F1 0.13); the first weights
-    (weights/ldm.pt) with 100 steps and `output: decoded` are the seed's setting as an ablation."""
+    """Denoising (DDIM) steps of the latent diffusion; the shipped ldm_v3 weights are trained for
+    1 (the seed samples 100)."""
     seed: int = ranged(0, "[0, inf)")
     """Seed of the initial Gaussian noise of the sampler (same seed, same map)."""
     device: str = "auto"
     """auto (CUDA when torch sees one, else CPU) | cpu | cuda."""
     threads: int = ranged(0, "[0, inf)")
-    """torch CPU threads (process-wide) while denoising; 0 keeps torch's default. On a loaded
-    shared machine 1 thread was much faster than 2."""
+    """torch CPU threads (process-wide) while denoising; 0 keeps torch's default."""
     weights: Optional[str] = None
     """Weights file from `doorway train density`; null = the committed
-    plugins/density/weights/ldm_v3.pt (card: ldm_v3.json; ldm_v2.pt is the previous default)."""
+    plugins/density/weights/ldm_v3.pt (card: ldm_v3.json)."""
     output: str = "residual"
     """decoded: D(z_in - z_hat_d), the seed's map | residual: d_in + D(z_in - z_hat_d) - D(z_in), the
     decoded correction applied to the input (the autoencoder's own reconstruction error cancels)."""

@@ -21,12 +21,8 @@ class ClassicalSegmenterConfig:
     wall_min: float = ranged(0.05, "[0, inf)")
     """Walls also need at least this fraction of the map's 99.5th-percentile density."""
     wall_speck_px: int = ranged(48, "[1, inf)")
-    """Clusters of wall pixels (pixels one apart join a cluster) smaller than this are ignored
-    when measuring clearance to the walls, which is what splits rooms: furniture and the speckle
-    of sparsely sampled floor pit the clearance map, so a room's peak no longer stands above its
-    doorway; a dotted wall is one long cluster and stays. They still count as wall where merges
-    are decided (1 = keep every piece). Training homes, oracle depth, with the other rules:
-    room F1 0.915 (1), 0.981 (16), 0.989 (32 to 64)."""
+    """Wall-pixel clusters (pixels one apart join) smaller than this are left out of the clearance
+    map that splits rooms, but still count as wall in merges; 1 = keep every piece."""
     room_dynamic: float = ranged(0.3, "[0, inf)")
     """Metres a room's clearance peak must rise above the neck (door) joining it to a neighbour
     for the two to be separate rooms (h-maxima of the distance-to-wall map)."""
@@ -34,23 +30,18 @@ class ClassicalSegmenterConfig:
     """Neighbouring regions are merged when less than this fraction of their shared boundary is
     wall (a split through open floor or along furniture, not a wall with a door in it)."""
     merge_tolerance_px: int = ranged(1, "[0, inf)")
-    """Boundary pixels within this many pixels (any of the 8 directions) of a wall pixel count as
-    wall in the merge test (0 = the wall pixels only; the 4 direct neighbours used before
-    lost walls seen as dotted diagonals: room F1 on the training homes, oracle depth, 0.961 ->
-    0.973 with a 5 px speck rule)."""
+    """Boundary pixels within this many pixels (8-neighbourhood) of a wall pixel count as wall in
+    the merge test; 0 = the wall pixels only."""
     min_room_area: float = ranged(3.0, "[0, inf)")
-    """Rooms smaller than this (square metres) are merged away (pieces cut off by furniture; the
-    smallest of the first 60 synthetic homes' rooms has 4.3 m^2; 1.5 -> 3.0 raised room F1 on the
-    training homes from 0.928 to 0.945)."""
+    """Rooms smaller than this (square metres) are merged into a neighbour (pieces cut off by
+    furniture)."""
     simplify_px: float = ranged(3.0, "[0, inf)")
     """Douglas-Peucker tolerance (pixels) of the room outlines."""
     min_edge_px: float = ranged(9.0, "[0, inf)")
     """Outline edges shorter than this (pixels) are removed: their vertices merge into the
     intersection of the neighbouring walls (door notches, jagged corners)."""
     collinear_deg: float = ranged(12.0, "[0, 180]")
-    """Vertices whose outline turns by less than this are dropped (straight walls). 20 raised
-    corner F1 with `net` depth on the training homes (0.591 -> 0.606, `snap_deg` 8) but not on
-    the validation homes (0.636 -> 0.631), and cost rooms on other homes: kept at 12."""
+    """Vertices whose outline turns by less than this (degrees) are dropped (straight walls)."""
     min_corners: int = ranged(4, "[3, inf)")
     """Outlines with fewer vertices get the midpoints of their longest edges added (a triangular
     room): the RoomFormer/HEAT evaluator, like RoomFormer's post-processing, drops predicted rooms
@@ -75,52 +66,28 @@ class ClassicalSegmenterConfig:
     walls refitted (bumps along a straight wall; the synthetic homes' corners turn >= 45 deg)."""
     fitted_tolerance_px: float = ranged(5.0, "[0, inf)")
     """After the line fit, vertices within this many pixels of the line through their kept
-    neighbours are dropped (Douglas-Peucker on the fitted outline: notches and wiggles along
-    a wall that turn sharply but stay near it) and the walls refitted (0 = off; the training
-    homes' shortest true walls are 25 px). Training homes, room / corner / angle F1: oracle
-    depth 0.989 / 0.897 / 0.832 (0) -> 0.989 / 0.913 / 0.852 (5); `net` depth 0.947 / 0.596 /
-    0.394 -> 0.947 / 0.603 / 0.406 (6 loses a room with `net`)."""
+    neighbours are dropped and the walls refitted (notches and wiggles along a wall); 0 = off."""
     spike_turn_deg: float = ranged(180.0, "[0, 180]")
-    """Last, vertices where the outline turns back by more than this many degrees are dropped
-    (one at a time, the sharpest first, down to `min_corners`): a spike is a sliver of
-    spill beyond a broken wall ridge, not a corner (a room's interior angles are not below
-    30 deg). 180 = off. Training homes, room / corner / angle F1: `net` depth with
-    `classical_net` and labelled panoramas 0.971 / 0.712 / 0.563 (off) -> 0.971 / 0.722 / 0.579
-    (150), 135 and 120 lose rooms; oracle depth with the defaults 0.989 / 0.913 / 0.852 ->
-    0.989 / 0.916 / 0.858 (150). Off by default so that the oracle rows of docs/results.md,
-    measured without it, stand; `classical_net` sets 150."""
+    """Last, vertices where the outline turns back by more than this (degrees) are dropped, the
+    sharpest first, down to `min_corners` (slivers of spill beyond a broken wall ridge); 180 = off."""
     snap_deg: float = ranged(8.0, "[0, 90]")
     """After the line fit, edges within this many degrees of a map axis are made axis-aligned
-    through the ridge along them (classical_regular; 0 = off). Slants beyond it stay slanted;
-    of the training homes' ground-truth edges 84 % are axis-aligned, none lies 0.5-5 deg off
-    an axis and 13 of 774 lie 5-10 deg off (those are snapped: a 6.6 deg wall of validation
-    home 3046 costs it two corners). Training homes (before `fitted_tolerance_px`), angle F1:
-    oracle depth 0.815 (0) -> 0.827 (6) / 0.832 (8) / 0.834 (11); `net` depth 0.351 -> 0.366 /
-    0.387 / 0.397; corner and openings F1 within 0.002."""
+    through the ridge along them (classical_regular); 0 = off."""
     snap_align_deg: float = ranged(2.0, "[0, 90]")
     """Snapping only applies when the home is drawn along the map axes: if its walls within
     `snap_deg` of an axis turn from it by more than this on average (length-weighted), the
     home is rotated in its map (not the case for the synthetic homes' RoomFormer/HEAT maps) and
     no edge is snapped; 90 = always snap."""
     support_snap_ratio: float = ranged(0.0, "[0, inf)")
-    """After the axis snap, an edge further than `snap_deg` from the axes is made axis-aligned
-    when the best axis-aligned line across its span runs along at least this many times its
-    ridge density (`snap_supported` in classical_regular), and vertices left on a straight wall
-    (turns under `corner_min_turn_deg`) are dropped; 0 = off. For maps from predicted depth,
-    where a faint wall lets a room leak into a slant that follows no ridge. Off by default so
-    the recorded rows stand; `classical_walls` sets 1.0. With `+experiment=panofloor_net`,
-    corner / angle F1 on val + homes_dev2: 0.825 / 0.713 (off) -> 0.857 / 0.788 (1.0); on
-    homes_dev 0.773 / 0.656 -> 0.812 / 0.723 (docs/panofloor.md, "Support snap")."""
+    """After the axis snap, an edge further than `snap_deg` from the axes is made axis-aligned when
+    the best axis-aligned line across its span runs along at least this many times its ridge
+    density (`snap_supported` in classical_regular); 0 = off."""
     corner_cut_px: float = ranged(0.0, "[0, inf)")
-    """After the snaps, an edge shorter than this (pixels) and further than `snap_deg` from the
-    axes, between two axis-aligned walls at right angles, is a corner the outline cut where the
-    ridges fade: its two vertices become the walls' intersection (`cut_corner_cuts`); 0 = off.
-    Off by default so the recorded rows stand; `classical_walls` sets 40 (docs/panofloor.md,
-    "Corner cuts")."""
+    """After the snaps, a slanted edge shorter than this (pixels) between two axis-aligned walls
+    at right angles is closed into their intersection (`cut_corner_cuts`); 0 = off."""
     corner_cut_edges: int = ranged(1, "[1, inf)")
-    """The longest chain of slanted edges (together shorter than `corner_cut_px`) taken as one
-    corner cut. 1 is session 9's rule; `classical_walls` sets 2: on homes_dev2 corner / angle F1
-    0.866 / 0.811 -> 0.872 / 0.819, val and homes_dev unchanged (3 gives the same)."""
+    """The longest chain of slanted edges (together shorter than `corner_cut_px`) closed as one
+    corner cut."""
     pair_snap_deg: float = ranged(0.0, "[0, 90]")
     """Edges up to this far (degrees) from a map axis are decided by the neighbouring rooms
     (`pair_snap_flags` in classical_regular): such an edge keeps its slant when another room's

@@ -78,16 +78,12 @@ class NetConfig:
     """Working width the panorama is resized to (height = width / 2); 0 = the width the weights
     were trained at. The range is upsampled back to the panorama's size."""
     threads: int = ranged(1, "[0, inf)")
-    """CPU threads torch uses while this plugin infers (0: torch's setting as it is). One is the
-    fastest for this small network: with two, OpenMP's thread hand-offs cost more than they save
-    and, on busy cores, turn tens of milliseconds into seconds (docs/panofloor.md)."""
+    """CPU threads torch uses while this plugin infers (0: torch's setting as it is); one avoids
+    OpenMP hand-offs, which cost this small network more than they save."""
     layout: bool = True
-    """Gravity-aware wall snapping (plugins/panodepth/net_layout.py): per column, the wall's
-    horizontal distance from the floor-wall boundary's latitude and the camera height above the
-    floor (from the panorama's pose), D = h / tan(-lat); the wall pixels of the column become a
-    vertical wall at D; clutter nearer than the wall and what lies beyond it keep the
-    prediction. Test homes (52), shipped weights: room / corner F1 0.72 / 0.34 -> 0.91 / 0.43
-    (`layout_fit: columns`, wall_margin 0.08) -> 0.95 / 0.57 (`polygon`, 0.24; docs/results.md)."""
+    """Gravity-aware wall snapping (plugins/panodepth/net_layout.py): each column's wall pixels
+    become a vertical wall at D = h / tan(-lat) of its floor-wall boundary, h the camera height;
+    clutter nearer than the wall and what lies beyond it keep the prediction."""
     floor_z: Optional[float] = ranged(0.0, "any")
     """World z of the floor plane (metres) for `layout`: camera height = pose z - floor_z.
     None = the camera height from the predicted floor (median height of the points seen
@@ -95,12 +91,8 @@ class NetConfig:
     floor_tolerance: float = ranged(0.2, "[0, inf)")
     """Metres above the predicted floor level at which a column's floor ends (the boundary)."""
     wall_margin: float = ranged(0.24, "[0, inf)")
-    """Horizontal-distance band within which a predicted point above the boundary counts as the
-    wall and is snapped: this fraction of the wall distance, at least 0.2 m. With the straight
-    walls of `layout_fit: polygon` a wider band pays: training homes, room / corner / angle /
-    openings F1 at 0.08 0.943 / 0.557 / 0.267 / 0.261, 0.16 0.931 / 0.556 / 0.317 / 0.251,
-    0.24 0.947 / 0.592 / 0.351 / 0.216, 0.32 0.906 / 0.564 / 0.340 / 0.222 (`columns`: 0.08
-    0.869 / 0.451 / 0.189 / 0.235, 0.24 0.941 / 0.506 / 0.247 / 0.251)."""
+    """Band (fraction of the wall distance, at least 0.2 m) within which a predicted point above
+    the boundary counts as the wall and is snapped."""
     edge_window_deg: float = ranged(3.0, "[0, inf)")
     """Refine each column's floor boundary to the strongest colour edge of the full-resolution
     image within this many DEGREES of latitude of the depth boundary (the wall foot then sits on
@@ -109,12 +101,9 @@ class NetConfig:
     """Half window (columns) of a median filter on the per-column wall distances (isolated
     edge misses); 0 = none."""
     layout_fit: str = "polygon"
-    """How `layout` sets each column's wall distance: `polygon` fits straight walls to the
-    columns' wall feet (plugins/panodepth/net_polygon.py: RANSAC-style lines, collinear
-    neighbours merged, corners at the lines' intersections; feet hidden by furniture get no
-    vote) and gives every column its ray's intersection with its wall; `columns` uses each
-    column's own floor boundary. Val homes (8), room / corner / angle F1: columns (wall_margin
-    0.08) 0.841 / 0.399 / 0.132, polygon 0.973 / 0.627 / 0.370 (docs/results.md)."""
+    """How `layout` sets each column's wall distance: `polygon` fits straight walls to the columns'
+    wall feet (plugins/panodepth/net_polygon.py) and intersects each ray with its wall;
+    `columns` uses each column's own floor boundary."""
     fit_tolerance: float = ranged(0.06, "(0, inf)")
     """`polygon`: metres a column's wall-foot point may lie off a wall line and still support it."""
     fit_min_columns: int = ranged(8, "[2, inf)")
@@ -126,31 +115,21 @@ class NetConfig:
     furniture's front, the wall above it is farther); 0 = every column with a floor boundary
     votes."""
     vote_min_fraction: float = ranged(0.7, "[0, 1]")
-    """`polygon`: fraction of those rows that must agree (see `vote_band`). Training homes,
-    room / corner / angle F1: every foot votes 0.902 / 0.504 / 0.252, 0.5 0.912 / 0.567 / 0.328,
-    0.6 0.909 / 0.563 / 0.305, 0.7 0.947 / 0.592 / 0.351, 0.85 0.904 / 0.563 / 0.318."""
+    """`polygon`: fraction of those rows that must agree (see `vote_band`)."""
     wall_head: bool = False
     """Correct each column's wall distance with the wall head (net_walls_model.py, trained by
-    `doorway train walls`) before snapping: it reads the network's features and the floor-
-    boundary geometry per column and learned where that geometry misses (a foot hidden by
-    furniture, a door). `+experiment=panofloor_net` turns it on with `flatten_floor` and
-    `drop_beyond` (figures: docs/panofloor.md, "Wall head"; docs/results.md)."""
+    `doorway train walls`) before snapping, where the floor-boundary geometry misses (a foot
+    hidden by furniture, a door)."""
     wall_weights: Optional[str] = None
     """Wall-head weights (DIR/walls.pt of `doorway train walls`); None = the file shipped in the
     package (plugins/panodepth/weights/walls.pt, with its card walls.json). It must have been
     trained on the depth `weights` in use."""
     drop_beyond: float = ranged(0.0, "[0, inf)")
-    """Drop (range 0) the points above a column's wall foot that lie farther than
-    (1 + drop_beyond) x its wall distance: the next room seen through an opening, at the range
-    the network guessed (that room's own panorama sees it better). 0 = keep them. Pays only
-    with the wall head (0.2 in `+experiment=panofloor_net`): with the fitted walls alone,
-    training homes room / corner F1 0.971 / 0.722 -> 0.894 / 0.630 at 0.1 (a wall placed too
-    near cuts the room; a scratch evaluation, docs/panofloor.md)."""
+    """Drop (range 0) the points above a column's wall foot farther than (1 + drop_beyond) x its
+    wall distance (the next room seen through an opening); 0 = keep them."""
     flatten_floor: bool = False
     """Put each column's floor run (below the wall's foot) on the floor plane (range
-    h / sin(-lat)): the floor ends at the wall. With the fitted walls alone it costs (training
-    homes: depth MAE 0.107 -> 0.096 m, but room / openings F1 0.869 / 0.183 -> 0.833 / 0.155),
-    hence off by default; with `wall_head` it pays (on in `+experiment=panofloor_net`)."""
+    h / sin(-lat)), so the floor ends at the wall."""
 
 
 SPECS = [
