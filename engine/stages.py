@@ -199,7 +199,9 @@ class FloorplanSegmenter(Plugin):
 
 
 class PathPlanner(Plugin):
-    """Camera path from one capture node through a door to another."""
+    """Camera path from one capture node through a door to another. For an arc through no
+    door (inside one room, or a bridge between parts of the tour) the flow hands a waypoint
+    instead: an Opening of kind "waypoint" across the way, which cuts no gap in any wall."""
 
     stage = "path_planner"
 
@@ -218,6 +220,19 @@ class ViewSynthesizer(Plugin):
 
     @abstractmethod
     def synthesize(self, source: Panorama, pose: np.ndarray) -> Panorama: ...
+
+    def synthesize_blend(self, sources: list[Panorama], weights: list[float], pose: np.ndarray) -> np.ndarray:
+        """HxWx3 image at `pose` from several sources: per pixel the weighted mean of the sources
+        that see it (a source's hole keeps 1/1000 of its weight, so a pixel none sees takes
+        their filled values). Default: `synthesize` each and blend; a plugin that fills holes
+        may fill only what no source sees, once."""
+        views = [self.synthesize(s, pose) for s in sources]
+        acc, total = 0.0, 0.0
+        for v, w in zip(views, weights):
+            wv = float(w) * (1.0 - 0.999 * (v.mask if v.mask is not None else 0))
+            wv = np.asarray(wv, np.float32)[..., None]
+            acc, total = acc + wv * v.image, total + wv
+        return (acc / np.maximum(total, 1e-6)).astype(np.float32)
 
 
 class Upsampler(Plugin):

@@ -74,22 +74,29 @@ panofloor:
     threshold: 0.1          # the seed's 10 % occurrence threshold on the below-horizon map
     wall_margin: 0.15       # metres along room outlines that are wall, not clutter
     min_area: 0.1           # square metres
+    capture_radius: 0.3     # metres around every capture position that are never clutter (the camera stood there)
   tour:
     enabled: true          # false: part 1 only
     floorplan: predicted   # graph on the predicted floorplan | reference (ground truth)
     room_tolerance: 0.3    # metres: a node this close outside a room still belongs to it
+    room_links: 2          # nodes of one room: their spanning tree + each node's N nearest (graph.py)
+    bridges: true          # join parts of the tour no door links by their closest nodes (listed)
+    reverse: true          # plan each node pair once; the way back is the same path reversed
     max_homes: 1           # stereo, videos and the view-synthesis scores for the first N homes (null: all)
     stereo:
       head_radius: 0.10    # metres
       ipd: 0.065           # metres
       slice_deg: 56.0      # slice per eye view covering both eyes -> 19 views
       blend_deg: 6.0       # neighbouring slices cross-faded over this much longitude (0: hard seams)
+      width: 512           # stereo pairs at most this wide (wider captures are downscaled; 19 views per node)
+      mono_width: 2048     # mono panoramas (the photo, turned world-aligned) at most this wide
       quality: 90          # JPEG
       max_homes: ${..max_homes}
     video:
       fps: 30
       speed: 1.5           # metres per second along the path (walking pace; frames = length / speed * fps)
-      width: 1024          # output width (> synthesis width: upsampler); synthesis: view_synth.width
+      width: 1024          # output width (> synthesis width: upsampler)
+      synth_width: 512     # frames synthesised at most this wide (wider captures are downscaled first)
       crf: 23              # libx264 quality
       max_homes: ${..max_homes}
     eval:

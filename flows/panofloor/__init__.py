@@ -102,11 +102,13 @@ def add_tour(flow: Flow, t, scenes, depth, floorplans) -> None:
     """Part 2: door graph, paths, MCOP stereo, transition videos, tour export, evaluation."""
     graph = flow.map("graph", graph_home, over=floorplans, item="home", inputs={"depths": depth},
                      params={"floorplan": t.get("floorplan", "predicted"),
-                             "room_tolerance": t.get("room_tolerance", 0.3)})
+                             "room_tolerance": t.get("room_tolerance", 0.3),
+                             "room_links": t.get("room_links", 2), "bridges": t.get("bridges", True)})
+    planning = {"reverse": t.get("reverse", True)}
     paths = flow.map("paths", plan_home, over=graph, item="home", inputs={"depths": depth},
-                     plugins={"planner": "path_planner"})
+                     plugins={"planner": "path_planner"}, params=planning)
     baseline = flow.map("paths_baseline", plan_home, over=graph, item="home", inputs={"depths": depth},
-                        plugins={"planner": "path_baseline"})
+                        plugins={"planner": "path_baseline"}, params=planning)
     stereo = flow.map("stereo", stereo_home, over=scenes, item="scene", inputs={"depths": depth},
                       plugins={"synth": "view_synth"}, params=t.stereo)
     videos = flow.map("videos", videos_home, over=paths, item="home",

@@ -5,12 +5,21 @@ horizons (ceilings and hangings removed). The walkable floor is one bin; a pixel
 normalised count exceeds the seed's 10 % occurrence threshold, lies inside a room and is not on the
 room's walls (a `wall_margin` band along the segmented outlines). Components smaller than
 `min_area` are projection noise. Outlines are returned in metres.
+
+A capture position is never clutter: the camera stood there. What the panorama sees straight
+down (the tripod, the nadir patch real captures blur or stamp a logo on) lands around it on
+the below-horizon map, so a disc of `capture_radius` metres around every camera is cut out of
+the clutter, mask and outlines alike (an outline around a cut-out disc is split into hole-free
+parts: Floorplan.clutter holds simple polygons).
 """
 
 from __future__ import annotations
 
 import cv2
 import numpy as np
+import shapely
+from shapely.geometry import LineString, Point, Polygon
+from shapely.ops import split, unary_union
 
 from engine.artifacts import DensityMap, Floorplan
 from flows.panofloor.artifacts import HomeClutter, HomeDensity, HomeFloorplan
@@ -52,6 +61,51 @@ def clutter_polygons(mask: np.ndarray, grid: DensityMap, tolerance_px: float = 1
     return out
 
 
+def carve_mask(mask: np.ndarray, grid: DensityMap, cameras_xy: np.ndarray, radius: float) -> np.ndarray:
+    """`mask` without the pixels within `radius` metres of any camera."""
+    if radius <= 0 or cameras_xy is None or not len(cameras_xy):
+        return mask
+    rows, cols = np.indices(mask.shape)
+    x = grid.origin[0] + cols * grid.scale[0]
+    y = grid.origin[1] + rows * grid.scale[1]
+    near = np.zeros_like(mask)
+    for cx, cy in np.asarray(cameras_xy, float).reshape(-1, 2):
+        near |= (x - cx) ** 2 + (y - cy) ** 2 <= radius * radius
+    return mask & ~near
+
+
+def without_captures(polygons: list[np.ndarray], cameras_xy: np.ndarray, radius: float) -> list[np.ndarray]:
+    """Clutter outlines minus a disc of `radius` around every camera, as hole-free polygons."""
+    if radius <= 0 or cameras_xy is None or not len(cameras_xy) or not polygons:
+        return polygons
+    discs = unary_union([Point(c).buffer(radius, 16) for c in np.asarray(cameras_xy, float).reshape(-1, 2)])
+    out = []
+    for p in polygons:
+        poly = Polygon(np.asarray(p, float))
+        poly = poly if poly.is_valid else poly.buffer(0)
+        if not poly.intersects(discs):
+            out.append(p)
+            continue
+        out += [np.asarray(q.exterior.coords, float)[:-1] for q in _simple_parts(poly.difference(discs))]
+    return out
+
+
+def _simple_parts(geom) -> list[Polygon]:
+    """Hole-free polygons covering `geom`: a polygon with holes is split by a vertical line
+    through its first hole, recursively."""
+    parts = []
+    for poly in getattr(geom, "geoms", [geom]):
+        if poly.is_empty or poly.geom_type != "Polygon" or poly.area <= 0:
+            continue
+        if not poly.interiors:
+            parts.append(poly)
+            continue
+        cx = shapely.centroid(Polygon(poly.interiors[0])).x
+        y0, y1 = poly.bounds[1] - 1.0, poly.bounds[3] + 1.0
+        parts += _simple_parts(split(poly, LineString([(cx, y0), (cx, y1)])))
+    return parts
+
+
 def clutter_home(home: HomeDensity, floorplans: list[HomeFloorplan], params: dict, ctx) -> HomeClutter:
     """Step: the clutter of one home, given its segmented floorplan (same index in the batch)."""
     seg = floorplans[ctx.index]
@@ -59,4 +113,7 @@ def clutter_home(home: HomeDensity, floorplans: list[HomeFloorplan], params: dic
         return HomeClutter(home.name, error=home.error or seg.error)
     mask = clutter_mask(home.below, seg.floorplan, float(params.get("threshold", 0.1)),
                         float(params.get("wall_margin", 0.15)), float(params.get("min_area", 0.1)))
-    return HomeClutter(home.name, mask, clutter_polygons(mask, home.below))
+    radius = float(params.get("capture_radius", 0.3))
+    cams = None if home.cameras_px is None else home.below.to_world(home.cameras_px)
+    polygons = without_captures(clutter_polygons(mask, home.below), cams, radius)
+    return HomeClutter(home.name, carve_mask(mask, home.below, cams, radius), polygons)

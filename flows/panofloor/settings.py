@@ -119,8 +119,10 @@ class StereoSettings:
     """Degrees of longitude each eye view's slice covers."""
     blend_deg: float = ranged(6.0, "[0, 360]")
     """Degrees over which neighbouring slices are cross-faded (0: hard seams)."""
-    width: Optional[int] = ranged(1024, "[2, inf)")
-    """Stereo and mono panoramas at most this wide (wider captures are downscaled; null: as captured)."""
+    width: Optional[int] = ranged(512, "[2, inf)")
+    """Stereo pairs at most this wide (wider captures are downscaled; null: as captured)."""
+    mono_width: Optional[int] = ranged(2048, "[2, inf)")
+    """Mono panoramas (the photo turned world-aligned) at most this wide (null: as captured)."""
     quality: int = ranged(90, "[0, 100]")
     """JPEG quality."""
     max_homes: Optional[int] = ranged(1, "[0, inf)")

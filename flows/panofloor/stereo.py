@@ -11,8 +11,15 @@ serves a block of 360/views degrees to each eye, centred 2 dtheta apart: the sli
 2 dtheta + 360/views, so `slice_deg` (56) fixes views = ceil(360 / (slice_deg - 2 dtheta)) = 19.
 Neighbouring slices are feathered: within `blend_deg` (6 deg) of longitude around the border
 between two blocks the two views are cross-faded linearly, so the seams are ramps, not steps.
-The pair is stored top-bottom, left eye on top. The mono panorama is the node's own panorama
-re-synthesised world-aligned (yaw 0), like every frame of the tour.
+The pair is stored top-bottom, left eye on top. The mono panorama is the node's own photograph
+turned world-aligned (yaw 0, like every frame of the tour) by resampling it along the pose's
+rotation (bilinear, wrapping in longitude): no synthesis, so the viewer shows the real capture.
+
+Resolution: `width` (default 512) caps the width the stereo pair is made at; a wider capture
+is downscaled first (image by area, range by nearest pixel, so no depth is invented across an
+edge), so that stereo costs what its output needs, not what the camera recorded: 19 views per
+node, about 1.2 s of CPU per node at 512 and 6 s at 1024 (supersample 2; docs/tour.md). The mono
+panorama needs no synthesis and keeps up to `mono_width` (default 2048) columns of the photo.
 """
 
 from __future__ import annotations
@@ -41,11 +48,41 @@ class HomeStereo:
     skipped: str = ""
 
 
-def node_panorama(scene: SceneData, depth: HomeDepth, i: int) -> Panorama:
-    """Panorama i with the flow's predicted range (what every synthesis starts from)."""
+def node_panorama(scene: SceneData, depth: HomeDepth, i: int, width: int | None = None) -> Panorama:
+    """Panorama i with the flow's predicted range (what every synthesis starts from), downscaled
+    to `width` when it is wider (image by area, range by nearest pixel)."""
     p = scene.panoramas[i]
-    return Panorama(p.image, np.asarray(depth.poses[i], float), depth=depth.ranges[i],
-                    name=p.name, room_id=p.room_id)
+    image, rng = p.image, depth.ranges[i]
+    if width and int(width) < image.shape[1]:
+        size = (int(width), int(width) // 2)
+        image = cv2.resize(np.asarray(image, np.float32), size, interpolation=cv2.INTER_AREA)
+        rng = cv2.resize(np.asarray(rng, np.float32), size, interpolation=cv2.INTER_NEAREST)
+    return Panorama(image, np.asarray(depth.poses[i], float), depth=rng, name=p.name, room_id=p.room_id)
+
+
+def world_aligned(image: np.ndarray, pose: np.ndarray, width: int | None = None) -> np.ndarray:
+    """The panorama seen world-aligned (yaw 0) from its own position, `width` wide (default:
+    its own): each output pixel's world direction, turned into the panorama's frame, samples
+    the image bilinearly (wrapping in longitude). A pure rotation: nothing is synthesised. A
+    yaw-only pose (gravity-aligned captures) is a shift of the columns by the yaw."""
+    h, w = image.shape[:2]
+    width = int(width or w)
+    R = np.asarray(pose, float)[:3, :3]
+    if width == w and abs(R[2, 2] - 1.0) < 1e-9:
+        # output column u looks along world longitude L; the panorama sees L at L - yaw
+        shift = np.arctan2(R[1, 0], R[0, 0]) / (2 * np.pi) * w  # columns
+        k = int(np.floor(shift))
+        f = np.float32(shift - k)
+        a = np.roll(image, k, axis=1)
+        b = np.roll(image, k + 1, axis=1)
+        return np.clip(a + f * (b - a), 0, 1).astype(np.float32)
+    rays = np.stack(geometry.equirect_ray_components(width // 2, width), axis=-1)
+    local = rays.reshape(-1, 3) @ R  # R^T d for every ray d (rows)
+    uv = geometry.dir_to_equirect(local, w, h).reshape(width // 2, width, 2).astype(np.float32)
+    pad = 2
+    padded = np.concatenate([image[:, -pad:], image, image[:, :pad]], axis=1).astype(np.float32)
+    out = cv2.remap(padded, uv[..., 0] + pad, uv[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return np.clip(out, 0, 1).astype(np.float32)
 
 
 def world_pose(position: np.ndarray) -> np.ndarray:
@@ -117,10 +154,15 @@ def stereo_home(scene: SceneData, depths: list[HomeDepth], synth: ViewSynthesize
     if limit is not None and ctx.index >= int(limit):
         return HomeStereo(name, skipped=f"tour media limited to the first {limit} homes (tour.max_homes)")
     stereo, mono = [], []
+    width, mono_width = params.get("width"), params.get("mono_width")
     try:
         for i in range(len(depth.ranges)):
-            src = node_panorama(scene, depth, i)
-            mono.append(jpeg(synth.synthesize(src, world_pose(src.pose[:3, 3])).image, params.get("quality", 90)))
+            src = node_panorama(scene, depth, i, width)
+            photo = scene.panoramas[i].image
+            if mono_width and int(mono_width) < photo.shape[1]:
+                photo = cv2.resize(np.asarray(photo, np.float32), (int(mono_width), int(mono_width) // 2),
+                                   interpolation=cv2.INTER_AREA)
+            mono.append(jpeg(world_aligned(photo, src.pose), params.get("quality", 90)))
             left, right = mcop_pair(src, synth, float(params.get("head_radius", 0.10)),
                                     float(params.get("ipd", 0.065)), float(params.get("slice_deg", 56.0)),
                                     float(params.get("blend_deg", 6.0)))

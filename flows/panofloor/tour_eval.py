@@ -99,8 +99,8 @@ def path_summary(homes: list[HomePaths], prefix: str) -> Metrics:
     v[f"{prefix}/arcs_hitting_clutter"] = float(sum(c.get("clutter_hits", 0) > 0 for c in per))
     v[f"{prefix}/arcs_crossing_walls"] = float(sum(c.get("crosses_wall", 0) > 0 for c in per))
     v[f"{prefix}/arcs_trimmed"] = float(sum(c.get("trimmed", 0) > 0 for c in per))
-    if any("time_s" in c for c in per):
-        v[f"{prefix}/seconds_per_arc"] = float(np.mean([c.get("time_s", 0.0) for c in per]))
+    if any("time_s" in c for c in per):  # per planned arc (a way back reversed takes no planning)
+        v[f"{prefix}/seconds_per_arc"] = float(np.mean([c["time_s"] for c in per if "time_s" in c]))
     return Metrics(v)
 
 

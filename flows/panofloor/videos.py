@@ -4,11 +4,19 @@ panoramas and blended by position (weight of the target = fraction of the path t
 one view leaves as a hole takes the other's), upsampled to `width` by the upsampler plugin when
 that is larger than the synthesis width, encoded H.264 (libx264, yuv420p) in MP4 with PyAV.
 A stretch the planner trimmed (a door one end cannot see) is a cut: no frames along it.
+
+Cost: each frame is one `synthesize_blend` of the two end panoramas (forward_warp fills only what
+neither sees, once). The end panoramas are downscaled to `synth_width` first (a 2048-wide
+capture would otherwise be warped at full size for a 512-wide frame). When an arc's way back
+is the same path reversed (paths.py plans each node pair once), its frames are the same frames
+in reverse order (the blend weights swap with the ends), so they are synthesised once and
+encoded twice.
 """
 
 from __future__ import annotations
 
 import io
+import itertools
 from dataclasses import field
 
 import av
@@ -59,33 +67,44 @@ def frame_positions(path: CameraPath, fps: float, speed: float) -> tuple[np.ndar
 
 def blended_frame(a: Panorama, b: Panorama, position: np.ndarray, frac: float,
                   synth: ViewSynthesizer) -> np.ndarray:
-    pose = world_pose(position)
-    va, vb = synth.synthesize(a, pose), synth.synthesize(b, pose)
-    wa = (1.0 - frac) * (1.0 - 0.999 * (va.mask if va.mask is not None else 0))
-    wb = frac * (1.0 - 0.999 * (vb.mask if vb.mask is not None else 0))
-    wa, wb = np.asarray(wa, np.float32)[..., None], np.asarray(wb, np.float32)[..., None]
-    total = np.maximum(wa + wb, 1e-6)
-    return ((wa * va.image + wb * vb.image) / total).astype(np.float32)
+    """The frame at `position`, `frac` of the way from a to b (weights 1 - frac and frac)."""
+    return synth.synthesize_blend([a, b], [1.0 - frac, frac], world_pose(position))
 
 
-def encode_mp4(frames: list[np.ndarray], fps: float, crf: int = 23, preset: str = "veryfast") -> np.ndarray:
-    """H.264 MP4 bytes of float RGB frames (even sizes)."""
+def encode_mp4(frames, fps: float, crf: int = 23, preset: str = "veryfast") -> np.ndarray:
+    """H.264 MP4 bytes of RGB frames (float in [0, 1] or uint8; even sizes; any iterable)."""
     if "libx264" not in av.codecs_available:
         raise ConfigError("tour.video: this PyAV build has no libx264 encoder (av.codecs_available); "
                           "install the PyAV wheel, which bundles it")
     buf = io.BytesIO()
+    frames = iter(frames)
+    first = next(frames)
     with av.open(buf, "w", format="mp4") as container:
         stream = container.add_stream("libx264", rate=int(round(fps)))
-        h, w = frames[0].shape[:2]
+        h, w = first.shape[:2]
         stream.width, stream.height, stream.pix_fmt = w, h, "yuv420p"
         stream.options = {"crf": str(crf), "preset": preset}
-        for img in frames:
-            rgb = (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)
+        for img in itertools.chain([first], frames):
+            rgb = img if img.dtype == np.uint8 else (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)
             for packet in stream.encode(av.VideoFrame.from_ndarray(rgb, format="rgb24")):
                 container.mux(packet)
         for packet in stream.encode():
             container.mux(packet)
     return np.frombuffer(buf.getvalue(), np.uint8).copy()
+
+
+def is_reverse(path: np.ndarray | None, other: np.ndarray | None) -> bool:
+    """Whether `other` (Kx3 positions) is `path` driven the other way."""
+    return path is not None and other is not None and len(path) == len(other) \
+        and bool(np.allclose(path, other[::-1], atol=1e-9))
+
+
+def upsampled(frames, upsampler: Upsampler, width: int):
+    """uint8 frames brought to `width` by the upsampler when it is wider (integer factor)."""
+    for img in frames:
+        if width > img.shape[1]:
+            img = upsampler.upsample(img.astype(np.float32) / 255.0, max(1, width // img.shape[1]))
+        yield img
 
 
 def videos_home(home: HomePaths, scenes: list[SceneData], depths: list[HomeDepth], synth: ViewSynthesizer,
@@ -98,23 +117,30 @@ def videos_home(home: HomePaths, scenes: list[SceneData], depths: list[HomeDepth
     scene, depth = scenes[ctx.index], depths[ctx.index]
     fps, speed = float(params.get("fps", 30)), float(params.get("speed", 1.0))
     width = int(params.get("width", 1024))
+    synth_width = params.get("synth_width")
     if width % 4 or speed <= 0 or fps <= 0:
         raise ConfigError(f"tour.video: width {width} must be a multiple of 4, fps and speed > 0")
-    videos, durations, counts = [], [], []
+    arcs = home.graph.arcs
+    n = len(arcs)
+    videos, durations, counts = [None] * n, [0.0] * n, [0] * n
+    index = {(a.source, a.target): i for i, a in enumerate(arcs)}
+    crf = int(params.get("crf", 23))
     try:
-        for arc, path in zip(home.graph.arcs, home.paths):
-            a, b = node_panorama(scene, depth, arc.source), node_panorama(scene, depth, arc.target)
+        for i, (arc, path) in enumerate(zip(arcs, home.paths)):
+            if videos[i] is not None:
+                continue
+            j = index.get((arc.target, arc.source))
+            twin = j if j is not None and videos[j] is None and is_reverse(arc.path, arcs[j].path) else None
+            a = node_panorama(scene, depth, arc.source, synth_width)
+            b = node_panorama(scene, depth, arc.target, synth_width)
             positions, fracs = frame_positions(path, fps, speed)
-            frames = []
-            for pos, frac in zip(positions, fracs):
-                img = blended_frame(a, b, pos, float(frac), synth)
-                factor = width // img.shape[1]
-                if width > img.shape[1]:
-                    img = upsampler.upsample(img, max(1, factor))
-                frames.append(img)
-            videos.append(encode_mp4(frames, fps, int(params.get("crf", 23))))
-            durations.append(len(frames) / fps)
-            counts.append(len(frames))
+            frames = [(np.clip(blended_frame(a, b, pos, float(frac), synth), 0, 1) * 255 + 0.5).astype(np.uint8)
+                      for pos, frac in zip(positions, fracs)]
+            for k, order in ((i, frames), (twin, frames[::-1])):
+                if k is None:
+                    continue
+                videos[k] = encode_mp4(upsampled(order, upsampler, width), fps, crf)
+                durations[k], counts[k] = len(frames) / fps, len(frames)
     except DoorwayError as err:
         return HomeVideos(home.name, error=str(err))
     return HomeVideos(home.name, videos, durations, counts)

@@ -30,6 +30,19 @@ from engine.stages import ViewSynthesizer
 from plugins.viewsynth import ForwardWarpConfig
 
 _LOW32 = np.int64(0xFFFFFFFF)
+_POOL: ThreadPoolExecutor | None = None
+_POOL_PID = -1
+
+
+def _pool() -> ThreadPoolExecutor:
+    """This process's two warp threads, kept between calls (starting threads per call cost a
+    quarter of a 512x256 synthesis on a busy machine); re-created after a fork, whose child
+    inherits the executor object but not its threads."""
+    global _POOL, _POOL_PID
+    if _POOL is None or _POOL_PID != os.getpid():
+        _POOL = ThreadPoolExecutor(max_workers=2, thread_name_prefix="doorway-warp")
+        _POOL_PID = os.getpid()
+    return _POOL
 
 
 @functools.lru_cache(maxsize=8)
@@ -93,14 +106,12 @@ def project_points(range_map: np.ndarray, T_world_src: np.ndarray, T_world_tgt: 
     bufs = np.empty((3, n + 1), np.float32)  # x -> u, y -> v, dist; last column: the sentinel
     bufs[:, n] = 0
     out = {"idx": idx, "u": bufs[0], "v": bufs[1], "dist": bufs[2]}
-    # elementwise work in two halves on two threads (numpy releases the GIL in its loops); a
-    # pool per call, since a cached one would not survive a fork into a worker process
+    # elementwise work in two halves on two threads (numpy releases the GIL in its loops)
     cuts = [0, n // 2, n] if n >= 2**16 else [0, n]
     args = [(slice(i0, i1), R, t, rays, r, cos_s, bufs, width, w, max_footprint)
             for i0, i1 in zip(cuts[:-1], cuts[1:])]
     if len(args) > 1 and (os.cpu_count() or 1) > 1:
-        with ThreadPoolExecutor(max_workers=2) as pool:
-            parts = list(pool.map(lambda a: _project_chunk(*a), args))
+        parts = list(_pool().map(lambda a: _project_chunk(*a), args))
     else:
         parts = [_project_chunk(*a) for a in args]
     if max_footprint > 1:
@@ -239,8 +250,7 @@ def warp(image: np.ndarray, range_map: np.ndarray, T_world_src: np.ndarray, T_wo
         out_img[part][np.flatnonzero(~written[part])] = 0.0
 
     half = (height * width) // 2
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        list(pool.map(gather, [slice(0, half), slice(half, height * width)]))
+    list(_pool().map(gather, [slice(0, half), slice(half, height * width)]))
     return out_img.reshape(height, width, 3), out_rng.reshape(height, width), written.reshape(height, width)
 
 
@@ -309,7 +319,8 @@ class ForwardWarp(ViewSynthesizer):
 
     Config = ForwardWarpConfig
 
-    def synthesize(self, source: Panorama, pose: np.ndarray) -> Panorama:
+    def _warped(self, source: Panorama, pose: np.ndarray):
+        """(image, range, written) of the source at `pose`: warp, cracks, downsampling; no fill."""
         c = self.config
         if source.depth is None:
             raise InputError(f"view_synth/forward_warp: panorama '{source.name}' has no range depth; "
@@ -323,11 +334,35 @@ class ForwardWarp(ViewSynthesizer):
             image, rng, written = fill_cracks(image, rng, written)
         if ss > 1:
             image, rng, written = area_downsample(image, rng, written, width)
+        return image, rng, written
+
+    def synthesize(self, source: Panorama, pose: np.ndarray) -> Panorama:
+        image, rng, written = self._warped(source, pose)
         holes = ~written
         image = self._fill(image, holes, pose, source.name)
         return Panorama(np.clip(image, 0, 1).astype(np.float32, copy=False), np.asarray(pose, float).copy(),
                         depth=rng.astype(np.float32, copy=False), mask=holes, name=f"{source.name}/warped",
                         room_id=source.room_id)
+
+    def synthesize_blend(self, sources: list[Panorama], weights: list[float], pose: np.ndarray) -> np.ndarray:
+        """Each source warped (no fill); per pixel the mean of the sources that wrote it, weighted
+        by `weights` (+ 1/1000, so a source of weight 0 still counts where it alone sees); the
+        pixels no source wrote are filled once, on the blend (one inpainting per frame, not one
+        per source)."""
+        acc, total = None, None
+        for src, w in zip(sources, weights):
+            image, _, written = self._warped(src, pose)
+            wv = np.where(written, np.float32(float(w) + 1e-3), np.float32(0.0))
+            if acc is None:
+                acc, total = image * wv[..., None], wv
+            else:
+                acc += image * wv[..., None]
+                total += wv
+        holes = total <= 0
+        blend = (acc / np.maximum(total, 1e-6)[..., None]).astype(np.float32)
+        blend[holes] = 0.0
+        name = "+".join(s.name or "panorama" for s in sources)
+        return np.clip(self._fill(blend, holes, pose, name), 0, 1).astype(np.float32, copy=False)
 
     def _fill(self, image, holes, pose, name):
         c = self.config

@@ -117,3 +117,21 @@ def test_the_optimised_warp_matches_the_original_bit_for_bit(move, yaw, width, f
         assert a.shape == b.shape and a.dtype == b.dtype
         np.testing.assert_array_equal(a, b)
     assert (~new[2]).any()  # the move uncovers something: the hole flags are compared too
+
+
+def test_a_blend_fills_only_what_no_source_sees_and_weighs_the_rest():
+    p = samples.panorama(32)
+    other = Panorama(np.clip(p.image * 0.5, 0, 1), p.pose, depth=p.depth, name="dim")
+    pose = geometry.yaw_pose(p.pose[:3, 3] + np.array([0.4, 0.0, 0.0]))
+    synth = ForwardWarp(ForwardWarpConfig(fill="none", crack_passes=0))
+    a, b = synth.synthesize(p, pose), synth.synthesize(other, pose)
+    blend = synth.synthesize_blend([p, other], [0.25, 0.75], pose)
+    both = ~a.mask & ~b.mask
+    assert both.any()
+    wa, wb = 0.25 + 1e-3, 0.75 + 1e-3
+    np.testing.assert_allclose(blend[both], (wa * a.image[both] + wb * b.image[both]) / (wa + wb), atol=1e-5)
+    holes = a.mask & b.mask
+    assert holes.any() and not blend[holes].any()  # fill none: the holes stay black
+    filled = ForwardWarp(ForwardWarpConfig(crack_passes=0)).synthesize_blend([p, other], [0.25, 0.75], pose)
+    assert filled[holes].any()  # inpainted once on the blend
+    np.testing.assert_allclose(filled[both], blend[both], atol=1e-5)

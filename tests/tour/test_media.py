@@ -6,6 +6,7 @@ import math
 import os
 
 import av
+import cv2
 import numpy as np
 import pytest
 
@@ -106,3 +107,19 @@ def test_tour_export_writes_the_schema_and_copies_media(tmp_path):
         assert os.path.exists(tmp_path / "out" / rel)
     with pytest.raises(InputError, match="missing file"):
         TourExporter().export(g, {"node/0/mono": str(src / "nope.jpg")}, str(tmp_path / "out2"))
+
+
+def test_the_mono_panorama_is_the_photo_turned_world_aligned():
+    from flows.panofloor.stereo import world_aligned
+
+    rng = np.random.default_rng(3)
+    img = np.clip(cv2.resize(rng.random((16, 32, 3)).astype(np.float32), (128, 64), interpolation=cv2.INTER_CUBIC), 0, 1)
+    quarter = world_aligned(img, geometry.yaw_pose(np.zeros(3), np.pi / 2))
+    # the photo's column of longitude 0 looks along world +90 deg: it moves a quarter turn right
+    np.testing.assert_allclose(quarter, np.roll(img, 32, axis=1), atol=1e-6)
+    yaw = 0.7
+    flat = world_aligned(img, geometry.yaw_pose(np.zeros(3), yaw))
+    tilt = 1e-4  # off the yaw-only path: the general resampling along the rotation
+    T = geometry.yaw_pose(np.zeros(3), yaw)
+    T[:3, :3] = T[:3, :3] @ np.array([[1, 0, 0], [0, np.cos(tilt), -np.sin(tilt)], [0, np.sin(tilt), np.cos(tilt)]])
+    np.testing.assert_allclose(world_aligned(img, T)[4:-4], flat[4:-4], atol=0.03)

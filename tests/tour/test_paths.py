@@ -1,6 +1,8 @@
 """Path planners on constructed floorplans: ends at the nodes, clutter and walls avoided where the
 straight baseline hits them, C1 through the door, trimming near a door one view cannot see."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -100,3 +102,47 @@ def test_disocclusion_is_counted_from_the_end_panoramas():
     assert 0.0 < path.cost["disocclusion"] < 1.0
     none = StraightPlanner(StraightConfig(disocclusion_views=0)).plan(g.nodes[0], g.nodes[1], fp.openings[0], fp, ctx)
     assert none.cost["disocclusion"] == 0.0
+
+
+def test_an_arc_inside_one_room_goes_round_clutter_on_its_chord_through_a_waypoint():
+    from flows.panofloor.paths import WAYPOINT_CLEARANCE, waypoint
+
+    box = [[2.2, 2.2], [3.8, 2.2], [3.8, 3.8], [2.2, 3.8]]  # a table between the two nodes
+    room = samples.nav_graph().floorplan.rooms[0]
+    fp = Floorplan([dataclasses.replace(room, polygon=np.array([[0, 0], [6, 0], [6, 6], [0, 6]], float))],
+                   [], [np.asarray(box, float)])
+    a, b = GraphNode(0, np.array([1.0, 3.0, 1.6]), 0), GraphNode(1, np.array([5.0, 3.0, 1.6]), 0)
+    via = waypoint(a, b, fp)
+    centre = via.segment.mean(0)
+    assert via.kind == "waypoint" and via.rooms == [0]
+    assert centre[0] == pytest.approx(3.0) and abs(centre[1] - 3.0) >= 0.8 + WAYPOINT_CLEARANCE - 1e-9
+    path = HermiteAnnealingPlanner(HermiteAnnealingConfig(**FAST)).plan(a, b, via, fp, {})
+    assert path.cost["clutter_hits"] == 0 and path.cost["crosses_wall"] == 0
+    np.testing.assert_allclose(positions(path)[[0, -1]], [a.position, b.position], atol=1e-9)
+
+
+def test_the_way_back_is_the_same_path_reversed_and_scored_alike():
+    from flows.panofloor.graph import HomeGraph, door_graph
+    from flows.panofloor.artifacts import HomeDepth
+    from flows.panofloor.paths import plan_home
+
+    fp, g = two_rooms()
+    graph = door_graph(fp, [n.position for n in g.nodes], ["a", "b"])
+    depth = HomeDepth("h", ranges=[None, None], poses=[np.eye(4), np.eye(4)], panoramas=["a", "b"])
+
+    class Ctx:
+        index = 0
+
+    planner = StraightPlanner(StraightConfig(disocclusion_views=0))
+    out = plan_home(HomeGraph("h", graph), [depth], planner, Ctx(), {"reverse": True})
+    (fwd, back), (arc0, arc1) = out.paths, out.graph.arcs
+    assert (arc0.source, arc0.target, arc1.source, arc1.target) == (0, 1, 1, 0)
+    np.testing.assert_allclose(arc1.path, arc0.path[::-1])
+    # headings turn round: the camera looks where it goes
+    d_back = positions(back)[1] - positions(back)[0]
+    look = back.poses[0][:3, 0]
+    assert np.dot(look[:2], d_back[:2]) > 0
+    assert back.cost["reversed"] == 1 and back.cost["length"] == pytest.approx(fwd.cost["length"])
+    independent = plan_home(HomeGraph("h", graph), [depth], planner, Ctx(), {"reverse": False})
+    assert "reversed" not in independent.paths[1].cost
+    np.testing.assert_allclose(independent.graph.arcs[1].path, arc1.path, atol=1e-9)  # straight: symmetric
