@@ -27,6 +27,7 @@ CONFIG_NAME = "config"
 COMMANDS = {
     "bench": "flows.bench:main",
     "compare": "flows.compare:main",
+    "eval": "flows.eval:main",
     "report": "flows.report:main",
     "scenes": "flows.scenes:main",
     "train": "flows.train:main",

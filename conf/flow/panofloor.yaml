@@ -46,6 +46,7 @@ panofloor:
                          # none of suite, seeds, overrides: one home, the source as configured
   input:
     inside_tolerance: 0.3   # metres: a camera farther than this outside every GT room is an error
+    per_room: null          # keep the first N panoramas of each room (primary first); null: all
   density:
     size: 256
     min_range: 0.5

@@ -3,6 +3,10 @@
 Ground-truth rooms and openings (metres) are mapped onto the pixel grid of the density map the
 prediction was segmented from (its origin and metres-per-pixel), so the 10 px corner and opening
 thresholds mean what they mean in RoomFormer/HEAT: pixels of a 256x256 map normalised per axis.
+Doors and windows are also scored apart (`door_*`, `window_*`: the same opening match on one
+kind at a time). `wall_error_m` is the mean distance in metres between the predicted and the
+true room outlines, both ways (points every 5 cm along each, to the nearest outline of the
+other), averaged over homes.
 """
 
 from __future__ import annotations
@@ -23,6 +27,29 @@ def to_pixels(floorplan: Floorplan, grid: DensityMap) -> Floorplan:
                      floorplan.wall_thickness)
 
 
+def of_kind(floorplan: Floorplan, kind: str) -> Floorplan:
+    return dataclasses.replace(floorplan, openings=[o for o in floorplan.openings if o.kind == kind])
+
+
+def wall_error(prediction: Floorplan, reference: Floorplan, step: float = 0.05) -> float | None:
+    """Mean distance (metres) between the two floorplans' room outlines, both ways; None
+    without rooms on either side."""
+    import shapely
+    from shapely.geometry import LinearRing
+    from shapely.ops import unary_union
+
+    def outline(fp):
+        rings = [LinearRing(np.asarray(r.polygon, float)) for r in fp.rooms if len(r.polygon) >= 3]
+        return unary_union(rings) if rings else None
+
+    a, b = outline(prediction), outline(reference)
+    if a is None or b is None:
+        return None
+    d = [shapely.distance(y, shapely.points(shapely.get_coordinates(shapely.segmentize(x, step))))
+         for x, y in ((a, b), (b, a))]
+    return float(0.5 * (np.mean(d[0]) + np.mean(d[1])))
+
+
 def depth_scores(home: HomeDepth, metric: Metric) -> Metrics:
     """Step: the depth metric per panorama of one home, averaged over its panoramas."""
     if home.error:
@@ -38,7 +65,7 @@ def evaluate(floorplans: list[HomeFloorplan], depths: list[Metrics], floorplan_m
     """Flow metrics: floorplan P/R/F1 over the homes with ground truth (precision and recall
     averaged over homes, then F1), mean depth metrics, and one line per failed home."""
     values, unavailable = {}, {}
-    preds, refs = [], []
+    preds, refs, walls = [], [], []
     for h in floorplans:
         if h.error:
             unavailable[f"home/{h.name}"] = h.error
@@ -50,6 +77,10 @@ def evaluate(floorplans: list[HomeFloorplan], depths: list[Metrics], floorplan_m
         preds.append(pred)
         refs.append(ref)
         per_home = floorplan_metric.compute(pred, ref)
+        err = wall_error(h.floorplan, h.reference)
+        if err is not None:
+            walls.append(err)
+            values[f"home/{h.name}/wall_error_m"] = err
         # per home P and R too: `doorway compare` bootstraps the flow's F1 of means from them
         for m in ("room", "corner", "angle", "opening"):
             for k in (f"{m}_precision", f"{m}_recall", f"{m}_f1"):
@@ -59,6 +90,15 @@ def evaluate(floorplans: list[HomeFloorplan], depths: list[Metrics], floorplan_m
         agg = floorplan_metric.compute(preds, refs)
         values.update({f"floorplan/{k}": v for k, v in agg.values.items()})
         unavailable.update({f"floorplan/{k}": v for k, v in agg.unavailable.items()})
+        for kind in ("door", "window"):
+            pairs = [(of_kind(p, kind), of_kind(r, kind)) for p, r in zip(preds, refs)
+                     if any(o.kind == kind for o in r.openings)]
+            if pairs:
+                one = floorplan_metric.compute([p for p, _ in pairs], [r for _, r in pairs])
+                values.update({f"floorplan/{kind}_{k.split('_', 1)[1]}": v for k, v in one.values.items()
+                               if k.startswith("opening_")})
+        if walls:
+            values["floorplan/wall_error_m"] = float(np.mean(walls))
     else:
         unavailable["floorplan"] = "no home with a prediction and a ground-truth floorplan"
     ok = [m for m in depths if m.values]

@@ -72,6 +72,8 @@ def load_home(home: HomeSpec, source: SceneSource, params: dict) -> SceneData:
                                   f"has no setting {sorted(home.overrides)} ({err})") from err
             source = type(source)(config)
         data = source.load()
+        if params.get("per_room"):
+            data = per_room(data, int(params["per_room"]))
         check_capture(data, home.name, float(params.get("inside_tolerance", 0.3)))
     except ConfigError:
         raise  # a wrong key is the whole batch's problem, not one home's
@@ -79,6 +81,26 @@ def load_home(home: HomeSpec, source: SceneSource, params: dict) -> SceneData:
         return SceneData(home.name, meta={"error": str(err)})
     data.meta = {**data.meta, "home": home.name}
     return data
+
+
+def per_room(data: SceneData, n: int) -> SceneData:
+    """The scene with the first `n` panoramas of each room (those the source marks primary in
+    meta["panoramas"] first, as ZInD does; then in order); panoramas in no room are left out."""
+    meta = data.meta.get("panoramas") or []
+    primary = [bool(meta[i].get("is_primary")) if i < len(meta) and isinstance(meta[i], dict) else False
+               for i in range(len(data.panoramas))]
+    order = sorted(range(len(data.panoramas)), key=lambda i: (not primary[i], i))
+    keep, count = [], {}
+    for i in order:
+        room = int(data.panoramas[i].room_id)
+        if room >= 0 and count.get(room, 0) < n:
+            count[room] = count.get(room, 0) + 1
+            keep.append(i)
+    keep.sort()
+    out = dataclasses.replace(data, panoramas=[data.panoramas[i] for i in keep])
+    if meta and len(meta) == len(data.panoramas):
+        out.meta = {**data.meta, "panoramas": [meta[i] for i in keep]}
+    return out
 
 
 def check_capture(data: SceneData, home: str, tolerance: float = 0.3) -> None:

@@ -39,6 +39,8 @@ class InputSettings:
 
     inside_tolerance: float = ranged(0.3, "[0, inf)")
     """Metres a camera may lie outside every ground-truth room before the home is an error."""
+    per_room: Optional[int] = ranged(None, "[1, inf)")
+    """Keep the first N panoramas of each room (primary first; null: all)."""
 
 
 @dataclass

@@ -1,0 +1,126 @@
+"""`doorway eval floorplan DIR`: the floorplan scores of one ZInD home folder.
+
+    doorway eval floorplan DIR [--route NAME] [--out OUT] [KEY=VALUE ...]
+
+DIR is a ZInD home (its `zind_data.json` and `panos/`). The command runs the panofloor flow on it
+twice, part 1 only (the tour is off): with all panoramas, and with one panorama per room
+(`panofloor.input.per_room=1`: each room's primary panorama), each a `doorway run` into
+`OUT/all` and `OUT/one_per_room` (OUT default: outputs/eval/<folder name>). The route is the
+preset `conf/experiment/NAME.yaml` (default `real`: the route for photographs without depth;
+`--route none`: the panofloor preset as it is); KEY=VALUE overrides go to both runs (e.g.
+`pano_depth=layout_json pano_depth.path=PRED` with `--route horizonnet`). It prints, and writes
+to `OUT/eval.md`:
+
+    | panoramas | Room F1 | Corner F1 | Angle F1 | Door F1 | Window F1 | wall error (m) | runtime (s) |
+
+F1 as the panofloor flow reports them (RoomFormer/HEAT evaluator on the 256 px density grid,
+docs/metrics.md); door and window F1 match one kind at a time; the wall error is the mean
+distance between predicted and true room outlines, both ways (flows/panofloor/evaluation.py);
+the runtime is the run's own wall time (metrics.json `wall_s`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+from engine.errors import ConfigError, DoorwayError, InputError
+
+COLUMNS = (("Room F1", "floorplan/room_f1"), ("Corner F1", "floorplan/corner_f1"),
+           ("Angle F1", "floorplan/angle_f1"), ("Door F1", "floorplan/door_f1"),
+           ("Window F1", "floorplan/window_f1"), ("wall error (m)", "floorplan/wall_error_m"))
+RUNS = (("all", "all panoramas", []), ("one_per_room", "one per room", ["panofloor.input.per_room=1"]))
+
+
+def route_overrides(route: str) -> list[str]:
+    if route in ("", "none"):
+        return []
+    from importlib.resources import files
+
+    if not files("conf").joinpath("experiment", f"{route}.yaml").is_file():
+        raise ConfigError(f"--route {route}: no preset conf/experiment/{route}.yaml; name a preset "
+                          "there, or --route none")
+    return [f"+experiment={route}"]
+
+
+def floorplan_command(args: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="doorway eval floorplan",
+                                     description="Floorplan F1 scores of a ZInD home folder")
+    parser.add_argument("folder", help="ZInD home folder (zind_data.json + panos/)")
+    parser.add_argument("--route", default="real", help="preset conf/experiment/NAME.yaml (none: no preset)")
+    parser.add_argument("--out", default=None, help="output folder (default outputs/eval/<folder name>)")
+    opts, rest = parser.parse_known_args(args)
+    bad = [a for a in rest if "=" not in a]
+    if bad:
+        raise ConfigError(f"doorway eval floorplan: '{bad[0]}' is neither an option nor KEY=VALUE")
+    folder = os.path.abspath(opts.folder)
+    if not os.path.isfile(os.path.join(folder, "zind_data.json")):
+        raise InputError(f"{opts.folder}: no zind_data.json; give a ZInD home folder "
+                         "(e.g. zind/sample_tour/000)")
+    out = os.path.abspath(opts.out or os.path.join("outputs", "eval", os.path.basename(folder)))
+    base = ["flow=panofloor", *route_overrides(opts.route), "scene_source=zind",
+            f"scene_source.path={folder}", "panofloor.homes.seeds=[]", "panofloor.homes.set=null",
+            "panofloor.tour.enabled=false"]
+    rows = []
+    for sub, label, extra in RUNS:
+        run_dir = os.path.join(out, sub)
+        result = run_once([*base, *rest, *extra, f"hydra.run.dir={run_dir}"], run_dir)
+        rows.append((label, result))
+    table = render(rows, opts.route, folder, panorama_counts(folder))
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "eval.md"), "w") as f:
+        f.write(table + "\n")
+    print(table)
+    return 0
+
+
+def run_once(overrides: list[str], run_dir: str) -> dict:
+    """`doorway run OVERRIDES`; the run's metrics.json."""
+    from engine.cli import cmd_run
+
+    code = cmd_run([*overrides, "quiet=true"])
+    path = os.path.join(run_dir, "metrics.json")
+    if not os.path.isfile(path):
+        raise DoorwayError(f"doorway eval: the run into {run_dir} wrote no metrics.json (exit {code})")
+    with open(path) as f:
+        result = json.load(f)
+    if result.get("status") not in ("ok", "partial"):
+        raise DoorwayError(f"doorway eval: the run into {run_dir} {result.get('status')}: "
+                           f"{result.get('error', '')}")
+    return result
+
+
+def panorama_counts(folder: str) -> tuple[int, int]:
+    """(all panoramas, one per room) of the ZInD home, as the runs' scene step selects them."""
+    from engine.registry import registry
+    from flows.panofloor.inputs import per_room
+
+    cls = registry().get("scene_source", "zind").load_class()
+    scene = cls(cls.Config(path=folder, load_images=False)).load()
+    return len(scene.panoramas), len(per_room(scene, 1).panoramas)
+
+
+def render(rows: list[tuple[str, dict]], route: str, folder: str, counts=None) -> str:
+    head = ["panoramas", *(c for c, _ in COLUMNS), "runtime (s)"]
+    lines = [f"ZInD floorplan: {folder} (route: {route or 'none'})", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for k, (label, result) in enumerate(rows):
+        m = result.get("metrics", {})
+        cells = [label + (f" ({counts[k]})" if counts else "")]
+        for _, key in COLUMNS:
+            cells.append(f"{m[key]:.3f}" if key in m else "—")
+        cells.append(f"{result.get('wall_s', float('nan')):.0f}")
+        lines.append("| " + " | ".join(cells) + " |")
+        failed = [f"{k}: {v}" for k, v in result.get("unavailable", {}).items() if k.startswith("home/")]
+        lines += [f"  failed: {f}" for f in failed]
+    return "\n".join(lines)
+
+
+def main(args: list[str]) -> int:
+    if not args or args[0] in ("-h", "--help"):
+        print(__doc__.strip())
+        return 0
+    if args[0] != "floorplan":
+        raise ConfigError(f"doorway eval {args[0]}: unknown evaluation; use `doorway eval floorplan DIR`")
+    return floorplan_command(args[1:])

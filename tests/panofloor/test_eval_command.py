@@ -1,0 +1,40 @@
+"""`doorway eval floorplan DIR` on the ZInD fixture with exact HorizonNet-format layouts written
+for it: both runs (all panoramas, one per room), the table, and one clear line for a folder
+that is no ZInD home."""
+
+import os
+
+import pytest
+
+from engine.cli import main
+from plugins.loaders import ZindConfig
+from plugins.loaders.fixtures import write_zind
+from plugins.loaders.zind import ZindSource
+from plugins.panodepth.layout_fixtures import write_scene_predictions
+
+
+def test_the_eval_command_scores_all_panoramas_and_one_per_room(tmp_path, capsys):
+    info = write_zind(str(tmp_path / "zind" / "0000"), height=64)
+    preds = write_scene_predictions(ZindSource(ZindConfig(path=info["path"])).load(),
+                                    str(tmp_path / "pred"), width=128)
+    out = tmp_path / "eval"
+    code = main(["eval", "floorplan", info["path"], "--route", "horizonnet", f"pano_depth.path={preds}",
+                 "panofloor.density.size=128", f"cache_dir={tmp_path / 'cache'}", "--out", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "| panoramas | Room F1 | Corner F1 | Angle F1 | Door F1 | Window F1 | wall error (m) |" in text
+    rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+            for line in text.splitlines() if line.startswith("| all") or line.startswith("| one")}
+    assert set(rows) == {"all panoramas (3)", "one per room (2)"}
+    for cells in rows.values():
+        room, corner, angle, door, window, wall = (float(c) for c in cells[:6])
+        assert room == pytest.approx(1.0) and door == pytest.approx(1.0) and window == pytest.approx(1.0)
+        assert 0.0 <= wall < 0.1  # exact layouts: the outlines within a few pixels of the truth
+    assert os.path.isfile(out / "all" / "metrics.json") and os.path.isfile(out / "one_per_room" / "metrics.json")
+    assert open(out / "eval.md").read().strip() == text.strip()
+
+
+def test_a_folder_without_zind_data_is_one_error_line(tmp_path, capsys):
+    assert main(["eval", "floorplan", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and "no zind_data.json" in err[0]
