@@ -170,6 +170,16 @@ def _path_problems(page: str) -> list[str]:
     return bad
 
 
+@pytest.mark.parametrize("preset", sorted(os.path.relpath(p, ROOT) for p in
+                                           glob.glob(os.path.join(ROOT, "conf", "**", "*.yaml"),
+                                                     recursive=True)))
+def test_presets_name_no_scratch_paths_or_work_periods(preset):
+    """A preset's header says what it is for and which data chose its values, not its history."""
+    bad = [f"{preset}:{i}: {line.strip()}" for i, line in enumerate(_read(preset).splitlines(), 1)
+           if "/tmp/" in line or DATING.search(line)]
+    assert not bad, "\n".join(bad)
+
+
 def test_architecture_maps_every_engine_module():
     """docs/architecture.md's module table names every module and subpackage of engine/."""
     text = _read("docs/architecture.md")
