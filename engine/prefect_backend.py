@@ -10,11 +10,15 @@ Dask task runner works with a threaded local cluster and with a remote scheduler
 
 Without PREFECT_API_URL Prefect starts a temporary server in this process (5-15 s); point
 PREFECT_API_URL at a long-running `prefect server start` to share one server between runs and
-multirun jobs (docs/architecture.md).
+multirun jobs (docs/architecture.md). That temporary server records task runs from the events the
+tasks emit, behind them; it is told to write them in batches, and at exit the process waits until
+it has recorded every task run before Prefect stops it (stopped mid-write it loses the last states
+and prints tracebacks).
 """
 
 from __future__ import annotations
 
+import atexit
 import logging
 import os
 import threading
@@ -27,14 +31,74 @@ from engine.execute import Executor, RunState
 
 _LIVE: dict[str, RunState] = {}  # run id -> state, for tasks that run in this process
 _LIVE_LOCK = threading.Lock()
+_FINISHED: dict[str, int] = {}  # flow run id -> its task runs that ended in a final state (exit wait)
+_TERMINAL = ["COMPLETED", "FAILED", "CRASHED", "CANCELLED"]
+_EXIT_WAIT_REGISTERED = False
+EXIT_STALL_S = 10.0
+"""At exit, stop waiting for the temporary server once it has recorded nothing new for this long."""
 
 
 def _quiet_prefect() -> None:
     os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "90")
     os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
     os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
+    # The temporary server inherits these. Its defaults write one row per task-run event (3 per
+    # task) and fall minutes behind a flow of a few hundred small tasks while taking CPU from them;
+    # batches of 100 keep it within a second or two of the tasks.
+    os.environ.setdefault("PREFECT_SERVER_SERVICES_TASK_RUN_RECORDER_BATCH_SIZE", "100")
+    os.environ.setdefault("PREFECT_SERVER_SERVICES_TASK_RUN_RECORDER_FLUSH_INTERVAL", "1")
     for name in ("httpx", "prefect", "prefect.server", "uvicorn", "distributed"):
         logging.getLogger(name).setLevel(logging.WARNING)
+
+
+def _uses_temporary_server() -> bool:
+    from prefect.settings import get_current_settings
+
+    return not get_current_settings().api.url
+
+
+def _recorded(client, flow_run_ids: list[str]) -> int:
+    """Task runs of these flow runs that the server has recorded in a final state."""
+    response = client.request("POST", "/task_runs/count", json={
+        "flow_runs": {"id": {"any_": flow_run_ids}},
+        "task_runs": {"state": {"type": {"any_": _TERMINAL}}}})
+    response.raise_for_status()
+    return int(response.json())
+
+
+def wait_for_server(stall_s: float = EXIT_STALL_S) -> bool:
+    """Wait until Prefect's server has recorded every task run this process finished, as long
+    as it keeps recording (at most `stall_s` seconds without progress). True when it has."""
+    if not _FINISHED:
+        return True
+    expected = sum(_FINISHED.values())
+    try:
+        from prefect.client.orchestration import get_client
+
+        with get_client(sync_client=True) as client:
+            last, last_change = -1, time.monotonic()
+            while True:
+                done = _recorded(client, list(_FINISHED))
+                if done >= expected:
+                    _FINISHED.clear()
+                    return True
+                now = time.monotonic()
+                if done != last:
+                    last, last_change = done, now
+                elif now - last_change > stall_s:
+                    return False
+                time.sleep(0.1)
+    except Exception:  # noqa: BLE001 - a server that is already gone has nothing left to record
+        return False
+
+
+def _register_exit_wait() -> None:
+    """Registered after the first flow run, that is after Prefect registered the stop of its
+    temporary server, so it runs first (atexit runs last-registered first)."""
+    global _EXIT_WAIT_REGISTERED
+    if not _EXIT_WAIT_REGISTERED and _uses_temporary_server():
+        atexit.register(wait_for_server)
+        _EXIT_WAIT_REGISTERED = True
 
 
 def _state(run_id: str, cfg, cache_dir: str, cache_mode: str, seed: int) -> RunState:
@@ -129,7 +193,11 @@ class PrefectExecutor(Executor):
         prefect_flow = flow(_flow_body, name=f"doorway-{state.flow.name}", task_runner=self._runner(),
                             log_prints=False, validate_parameters=False)
         try:
-            prefect_flow(run_id, return_state=True)
+            final = prefect_flow(run_id, return_state=True)
+            flow_run_id = getattr(getattr(final, "state_details", None), "flow_run_id", None)
+            if flow_run_id is not None:
+                _FINISHED[str(flow_run_id)] = _RUNS[run_id].finished
+            _register_exit_wait()
         finally:
             _RUNS.pop(run_id, None)
             with _LIVE_LOCK:
@@ -146,6 +214,8 @@ class _PrefectRun:
     args: tuple
     step_task: object
     element_task: object
+    finished: int = 0
+    """Task runs that ended in a final state (what the server will record)."""
 
     def settle(self, step, futures) -> bool:
         """Wait for a step's futures; record a failure Prefect saw in another process."""
@@ -196,6 +266,7 @@ class _PrefectRun:
             futures[step.name] = efuts
         for step in self.plan:
             self.settle(step, futures[step.name])
+        self.finished = sum(bool(f.state.is_final()) for fs in futures.values() for f in fs)
 
 
 _RUNS: dict[str, _PrefectRun] = {}

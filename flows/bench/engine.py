@@ -2,15 +2,23 @@
 
 - executor overhead: a flow of N independent tiny steps (cache off, so only scheduling, context
   and bookkeeping are measured), wall time / N; Prefect start-up (first flow run in a fresh
-  process, ephemeral server included) is reported separately from its warm per-task overhead;
+  process, ephemeral server included) is reported separately from its warm per-task overhead,
+  and that overhead is divided by the cost of N empty raw Prefect tasks (same task runner and
+  workers, same task options) run alternately with it in this process: the engine's share of
+  what Prefect costs. Without PREFECT_API_URL the temporary server gets a fresh database of its
+  own, so the figures do not depend on how many runs ~/.prefect/prefect.db holds. On an install
+  without the `prefect` extra the Prefect rows are skipped with a one-line note;
 - cache: storing (miss) and loading (hit) one 640x480 RGB-D Frame;
 - recording: one 640x480 image as JPEG CompressedImage, and a 640x480 depth as RawImage.
 """
 
 from __future__ import annotations
 
+import atexit
+import importlib.util
 import os
 import shutil
+import statistics
 import tempfile
 import time
 
@@ -43,6 +51,73 @@ def executor_overhead(executor, n: int, root: str) -> float:
     return (time.perf_counter() - t0) / n
 
 
+def _empty() -> None:
+    return None
+
+
+def raw_prefect(n: int, workers: int = 2) -> float:
+    """Seconds per task of a Prefect flow that submits `n` empty tasks and waits for them (the
+    engine's task runner and task options, no engine)."""
+    from prefect import flow, task
+    from prefect.cache_policies import NONE
+    from prefect.task_runners import ThreadPoolTaskRunner
+
+    empty = task(_empty, cache_policy=NONE, persist_result=False)
+
+    def body() -> None:
+        for future in [empty.submit() for _ in range(n)]:
+            future.wait()
+
+    raw = flow(body, name="bench-raw-prefect", task_runner=ThreadPoolTaskRunner(max_workers=workers),
+               validate_parameters=False)
+    t0 = time.perf_counter()
+    raw(return_state=True)
+    return (time.perf_counter() - t0) / n
+
+
+def _private_server_database() -> None:
+    """Point the temporary server Prefect starts (no PREFECT_API_URL) at a fresh database. It is
+    removed at exit after the server stops: registered before the server starts, the removal
+    runs after Prefect's own exit handler stops it."""
+    if os.environ.get("PREFECT_API_URL") or os.environ.get("PREFECT_API_DATABASE_CONNECTION_URL"):
+        return
+    folder = tempfile.mkdtemp(prefix="doorway-bench-prefect-")
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    os.environ["PREFECT_API_DATABASE_CONNECTION_URL"] = \
+        "sqlite+aiosqlite:///" + os.path.join(folder, "prefect.db")
+
+
+def _prefect_rows(result: BenchResult, n: int, pairs: int, root: str) -> None:
+    from engine.prefect_backend import PrefectExecutor, wait_for_server
+
+    _private_server_database()
+    t0 = time.perf_counter()
+    executor_overhead(PrefectExecutor(workers=2), 1, root)
+    result.add("Prefect start-up (first flow run, ephemeral server)",
+               time.perf_counter() - t0, "s", note="once per process; 0 with PREFECT_API_URL")
+    raw_prefect(n)  # warm both paths before timing
+    executor_overhead(PrefectExecutor(workers=2), n, root)
+    engine, raw, ratios = [], [], []
+    for i in range(pairs):  # alternate the order so drift in the machine's load cancels
+        order = ("raw", "engine") if i % 2 == 0 else ("engine", "raw")
+        times = {which: raw_prefect(n) if which == "raw" else
+                 executor_overhead(PrefectExecutor(workers=2), n, root) for which in order}
+        engine.append(times["engine"])
+        raw.append(times["raw"])
+        ratios.append(times["engine"] / times["raw"])
+    recorded = wait_for_server()  # before the server stops at exit, not inside a timing
+    per_task = statistics.median(engine) * 1e3
+    per_raw = statistics.median(raw) * 1e3
+    ratio = statistics.median(ratios)
+    result.add(f"Prefect warm overhead ({n} tasks)", per_task, "ms/task", "<= 10 ms", per_task <= 10.0)
+    result.add(f"raw Prefect, {n} empty tasks", per_raw, "ms/task",
+               note="thread runner, 2 workers, submit + wait, no caching or result persistence")
+    result.add("Prefect overhead over raw Prefect", ratio, "x", "<= 1.2", ratio <= 1.2,
+               note=f"median of {pairs} back-to-back pairs (engine / raw), "
+                    f"range {min(ratios):.2f}-{max(ratios):.2f}"
+                    + ("" if recorded else "; the server was still recording task runs"))
+
+
 def run(args: list[str], quick: bool = False) -> BenchResult:
     root = tempfile.mkdtemp(prefix="doorway-bench-")
     try:
@@ -61,18 +136,10 @@ def _measure(args: list[str], quick: bool, root: str) -> BenchResult:
     result.add(f"local executor overhead ({n} steps)", per_step, "ms/step", "<= 1 ms", per_step <= 1.0)
 
     if "--no-prefect" not in args:
-        try:
-            from engine.prefect_backend import PrefectExecutor
-
-            t0 = time.perf_counter()
-            executor_overhead(PrefectExecutor(workers=2), 1, root)
-            result.add("Prefect start-up (first flow run, ephemeral server)",
-                       time.perf_counter() - t0, "s", note="once per process; 0 with PREFECT_API_URL")
-            warm = [executor_overhead(PrefectExecutor(workers=2), n, root) for _ in range(max(1, repeats // 2))]
-            per_task = float(np.median(warm)) * 1e3
-            result.add(f"Prefect warm overhead ({n} tasks)", per_task, "ms/task", "<= 10 ms", per_task <= 10.0)
-        except ImportError:
-            result.add("Prefect", float("nan"), "", note="prefect not installed")
+        if importlib.util.find_spec("prefect") is None:
+            print("note: Prefect rows skipped: prefect is not installed (pip install 'doorway[prefect]')")
+        else:
+            _prefect_rows(result, 50 if quick else 200, 3 if quick else 7, root)
 
     cache = Cache(os.path.join(root, "cache"))
     frame = samples.frame(640, 480)
