@@ -24,7 +24,8 @@ import importlib.util
 import os
 
 RESULT_MODULES = frozenset({"engine.geometry", "engine.scene_ops", "engine.tsdf", "engine.artifacts",
-                            "engine.matching", "engine.gravity_net", "engine.panorama_input"})
+                            "engine.matching", "engine.gravity_net", "engine.panorama_input",
+                            "engine.cubemap"})
 """Engine modules whose changes alter results (conventions, shared algorithms, artifact fields)."""
 
 _ORIGINS: dict[str, str | None] = {}

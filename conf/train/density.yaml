@@ -8,5 +8,5 @@
 #       net_views=4 diffusion_steps=4000
 #   doorway train density diagnose=WEIGHTS out=DIR    # trains nothing: where the denoiser loses
 defaults:
-  - /train_schema/density@_here_
+  - /train_schema/density@settings
   - _self_

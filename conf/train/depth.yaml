@@ -6,5 +6,5 @@
 #   doorway train depth out=DIR limit=1 panofloor.homes.set.panoramas.width=64   # data override
 #   doorway train depth -m lr=1e-3,2e-3 steps=200                                # one job each
 defaults:
-  - /train_schema/depth@_here_
+  - /train_schema/depth@settings
   - _self_

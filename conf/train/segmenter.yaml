@@ -5,5 +5,5 @@
 #   doorway train segmenter pano_depth=net denoiser=none out=conf/segmenter/classical_mine.yaml \
 #       select=[val,dev:homes_dev] log=LOG
 defaults:
-  - /train_schema/segmenter@_here_
+  - /train_schema/segmenter@settings
   - _self_

@@ -6,5 +6,5 @@
 #   doorway train semantics out=DIR seed=0 steps=2000 width=128 views_per_room=2 threads=2
 #   doorway train semantics out=DIR class_weights=[1,2,4]
 defaults:
-  - /train_schema/semantics@_here_
+  - /train_schema/semantics@settings
   - _self_

@@ -6,5 +6,5 @@
 #   doorway train walls out=DIR seed=0 steps=5000 views_per_room=6 threads=2
 #   doorway train walls out=DIR depth_weights=DIR/net.pt suite=homes_walls
 defaults:
-  - /train_schema/walls@_here_
+  - /train_schema/walls@settings
   - _self_

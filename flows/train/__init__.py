@@ -57,6 +57,10 @@ DATA_KINDS = {"homes": ("flows.train.data", "HomesSettings"),
 ALIASES = {"set": "overrides", "override": "overrides"}
 """`--NAME VALUE` spellings of settings whose key is another."""
 SCHEMA_GROUP = "train_schema"
+NODE = "settings"
+"""The composed config holds the settings under this key: Hydra reads `KEY=VALUE` as a choice
+of a config group when KEY names one (`depth`, `suite`), so the command line's keys are written
+`settings.KEY` for Hydra and back again for the cards."""
 _SAFE = re.compile(r"^[A-Za-z0-9_.\-/:+@%]+$")
 
 
@@ -258,7 +262,23 @@ def register(trainer: Trainer) -> None:
     cs = ConfigStore.instance()
     cs.store(group=SCHEMA_GROUP, name=trainer.name, node=trainer.schema)
     if not importlib.resources.files("conf").joinpath("train", f"{trainer.name}.yaml").is_file():
-        cs.store(group="train", name=trainer.name, node=trainer.schema, package="_global_")
+        cs.store(group="train", name=trainer.name, package="_global_",
+                 node={"defaults": [f"/{SCHEMA_GROUP}/{trainer.name}@{NODE}", "_self_"]})
+
+
+def to_hydra(override: str) -> str:
+    """A setting's override as Hydra composes it (`steps=3` -> `settings.steps=3`)."""
+    prefix = override[:len(override) - len(override.lstrip("+~"))]
+    rest = override[len(prefix):]
+    return override if rest.startswith("hydra.") or rest.startswith("hydra/") \
+        else f"{prefix}{NODE}.{rest}"
+
+
+def from_hydra(override: str) -> str:
+    """The inverse of `to_hydra`."""
+    prefix = override[:len(override) - len(override.lstrip("+~"))]
+    rest = override[len(prefix):]
+    return prefix + rest[len(NODE) + 1:] if rest.startswith(f"{NODE}.") else override
 
 
 def compose(trainer: Trainer, overrides: list[str]):
@@ -275,18 +295,22 @@ def compose(trainer: Trainer, overrides: list[str]):
         GlobalHydra.instance().clear()
     try:
         with initialize_config_module(config_module="conf", version_base="1.3"):
-            return hydra_compose(config_name=f"train/{trainer.name}", overrides=overrides)
+            return hydra_compose(config_name=f"train/{trainer.name}",
+                                 overrides=[to_hydra(o) for o in overrides])
     except (HydraException, OmegaConfBaseException) as err:
         raise ConfigError(_compose_error(trainer, err)) from None
 
 
 def _compose_error(trainer: Trainer, err: Exception) -> str:
-    text = " ".join(line.strip() for line in str(err).splitlines()[:2] if line.strip())
-    cause = err.__cause__ or err
+    def plain(t: str) -> str:
+        return t.replace(f"{NODE}.", "")
+
+    text = plain(" ".join(line.strip() for line in str(err).splitlines()[:2] if line.strip()))
+    cause = plain(str(err.__cause__ or err))
     match = re.search(r"Error merging override (\S+)", text)
     if match:
         return (f"doorway train {trainer.name}: bad value in '{match.group(1)}': "
-                f"{str(cause).splitlines()[0]}; `doorway train {trainer.name} --help` lists the "
+                f"{cause.splitlines()[0]}; `doorway train {trainer.name} --help` lists the "
                 "settings and their types")
     return f"doorway train {trainer.name}: {text}"
 
@@ -298,9 +322,8 @@ def settings_of(trainer: Trainer, cfg) -> tuple[Any, Any]:
 
     from engine.config_check import check_section
 
-    check_section(cfg, trainer.schema, "")
-    values = OmegaConf.to_container(cfg, resolve=True)
-    values.pop("hydra", None)
+    check_section(cfg[NODE], trainer.schema, "")
+    values = OmegaConf.to_container(cfg[NODE], resolve=True)
     own = {f.name for f in dataclasses.fields(trainer.own)}
     try:
         mine = trainer.own(**{k: v for k, v in values.items() if k in own})
@@ -358,6 +381,18 @@ def check_data_overrides(trainer: Trainer, overrides: list[str]) -> None:
         raise
 
 
+def check_command(argv: list[str]) -> tuple[Trainer, Request, Any, Any] | None:
+    """What `doorway train ARGV` does before it loads anything: the trainer found, the command
+    line parsed and its settings composed and checked (ConfigError for the first bad one); None
+    for the bare command (it lists the trainers)."""
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        return None
+    trainer = find(argv[0])
+    req = parse(trainer, argv[1:])
+    mine, data, _ = check(trainer, req)
+    return trainer, req, mine, data
+
+
 # -- running ------------------------------------------------------------------------------------
 
 
@@ -395,7 +430,7 @@ def main(argv: list[str]) -> int:
     if req.show:  # the first job's config in a sweep
         from omegaconf import OmegaConf
 
-        print(OmegaConf.to_yaml(cfg, resolve=req.show == "job"))
+        print(OmegaConf.to_yaml(cfg[NODE], resolve=req.show == "job"))
         return 0
     if req.multirun:
         return multirun(trainer, req)
@@ -423,7 +458,7 @@ def multirun(trainer: Trainer, req: Request) -> int:
         from hydra.core.hydra_config import HydraConfig
 
         hc = HydraConfig.get()
-        job = list(hc.overrides.task)
+        job = bare_data([from_hydra(o) for o in hc.overrides.task])
         try:
             mine, data = settings_of(trainer, cfg)
             out = getattr(mine, "out", None) or os.path.join(hc.runtime.output_dir, trainer.out_name)
@@ -440,7 +475,7 @@ def multirun(trainer: Trainer, req: Request) -> int:
     sys.argv = [f"doorway train {trainer.name}", "-m",
                 f"hydra.sweep.dir=multirun/train/{trainer.name}/${{now:%Y-%m-%d_%H-%M-%S}}",
                 "hydra.sweep.subdir=${hydra.job.num}", "hydra/job_logging=none",
-                *req.command_line]
+                *[to_hydra(o) for o in req.command_line]]
     try:
         hydra.main(version_base="1.3", config_path="pkg://conf",
                    config_name=f"train/{trainer.name}")(task)()
@@ -450,6 +485,18 @@ def multirun(trainer: Trainer, req: Request) -> int:
     finally:
         sys.argv = saved
     return 1 if FAILURES else 0
+
+
+def bare_data(overrides: list[str]) -> list[str]:
+    """A sweep job's overrides with its `overrides=[...]` list written out as bare overrides, as
+    a user types them (the job's card then shows a command that repeats just that job)."""
+    out = []
+    for o in overrides:
+        if o.split("=", 1)[0] == "overrides":
+            out += _unlist(o)
+        else:
+            out.append(o)
+    return out
 
 
 def print_help(trainer: Trainer) -> None:

@@ -55,9 +55,9 @@ class DensitySettings:
     """Its split the pairs are made from."""
     val_split: str = "val"
     """Its split the validation pairs (and the diagnosis) are made from."""
-    train_seeds: List[int] = dataclasses.field(default_factory=list)
+    train_seeds: List[int] = ranged([], "[0, inf)")
     """Scene-source seeds instead of the suite's train split."""
-    val_seeds: List[int] = dataclasses.field(default_factory=list)
+    val_seeds: List[int] = ranged([], "[0, inf)")
     """Likewise for validation ([] with train_seeds: none)."""
     limit: int = ranged(0, "[0, inf)")
     """First N homes of each split (0: all)."""

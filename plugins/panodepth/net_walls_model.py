@@ -9,7 +9,7 @@ layout: this head reads, per column, the depth network's features over the whole
 together with the two geometric estimates (the column's own floor boundary and the fitted
 walls) and predicts a correction to the fitted distance in log space. It is trained by
 `doorway train walls` against the distance from the camera to its room's ground-truth outline
-along each column (flows/train/walls.py), so it learns where the geometry can be trusted and
+along each column (train_walls.py), so it learns where the geometry can be trusted and
 where to move the wall (val homes: columns more than 10 % off 23 % -> 8 %).
 
 Inputs, B x C x H x W at the depth network's working size: its refined features, its log

@@ -1,8 +1,8 @@
 """transformers semantic-segmentation models as a panorama labeller: the model runs on the six
 90-degree cube faces of the panorama (it was trained on perspective photos) and each equirect
-pixel takes the label of the face pixel its ray hits (plugins/panodepth/cubemap.py's
-resampling). The model's own classes (ADE20K: door, windowpane, floor, ...) map to engine SEM
-codes by name (`classes`).
+pixel takes the label of the face pixel its ray hits (engine/cubemap.py's resampling, as the
+`cubemap` depth plugin's). The model's own classes (ADE20K: door, windowpane, floor, ...) map to
+engine SEM codes by name (`classes`).
 
 Loading (device, dtype, local path or hub id, the optional package) is engine.models; the model
 is loaded on the first panorama (a cache hit never pays for it)."""
@@ -15,10 +15,10 @@ import numpy as np
 
 from engine import geometry
 from engine.artifacts import SEM, Panorama
+from engine.cubemap import face_image, face_maps, face_rotations, stitch_nearest
 from engine.errors import ConfigError
 from engine.models import LazyModel, load_pretrained, require, resolve_device, resolve_dtype, resolve_model
 from engine.stages import PanoramaSemantics
-from plugins.panodepth.cubemap import face_image, face_maps, face_rotations, stitch_nearest
 from plugins.panosemantics import HFSegmentationConfig
 
 NAME = "pano_semantics/hf_segmentation"
