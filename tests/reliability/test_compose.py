@@ -45,13 +45,16 @@ def fixture_paths(tmp_path_factory):
     return out
 
 
-def compose(overrides):
+def compose(overrides, choices=False):
+    """The composed config (with choices=True: Hydra's group choices instead)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_module
 
     registry().register_configs()
     with initialize_config_module(config_module="conf", version_base="1.3"):
-        return hydra_compose(config_name="config", overrides=list(overrides))
+        cfg = hydra_compose(config_name="config", overrides=list(overrides),
+                            return_hydra_config=choices)
+    return cfg.hydra.runtime.choices if choices else cfg
 
 
 def plugin_defaults(name: str, values: dict) -> dict:
@@ -99,6 +102,10 @@ def test_every_source_is_panofloors_source_with_one_home(name, fixture_paths):
 
 
 def test_default_flows_keep_their_built_in_scenes():
+    """The built-in scenes are preset choices (what a CLI choice replaces), with the same
+    values as ever (so cached steps stay valid)."""
+    assert compose([], choices=True)["scene_source@scene_a"] == "apartment_room"
+    assert compose(["flow=panofloor"], choices=True)["scene_source"] == "synthetic_homes"
     transition = compose([])
     assert (transition.scene_a.seed, transition.scene_a.style) == (1, "apartment")
     assert (transition.scene_b.seed, transition.scene_b.style) == (2, "office")
