@@ -106,12 +106,23 @@ def trainers() -> dict[str, Trainer]:
         data = getattr(importlib.import_module(module), cls)
         out[name] = Trainer(name, t.description, str(spec), t.config, data, t.data,
                             t.out or os.path.join("outputs", "train", name),
-                            lambda cfg, d, spec=spec: spec.load_class().train(cfg, d))
+                            lambda cfg, d, spec=spec: _trainable(spec).train(cfg, d))
     for name, (module, cls, out_name, description) in FLOW_TRAINERS.items():
         mod = importlib.import_module(module)
         out[name] = Trainer(name, description, module, getattr(mod, cls), None, "", "",
                             lambda cfg, d, mod=mod: mod.train(cfg, d), out_name)
     return out
+
+
+def _trainable(spec):
+    """The plugin class of `spec`, which must be engine.stages.Trainable."""
+    from engine.stages import Trainable
+
+    cls = spec.load_class()
+    if not issubclass(cls, Trainable):
+        raise ConfigError(f"plugin '{spec}' declares trainers but its class {cls.__name__} is not "
+                          "engine.stages.Trainable (it needs a train(cfg, data) classmethod)")
+    return cls
 
 
 def find(name: str) -> Trainer:
