@@ -81,6 +81,14 @@ def test_every_source_composes_on_each_transition_slot(name, slot, fixture_paths
 
 
 @pytest.mark.parametrize("name", SOURCES)
+def test_every_source_composes_in_the_baselines_flow(name, fixture_paths):
+    """flow=baselines is the transition preset plus estimators: the same slots, the same rule."""
+    overrides = ["flow=baselines", *cli("scene_b", name, fixture_paths[name])]
+    validate_overrides(overrides)
+    assert OmegaConf.to_container(compose(overrides).scene_b) == plugin_defaults(name, fixture_paths[name])
+
+
+@pytest.mark.parametrize("name", SOURCES)
 def test_every_source_is_panofloors_source_with_one_home(name, fixture_paths):
     overrides = ["flow=panofloor", *cli("scene_source", name, fixture_paths[name])]
     validate_overrides(overrides)
