@@ -129,6 +129,19 @@ class PanoramaDepthEstimator(Plugin):
         nothing left out."""
         return self.estimate(panorama), None
 
+    def estimate_with_outline(self, panorama: Panorama) -> tuple[np.ndarray, np.ndarray | None,
+                                                                  np.ndarray | None]:
+        """`estimate_for_map` plus the outline of the room the panorama stands in (Kx2 metres,
+        top-down x, y in the panorama's frame), from a plugin that estimates a room layout; None
+        (the default) when it has none."""
+        return (*self.estimate_for_map(panorama), None)
+
+    def estimate_home(self, panoramas: list[Panorama]) -> list[tuple]:
+        """`estimate_with_outline` of each of one home's co-registered panoramas; a plugin that
+        reasons across the views (their evidence meets in the world frame) overrides this.
+        Default: one panorama at a time."""
+        return [self.estimate_with_outline(p) for p in panoramas]
+
 
 class PanoramaSemantics(Plugin):
     """Per-pixel semantic labels of an equirectangular panorama: HxW uint8 codes of
@@ -196,6 +209,12 @@ class FloorplanSegmenter(Plugin):
 
     @abstractmethod
     def segment(self, density: DensityMap) -> Floorplan: ...
+
+    def segment_outlines(self, density: DensityMap, outlines: list, cameras: np.ndarray) -> Floorplan:
+        """Rooms and openings when the depth stage also outlined each panorama's room: `outlines`
+        per panorama a Kx2 polygon in world metres (None where it gave none), `cameras` Nx2 world
+        xy of the panoramas. Default: the map alone."""
+        return self.segment(density)
 
 
 class PathPlanner(Plugin):

@@ -76,7 +76,7 @@ def build(cfg) -> Flow:
     denoised = flow.map("denoise", denoise_home, over=density, item="home",
                         plugins={"denoiser": "denoiser"}, record=record_maps)
     segmented = flow.map("segment", segment_home, over=denoised, item="home",
-                         plugins={"segmenter": "segmenter"})
+                         inputs={"depths": depth}, plugins={"segmenter": "segmenter"})
     labels = flow.map("labels", label_home, over=scenes, item="scene",
                       plugins={"labeller": "pano_semantics"}, record=record_labels)
     segmented = flow.map("openings", place_openings, over=segmented, item="home",

@@ -38,6 +38,9 @@ class HomeDepth:
     unmapped: list = field(default_factory=list)
     """Per panorama, None or HxW bool: pixels the density map and the openings step leave out
     (the plugin's `estimate_for_map`: another room seen through an opening)."""
+    outlines: list = field(default_factory=list)
+    """Per panorama, None or the Kx2 outline (world metres) of the room it stands in, from a
+    plugin that estimates a room layout (`estimate_with_outline`); segmenters may use them."""
 
     def mapped_ranges(self) -> list[np.ndarray]:
         """The ranges with the `unmapped` pixels set to 0 (invalid): what is placed on the floor

@@ -9,16 +9,26 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
 from engine.errors import DoorwayError
 from engine.stages import FloorplanSegmenter
-from flows.panofloor.artifacts import HomeClutter, HomeDensity, HomeFloorplan, HomeMap
+from flows.panofloor.artifacts import HomeClutter, HomeDensity, HomeDepth, HomeFloorplan, HomeMap
 
 
-def segment_home(home: HomeMap, segmenter: FloorplanSegmenter) -> HomeFloorplan:
+def segment_home(home: HomeMap, segmenter: FloorplanSegmenter, depths: list[HomeDepth],
+                 ctx) -> HomeFloorplan:
+    """The segmenter on the map; with the room outlines the depth stage gave (a layout
+    estimator), through `segment_outlines`."""
     if home.error:
         return HomeFloorplan(home.name, error=home.error)
+    depth = depths[ctx.index]
     try:
-        floorplan = segmenter.segment(home.density)
+        if depth.outlines:
+            cams = np.array([T[:2, 3] for T in depth.poses], np.float64)
+            floorplan = segmenter.segment_outlines(home.density, depth.outlines, cams)
+        else:
+            floorplan = segmenter.segment(home.density)
     except DoorwayError as err:
         return HomeFloorplan(home.name, error=str(err))
     return HomeFloorplan(home.name, floorplan, home.density)

@@ -163,7 +163,42 @@ class FloorplanMetricConfig:
     """Predicted rooms smaller than this (pixels^2) are dropped (RoomFormer post-processing)."""
 
 
+@dataclass
+class LayoutSegmenterConfig:
+    """Rooms from the per-panorama room outlines of a layout estimator (pano_depth `layout`),
+    fused across panoramas (plugins/floorplan/layouts.py); without outlines, `classical`."""
+
+    inside_margin: float = ranged(0.1, "[0, inf)")
+    """Metres: two panoramas are one room when each camera lies this far inside the other's
+    outline."""
+    min_iou: float = ranged(0.3, "[0, 1]")
+    """Two panoramas' outlines must also overlap by this intersection over union to be one
+    room."""
+    min_area: float = ranged(0.3, "[0, inf)")
+    """Square metres: smaller outlines and rooms are dropped."""
+    neck: float = ranged(0.3, "[0, inf)")
+    """Metres: an outline is opened (eroded and dilated) by this radius and only the part
+    around its camera kept, cutting off what was seen through a door or a window."""
+    cell: float = ranged(0.02, "(0, inf)")
+    """Metres per raster cell of the fusion."""
+    simplify: float = ranged(0.1, "[0, inf)")
+    """Douglas-Peucker tolerance (metres) of the fused outlines."""
+    directions: int = ranged(4, "[4, 8]")
+    """Wall directions of the home, multiples of 360 / directions from its main axis (4: as the
+    `layout` plugin's Manhattan walls)."""
+    snap_deg: float = ranged(45.0, "[0, 90]")
+    """Edges within this many degrees of one of those directions are turned onto it (45 with
+    4 directions: every edge, the occlusion edges along a camera ray and the cuts where two
+    rooms' claims meet included)."""
+    min_edge: float = ranged(0.15, "[0, inf)")
+    """Metres: shorter outline edges are dropped (their neighbours' lines meet instead)."""
+
+
 SPECS = [
+    PluginSpec(name="layouts", stage="segmenter", config=LayoutSegmenterConfig,
+               target="plugins.floorplan.layouts.LayoutSegmenter",
+               description="rooms from per-panorama layout outlines fused across panoramas "
+                           "(pano_depth=layout); doors between neighbouring outlines"),
     PluginSpec(name="classical", stage="segmenter", config=ClassicalSegmenterConfig,
                target="plugins.floorplan.classical.ClassicalSegmenter",
                description="wall ridges + watershed rooms, corners from fitted wall lines, doors as "

@@ -132,6 +132,90 @@ class NetConfig:
     h / sin(-lat)), so the floor ends at the wall."""
 
 
+@dataclass
+class LayoutConfig:
+    """A classical single-panorama room layout from the photograph, its gravity-aligned pose and
+    the camera height (no learned weights): plugins/panodepth/layout.py; docs/panofloor.md,
+    "Real photographs", says which data chose each value."""
+
+    floor_z: float = ranged(0.0, "any")
+    """World z of the floor plane (metres): camera height = pose z - floor_z."""
+    width: int = ranged(1024, "[0, inf)")
+    """Working width the evidence is read at (height = width / 2; 0 or wider than the image =
+    the image's width)."""
+    columns: int = ranged(512, "[16, inf)")
+    """Columns of the wall chain (each sees one wall); must divide the working width."""
+    directions: int = ranged(4, "[4, 8]")
+    """Wall normals: 4 = the room's Manhattan axes, 8 = with the diagonals."""
+    yaw: str = "lines"
+    """Yaw of the room axes: `lines` (vanishing directions of the image's line segments) or
+    `pose` (the world frame's axes, for captures drawn along the walls)."""
+    ceiling: bool = True
+    """Also read the ceiling-wall boundary (its height found from the image); False = the floor
+    boundary alone, the ceiling at `fallback_ratio`."""
+    min_ratio: float = ranged(0.2, "(0, inf)")
+    """Smallest (ceiling height - camera height) / camera height searched."""
+    max_ratio: float = ranged(1.5, "(0, inf)")
+    """Largest ratio searched."""
+    ratio_candidates: int = ranged(3, "[0, inf)")
+    """Ceiling ratios tried besides the one read along the floor-only walls (the best peaks of
+    the two boundaries' per-column agreement); the wall chain is solved with each and the best
+    score kept."""
+    ratio_refine: float = ranged(0.05, "[0, inf)")
+    """The chosen ratio is re-read along its walls within this much of it."""
+    fallback_ratio: float = ranged(0.7, "(0, inf)")
+    """Ceiling ratio used with `ceiling: false`."""
+    sigma_lon_deg: float = ranged(0.6, "(0, inf)")
+    """Gaussian blur along longitude (DEGREES) before the vertical colour change is read."""
+    sigma_lat_deg: float = ranged(0.2, "(0, inf)")
+    """Gaussian blur along latitude (DEGREES)."""
+    step_deg: float = ranged(3.0, "[0, inf)")
+    """Height (DEGREES) of the bands above and below a row whose mean colours must differ too
+    (a material boundary, not a row of a texture's pattern); 0 = the fine change alone."""
+    pole_cut_deg: float = ranged(20.0, "[0, 90)")
+    """No evidence is read within this many DEGREES of the zenith and the nadir (a real capture
+    shows its tripod and shadow there, and the lamp above): the floor boundary of walls nearer
+    than h / tan(90 - cut) is then read from the ceiling boundary only."""
+    support_band_deg: float = ranged(10.0, "[0, inf)")
+    """A boundary counts in proportion to how much of what lies between it and this band next
+    to the pole cut (DEGREES tall) looks like the band: floor from the feet to a wall's foot,
+    ceiling from above down to its top (a boundary seen through a window or at a piece of
+    furniture has other things between); 0 = boundary evidence alone."""
+    support: str = "both"
+    """Where the support weighs the boundary evidence: both, floor, ceiling."""
+    support_sigma: float = ranged(6.0, "(0, inf)")
+    """Smallest width (Lab units) of the likeness to the band's median colour."""
+    support_lightness: float = ranged(0.3, "[0, inf)")
+    """Weight of Lab lightness in that likeness (sunlight and shade on one floor)."""
+    support_power: float = ranged(1.0, "[0, inf)")
+    """Exponent on the support fraction (0 = ignore it)."""
+    min_distance: float = ranged(0.25, "(0, inf)")
+    """Nearest wall offset searched (metres)."""
+    max_distance: float = ranged(15.0, "(0, inf)")
+    """Farthest wall offset searched (metres)."""
+    map_distance: float = ranged(10.0, "(0, inf)")
+    """Metres: columns whose wall lies farther are left out of the density map (a wall seen
+    through a window or at a grazing angle; the map's extent, and so its pixel size, follows
+    the points it holds). Their range still counts in the depth metrics."""
+    distance_step: float = ranged(0.02, "(0, 1)")
+    """Relative spacing of the searched wall offsets."""
+    fusion: bool = True
+    """Multi-view: each panorama's evidence is joined by what the home's other panoramas see at
+    the same world place, and the home's ceiling height is found from all of them
+    (plugins/panodepth/layout_fusion.py); False = every panorama on its own."""
+    fusion_weight: float = ranged(0.5, "[0, inf)")
+    """Weight of the other panoramas' evidence against the panorama's own."""
+    fusion_saturation: float = ranged(2.0, "(0, inf)")
+    """Evidence (summed over the other panoramas) at which their vote saturates at
+    `fusion_weight`: about this many clear views of a boundary."""
+    fusion_cell: float = ranged(0.05, "(0, inf)")
+    """Metres per cell of the world grid the evidence meets on."""
+    corner_cost_deg: float = ranged(2.0, "[0, inf)")
+    """Cost of a corner, in degrees of longitude of full boundary evidence."""
+    jump_cost_deg: float = ranged(6.0, "[0, inf)")
+    """Cost of an occlusion jump (a wall hidden behind another), in the same unit."""
+
+
 SPECS = [
     PluginSpec(
         name="layout_json", stage="pano_depth", config=LayoutJsonConfig,
@@ -161,5 +245,11 @@ SPECS = [
                               "density-map loss) on the homes", data="homes"),
                   TrainerSpec("walls", WallsTrainConfig, "the wall head on the frozen depth "
                               "network's features", data="homes")),
+    ),
+    PluginSpec(
+        name="layout", stage="pano_depth", config=LayoutConfig,
+        target="plugins.panodepth.layout.LayoutPanoramaDepth",
+        description="classical room layout from the photo (boundaries, Manhattan DP), no weights",
+        test_overrides={"width": 256, "columns": 128},
     ),
 ]
