@@ -196,9 +196,7 @@ def _expected_list(value, origin, args) -> str | None:
     if not isinstance(value, (list, tuple)):
         return "a list"
     inner = None
-    if origin is list and args:
-        inner = args[0]
-    elif origin is tuple and len(args) == 2 and args[1] is Ellipsis:
+    if (origin is list and args) or (origin is tuple and len(args) == 2 and args[1] is Ellipsis):
         inner = args[0]
     if inner is not None and any(_expected(v, inner) for v in value):
         return f"a list of {_plural(_expected(None, inner) or 'values')}"
@@ -248,7 +246,7 @@ def _nested_dataclass(t):
     return None
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _hints(cls: type) -> dict:
     try:
         return typing.get_type_hints(cls)
@@ -256,7 +254,7 @@ def _hints(cls: type) -> dict:
         return {}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _docs(cls: type) -> dict[str, str]:
     """The first sentence of each field's docstring, as a phrase for inside parentheses."""
     from engine.registry import field_docs

@@ -28,7 +28,8 @@ import re
 import threading
 import warnings
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from engine.errors import ConfigError, InputError, PluginLoadError
 

@@ -6,7 +6,7 @@ sections, which it shares, plus `baselines`. Checked by engine.config_check befo
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import List, Optional, Union
+from typing import Optional, Union
 
 from engine.ranges import ranged
 from flows.transition.settings import SECTIONS as TRANSITION_SECTIONS
@@ -24,7 +24,7 @@ class BaselinesSettings:
     """none | no_iterative | no_blending (Table 2)."""
     timeout_s: float = ranged(0, "[0, inf)")
     """Seconds per region; a slower method is recorded as failed (0: no limit)."""
-    end_gap_for: List[str] = field(default_factory=lambda: ["forward_only", "colmap", "sift_chain"])
+    end_gap_for: list[str] = field(default_factory=lambda: ["forward_only", "colmap", "sift_chain"])
     """Methods whose poses start at the front keyframe only (scored by End-Gap)."""
 
 

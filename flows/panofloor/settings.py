@@ -8,7 +8,7 @@ before any step runs (`flow.settings: flows.panofloor.settings.SECTIONS`).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import Any, Optional
 
 from engine.ranges import ranged
 
@@ -21,15 +21,15 @@ class HomesSettings:
     """A scene suite (conf/suite/NAME.yaml), e.g. homes."""
     split: str = "test"
     """The suite's split: train | val | test | all."""
-    seeds: List[int] = ranged([], "any")
+    seeds: list[int] = ranged([], "any")
     """Extra homes, one per value: scene_source.<key>=<value> (the scene source checks it)."""
     key: str = "seed"
     """The scene-source setting each of `seeds` is given to."""
-    overrides: List[Any] = field(default_factory=list)
+    overrides: list[Any] = field(default_factory=list)
     """Extra homes as explicit scene-source overrides."""
     limit: Optional[int] = ranged(None, "[1, inf)")
     """Keep the first N homes (null: all)."""
-    set: Optional[Dict[str, Any]] = field(default_factory=dict)
+    set: Optional[dict[str, Any]] = field(default_factory=dict)
     """Merged into every home's scene-source config (null: nothing)."""
 
 

@@ -20,7 +20,7 @@ import dataclasses
 import os
 import sys
 from collections.abc import Sequence
-from typing import List, Optional
+from typing import Optional
 
 import numpy as np
 
@@ -62,7 +62,7 @@ class HomesSettings:
     """First N homes of the validation split (0: all)."""
     cache_dir: Optional[str] = None
     """Step cache (null: the run config's cache_dir, $DOORWAY_CACHE)."""
-    overrides: List[str] = dataclasses.field(default_factory=list)
+    overrides: list[str] = dataclasses.field(default_factory=list)
     """Hydra overrides of the panofloor config the homes come from, e.g.
     `panofloor.homes.set.panoramas.width=64`; on the command line give them bare (any override
     that is not a trainer setting lands here)."""

@@ -23,7 +23,6 @@ import json
 import os
 import sys
 from collections.abc import Sequence
-from typing import List
 
 import numpy as np
 
@@ -47,7 +46,7 @@ class DensitySettings:
     """Extra noisy maps per training home for each deterministic depth plugin (not oracle): each
     from one panorama rendered at a random pose in every room, its GT from those renders' exact
     range."""
-    depth: List[str] = dataclasses.field(default_factory=lambda: ["oracle"])
+    depth: list[str] = dataclasses.field(default_factory=lambda: ["oracle"])
     """pano_depth plugins whose depth makes the noisy maps (oracle, net, ...)."""
     suite: str = "homes"
     """Scene suite (conf/suite/NAME.yaml)."""
@@ -55,9 +54,9 @@ class DensitySettings:
     """Its split the pairs are made from."""
     val_split: str = "val"
     """Its split the validation pairs (and the diagnosis) are made from."""
-    train_seeds: List[int] = ranged([], "[0, inf)")
+    train_seeds: list[int] = ranged([], "[0, inf)")
     """Scene-source seeds instead of the suite's train split."""
-    val_seeds: List[int] = ranged([], "[0, inf)")
+    val_seeds: list[int] = ranged([], "[0, inf)")
     """Likewise for validation ([] with train_seeds: none)."""
     limit: int = ranged(0, "[0, inf)")
     """First N homes of each split (0: all)."""
@@ -73,7 +72,7 @@ class DensitySettings:
     """Train nothing: floorplan F1 rows on `val_split` for each `depth` plugin of plain, GT,
     AE-only, ideal-latent and sampled maps of this ldm weights file (also written to
     OUT/diagnosis.md when `out` is given)."""
-    overrides: List[str] = dataclasses.field(default_factory=list)
+    overrides: list[str] = dataclasses.field(default_factory=list)
     """Hydra overrides of the panofloor config the homes come from (e.g.
     `+experiment=panofloor_net`); on the command line give them bare (any override that is not a
     trainer setting lands here)."""

@@ -37,7 +37,7 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
-from typing import List, Optional
+from typing import Optional
 
 from engine.errors import ConfigError
 from engine.ranges import ranged
@@ -274,7 +274,7 @@ class SegmenterTrainConfig:
     """Scene suite (conf/suite/NAME.yaml) of the tuning homes."""
     split: str = "train"
     """Its split the settings are tuned on (never test)."""
-    select: List[str] = dataclasses.field(default_factory=list)
+    select: list[str] = dataclasses.field(default_factory=list)
     """Held-out homes the final choice is made on, each SPLIT or SPLIT:SUITE (never test)."""
     select_top: int = ranged(14, "[1, inf)")
     """Best tuning settings run on `select`."""
@@ -292,15 +292,15 @@ class SegmenterTrainConfig:
     """Evaluation processes."""
     log: Optional[str] = None
     """JSON lines of every evaluated setting."""
-    start: List[str] = dataclasses.field(default_factory=list)
+    start: list[str] = dataclasses.field(default_factory=list)
     """Logs of earlier searches (same maps) this one continues: their settings count as evaluated
     and seed the local search."""
-    include: List[str] = dataclasses.field(default_factory=list)
+    include: list[str] = dataclasses.field(default_factory=list)
     """Segmenter presets (conf/segmenter/NAME.yaml or a path) evaluated with the first draws, so
     the local search can start from them."""
     cache_dir: Optional[str] = None
     """Step cache (null: the run config's cache_dir, $DOORWAY_CACHE)."""
-    overrides: List[str] = dataclasses.field(default_factory=list)
+    overrides: list[str] = dataclasses.field(default_factory=list)
     """Hydra overrides of the panofloor flow whose maps are tuned for (pano_depth=net,
     denoiser=ldm, ...); on the command line give them bare (any override that is not a setting
     of this trainer lands here)."""

@@ -8,7 +8,7 @@ before any step runs (`flow.settings: flows.transition.settings.SECTIONS`).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, List, Optional
+from typing import Optional
 
 from engine.ranges import ranged
 from engine.settings import ByKey
@@ -92,7 +92,7 @@ class LayoutSettings:
     """Metres along x (negative moves A away from the transition)."""
     offset_b: float = ranged(0.0, "any")
     """Metres along x (positive moves B away from the transition)."""
-    offset: List[float] = ranged([0.0, 0.0, 0.0], "any")
+    offset: list[float] = ranged([0.0, 0.0, 0.0], "any")
     """Metres [x, y, z] the transition boxes are moved by."""
 
 
@@ -110,11 +110,11 @@ class KeyframeSettings:
     """Metres above the floor of the side keyframe cameras."""
     standoff: float = ranged(1.6, "(0, inf)")
     """Metres from the transition centre along x (front in A, rear in B)."""
-    standoff_search: List[float] = ranged([1.2, 2.0, 0.9], "(0, inf)")
+    standoff_search: list[float] = ranged([1.2, 2.0, 0.9], "(0, inf)")
     """Further standoffs tried when a view is unusable, metres."""
     lateral_offset: float = ranged(0.3, "any")
     """Metres past the opening centre, away from the region."""
-    lateral_search: List[float] = ranged([0.0, 0.7], "any")
+    lateral_search: list[float] = ranged([0.0, 0.7], "any")
     """Further lateral offsets tried when a view is unusable, metres."""
     arc_clearance: float = ranged(0.2, "[0, inf)")
     """Metres the camera arc keeps from the far side of the opening."""
@@ -144,7 +144,7 @@ class SelectionSettings:
     """Inpainting candidates generated per keyframe view."""
     max_mae: float = ranged(0.25, "(0, inf)")
     """Metres: candidates whose aligned depth MAE inside the mask exceeds this are rejected."""
-    choose: Dict[str, int] = ranged({}, "[0, inf)")
+    choose: dict[str, int] = ranged({}, "[0, inf)")
     """Candidate index per view (e.g. {LEFT_front: 2}) instead of the best."""
     levels: int = ranged(5, "[1, inf)")
     """Levels of the Laplacian pyramid that blends the chosen candidate into the view."""

@@ -24,7 +24,7 @@ import threading
 import numpy as np
 
 from engine.artifacts import DensityMap
-from engine.errors import ConfigError, InputError
+from engine.errors import InputError
 from engine.models import import_torch as _import_torch
 from engine.models import resolve_device
 from engine.stages import DensityDenoiser, Trainable, TrainData, TrainReport

@@ -49,7 +49,7 @@ class HFSegmentationConfig(ModelLoadConfig):
     model: str = "nvidia/segformer-b0-finetuned-ade-512-512"
     """Local folder (save_pretrained layout: config.json, weights, preprocessor_config.json) or a
     hub id (from the local hub cache unless local_files_only=false)."""
-    classes: Dict[str, List[str]] = field(default_factory=lambda: {
+    classes: dict[str, list[str]] = field(default_factory=lambda: {
         "door": ["door"], "window": ["window"], "floor": ["floor"]})
     """Which of the model's labels (config.id2label, matched by these words, case-insensitive,
     within `;`-separated names) become which engine SEM class; the rest is `none`."""

@@ -5,7 +5,7 @@ beside these by conf/train/semantics.yaml."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import List, Optional
+from typing import Optional
 
 from engine.errors import ConfigError
 from engine.ranges import ranged
@@ -29,7 +29,7 @@ class SemanticsTrainConfig:
     """Initial learning rate of Adam (cosine decay to 2 % of it)."""
     width: int = ranged(128, "[32, inf)")
     """Working width (height = width / 2), a multiple of 32."""
-    class_weights: List[float] = ranged([1.0, 3.0, 3.0], "[0, inf)")
+    class_weights: list[float] = ranged([1.0, 3.0, 3.0], "[0, inf)")
     """Cross-entropy weights of the classes other, door, window (doors and windows cover 0.6 %
     and 2.2 % of the training pixels)."""
     views_per_room: int = ranged(2, "[0, inf)")

@@ -20,7 +20,7 @@ class RaycastConfig:
     already contain the lighting."""
     light_radius: float = ranged(2.5, "(0, inf)")
     """Point-light falloff radius in metres: intensity / (1 + (d / radius)^2)."""
-    background: List[float] = ranged([0.0, 0.0, 0.0], "[0, 1]")
+    background: list[float] = ranged([0.0, 0.0, 0.0], "[0, 1]")
     """RGB of pixels whose ray hits nothing."""
     cache_size: int = ranged(8, "[1, inf)")
     """How many scenes keep their Embree structures and texture atlas between calls."""

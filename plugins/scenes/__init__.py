@@ -26,7 +26,7 @@ class SequenceCaptureConfig:
     """Horizontal field of view in DEGREES."""
     fps: float = ranged(30.0, "(0, inf)")
     """Frame rate (timestamps)."""
-    path_length: List[float] = ranged([1.0, 2.5], "[0, inf)")
+    path_length: list[float] = ranged([1.0, 2.5], "[0, inf)")
     """Range of the walked distance per sequence, metres."""
 
 
@@ -38,11 +38,11 @@ class PanoramaCaptureConfig:
     """Panoramas per room (at least one per room unless 0 = none)."""
     width: int = ranged(1024, "[2, inf)")
     """Panorama width (height = width / 2)."""
-    camera_height: List[float] = ranged([1.5, 1.7], "(0, inf)")
+    camera_height: list[float] = ranged([1.5, 1.7], "(0, inf)")
     """Range of the camera height above the floor, metres."""
     random_yaw: bool = True
     """Turn each panorama by a random yaw (as real captures are); False keeps x at longitude 0."""
-    positions: Optional[List[List[float]]] = ranged(None, "any")
+    positions: Optional[list[list[float]]] = ranged(None, "any")
     """Explicit positions [[x, y] or [x, y, z], ...] (metres) instead of sampled ones."""
 
 
@@ -58,9 +58,9 @@ class SyntheticConfig:
     """apartment | office | gallery: materials, furniture and light colour."""
     rooms: int = ranged(4, "[1, inf)")
     """Number of rooms of a home (kind=room always has one)."""
-    room_size: List[float] = ranged([3.0, 5.5], "(0, inf)")
+    room_size: list[float] = ranged([3.0, 5.5], "(0, inf)")
     """Side length range of a room as (min, max), metres."""
-    height: List[float] = ranged([2.6, 3.0], "(0, inf)")
+    height: list[float] = ranged([2.6, 3.0], "(0, inf)")
     """Ceiling height range as (min, max), metres."""
     wall_thickness: float = ranged(0.12, "(0, inf)")
     """Wall thickness, metres."""
@@ -72,7 +72,7 @@ class SyntheticConfig:
     """Windows per room on outer walls (where a wall is long enough)."""
     posters: int = ranged(3, "[0, inf)")
     """Posters / paintings per room."""
-    door_width: List[float] = ranged([0.8, 1.0], "(0, inf)")
+    door_width: list[float] = ranged([0.8, 1.0], "(0, inf)")
     """Door width range as (min, max), metres."""
     extra_doors: float = ranged(0.25, "[0, 1]")
     """Probability of a door on each remaining shared wall beyond a spanning tree."""

@@ -157,8 +157,8 @@ def write_tiny_model(tmp_dir: str) -> dict:
 
     path = os.path.join(tmp_dir, "tiny_wan_flf2v")
     if not os.path.exists(os.path.join(path, "model_index.json")):
-        words = ["<pad>", "</s>", "<unk>"] + "a the room wall door window corridor camera arc " \
-            "around side left right plain moves through".split()
+        words = ["<pad>", "</s>", "<unk>", "a", "the", "room", "wall", "door", "window", "corridor",
+                 "camera", "arc", "around", "side", "left", "right", "plain", "moves", "through"]
         backend = Tokenizer(models.WordLevel({w: i for i, w in enumerate(words)}, unk_token="<unk>"))
         backend.pre_tokenizer = pre_tokenizers.Whitespace()
         tokenizer = PreTrainedTokenizerFast(tokenizer_object=backend, pad_token="<pad>",

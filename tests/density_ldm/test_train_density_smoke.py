@@ -1,7 +1,6 @@
 """`doorway train density` end to end on two closed-form grid homes, tiny maps, a few steps."""
 
 import json
-import os
 
 import numpy as np
 import pytest

@@ -32,12 +32,12 @@ class MapBuilder:
         self.d = np.zeros((SIZE, SIZE), np.float64)
         self.rows, self.cols = np.mgrid[0:SIZE, 0:SIZE].astype(float)
 
-    def floor(self, poly, level: float = 0.05) -> "MapBuilder":
+    def floor(self, poly, level: float = 0.05) -> MapBuilder:
         rr, cc = fill_polygon(np.asarray(poly)[:, 1], np.asarray(poly)[:, 0], (SIZE, SIZE))
         self.d[rr, cc] = np.maximum(self.d[rr, cc], level * self.rng.uniform(0.5, 1.5, len(rr)))
         return self
 
-    def ridge(self, a, b, level: float = 1.0, gaps=()) -> "MapBuilder":
+    def ridge(self, a, b, level: float = 1.0, gaps=()) -> MapBuilder:
         """A wall face from a to b; `gaps` are (t0, t1, level) stretches (fractions of the
         segment) where the face has only `level` of its density (doors: a lintel, or nothing)."""
         dist, t = segment_distance(self.cols, self.rows, a, b)
@@ -47,7 +47,7 @@ class MapBuilder:
         self.d = np.maximum(self.d, value * np.exp(-0.5 * (dist / SIGMA) ** 2) * (dist < 3))
         return self
 
-    def outline(self, poly, level: float = 1.0) -> "MapBuilder":
+    def outline(self, poly, level: float = 1.0) -> MapBuilder:
         poly = np.asarray(poly, float)
         for i in range(len(poly)):
             self.ridge(poly[i], poly[(i + 1) % len(poly)], level)

@@ -1,6 +1,5 @@
 """The `net` network: shapes, circular longitude padding, range upsampling."""
 
-import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")

@@ -1,9 +1,7 @@
 """Windows from labelled panoramas placed on the floorplan's walls (flows/panofloor/openings.py)."""
 
-import dataclasses
 
 import numpy as np
-import pytest
 
 from engine import geometry
 from engine.artifacts import SEM, Floorplan, Opening, Room

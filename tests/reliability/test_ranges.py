@@ -4,7 +4,7 @@ before anything runs: exit code 2, one `error:` line naming the key, the value a
 import dataclasses
 import importlib.resources
 import typing
-from typing import Dict, List, Optional
+from typing import Optional
 
 import pytest
 from omegaconf import OmegaConf
@@ -72,8 +72,8 @@ def test_the_walker_finds_an_unranged_field_also_in_nested_and_container_fields(
     @dataclasses.dataclass
     class Outer:
         size: float = ranged(1.0, "(0, inf)")
-        sizes: List[float] = dataclasses.field(default_factory=list)
-        by_name: Dict[str, int] = dataclasses.field(default_factory=dict)
+        sizes: list[float] = dataclasses.field(default_factory=list)
+        by_name: dict[str, int] = dataclasses.field(default_factory=dict)
         limit: Optional[int] = None
         flag: bool = True
         inner: Inner = dataclasses.field(default_factory=Inner)
@@ -246,9 +246,9 @@ def test_value_checks():
 
     pos = Interval.parse("(0, inf)")
     check_value("k", None, Optional[float], pos)  # unset is always fine for an Optional
-    check_value("k", [1, 2.5], List[float], pos)
+    check_value("k", [1, 2.5], list[float], pos)
     with pytest.raises(ConfigError, match=r"^k=\[1, -2\]: -2 is out of range \(0, inf\) \(metres\)$"):
-        check_value("k", [1, -2], List[float], pos, "metres")
+        check_value("k", [1, -2], list[float], pos, "metres")
     with pytest.raises(ConfigError, match=r"^k=true is not a number; use a number in \(0, inf\)$"):
         check_value("k", True, float, pos)
     with pytest.raises(ConfigError, match=r"^k=2\.5 is not an integer"):
