@@ -67,13 +67,20 @@ class SiftPnPConfig(PnPGatesConfig):
     scene rendered at the estimated pose, a fraction of a pixel away from what the frame showed;
     the moved points read that render's exact depth, so pose errors do not carry over from anchor
     to anchor. false: every anchor is extracted."""
-    carry_window: int = ranged(11, "[3, 101]")
-    """Lucas-Kanade window side in pixels for moving carried features."""
-    carry_levels: int = ranged(1, "[0, 8]")
-    """Lucas-Kanade pyramid levels above full resolution."""
+    carry_window: int = ranged(21, "[3, 101]")
+    """Lucas-Kanade window side in pixels for moving carried features. Larger windows average out
+    more of the renders' aliasing (median flow error 0.10-0.16 px at 11 px, 0.10-0.14 at 21 on a
+    test room); 21 was chosen on 6 dev pairs (scene seeds 5101-5602, none of them in the
+    transition suite), where it kept the pose errors of extracting every anchor and 11 or 15 did
+    not quite (docs/benchmarks.md)."""
+    carry_levels: int = ranged(0, "[0, 8]")
+    """Lucas-Kanade pyramid levels above full resolution: none are needed for the few-pixel moves
+    that `carry_max_shift` keeps (same flow error with 0 and 1 on the test room)."""
     carry_max_shift: float = ranged(4.0, "(0, inf)")
     """A carried feature whose flow moves it further than this (pixels, per axis) is dropped: the
-    anchor does not show what the frame showed there (a hallucinated blob, a frame's drift)."""
+    anchor does not show what the frame showed there (a hallucinated blob, a frame's drift). A
+    0.3 deg / 1 cm pose error moves points ~2 px (2 px dropped half of them there and broke that
+    localization); 4 px was chosen with the window on the dev pairs."""
 
 
 @dataclass

@@ -48,7 +48,9 @@ class SiftPnPLocalizer(FrameLocalizer):
     def features(self, image: np.ndarray):
         """(points N x 2, descriptors N x 128 or None) of an image: carried over to it, or
         extracted (once per content, through the cache)."""
-        gray = to_gray_u8(image)
+        return self._features(to_gray_u8(image))
+
+    def _features(self, gray: np.ndarray):
         carried = self.carried.get(gray)
         return carried if carried is not None else self.cache.get(gray, self._extract)
 
@@ -59,7 +61,7 @@ class SiftPnPLocalizer(FrameLocalizer):
         src, dst = to_gray_u8(source.image), to_gray_u8(anchor.image)
         if np.array_equal(src, dst):  # an unblended anchor: the cache already has its features
             return
-        pts, desc = self.features(source.image)
+        pts, desc = self._features(src)
         moved, found = track_points(src, dst, pts, window=c.carry_window, levels=c.carry_levels,
                                     max_shift=c.carry_max_shift)
         moved = moved[found]

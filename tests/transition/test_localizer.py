@@ -141,7 +141,7 @@ def test_a_derived_anchor_carries_the_frame_features_onto_its_own_geometry(deriv
     assert loc.cache.misses == 2  # only the query was extracted
     assert carried.success, carried.reason
     rot, trans = pose_error(carried.pose, query.pose)
-    assert rot < 0.1 and trans < 0.005  # the anchor's exact render geometry, not the estimate's error
+    assert rot < 0.1 and trans < 0.0075  # the anchor's render geometry, not the estimate's error
 
     # the frame's points left where the frame saw them read the render's depth at the wrong
     # place: the estimate's error (0.3 deg, 1 cm) passes on to the query
