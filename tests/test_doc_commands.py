@@ -47,8 +47,9 @@ ALLOWED = {
         "a preset of docs/plugins.md's example third-party package (not installed)",
     "doorway plugins show my_inpaint": "docs/plugins.md's example third-party plugin (not installed)",
     "doorway run flow=NAME stage=plugin stage.field=value": "the override grammar, not a command",
-    "doorway train segmenter pano_depth.mirror_tta=true --include classical_walls --random 20 --rounds 3":
-        "docs/panofloor.md's record of a `net` option tried and not shipped (pano_depth.mirror_tta)",
+    "doorway eval floorplan DIR": "needs a ZInD home folder (real data is not in the repository)",
+    "doorway eval floorplan DIR --route horizonnet pano_depth.path=PREDICTIONS":
+        "needs a ZInD home folder and HorizonNet predictions (not in the repository)",
 }
 # Plugins a page names as "your own": registered for the test as a copy of a built-in one.
 STAND_INS = {("pose_estimator", "mine"): "prescribed"}
@@ -426,12 +427,15 @@ def _workdir_arg(arg: str, workdir) -> str:
     return arg
 
 
-REAL = [c for c in COMMANDS if c.argv[:1] not in (("run",), ("train",), ("bench",))
+REAL_COMMANDS = ("plugins", "cache", "inspect", "report", "compare", "scenes", "view", "eval",
+                 "--help")
+"""Subcommands cheap enough to execute here; a new one goes here or gets its own check."""
+REAL = [c for c in COMMANDS if c.argv[:1] in [(name,) for name in REAL_COMMANDS] + [()]
         and c.text not in ALLOWED]
 
 
 @pytest.mark.parametrize("cmd", REAL, ids=[c.where for c in REAL])
-def test_documented_command_runs(cmd, executed, workdir, monkeypatch, capsys):
+def test_documented_command_runs(cmd, executed, workdir, fixtures, monkeypatch, capsys):
     if cmd.elided:  # a command named in a sentence: it exists and documents itself
         try:
             code = main([cmd.argv[0], "--help"] if cmd.argv[0] != "plugins" else ["--help"])
@@ -442,7 +446,37 @@ def test_documented_command_runs(cmd, executed, workdir, monkeypatch, capsys):
     monkeypatch.chdir(workdir)
     monkeypatch.setenv("DOORWAY_CACHE", str(workdir / "cache"))
     for argv in _expand_names(cmd):
-        _run_real(cmd, [_workdir_arg(a, workdir) for a in argv], workdir, monkeypatch, capsys)
+        if argv[:1] == ("eval",):
+            _run_eval(cmd, list(argv), fixtures, monkeypatch)
+        else:
+            _run_real(cmd, [_workdir_arg(a, workdir) for a in argv], workdir, monkeypatch, capsys)
+
+
+EVALUATED: set = set()
+
+
+def _run_eval(cmd, argv, fixtures, monkeypatch):
+    """`doorway eval floorplan FOLDER ...` on the ZInD fixture: for real (once per command line)
+    where every value is given; with a placeholder setting (`pano_depth.path=PREDICTIONS`) its two
+    runs are composed and built instead of run."""
+    import flows.eval
+
+    argv = [fixtures["zind"] if i == 2 and (CAPS.match(a) or PATHLIKE.search(a)) else a
+            for i, a in enumerate(argv)]
+    if not any("=" in a and CAPS.match(a.split("=", 1)[1]) for a in argv):
+        if tuple(argv) not in EVALUATED:
+            EVALUATED.add(tuple(argv))
+            assert main(argv) == 0, cmd.text
+        return
+    composed = []
+
+    def compose_only(overrides, run_dir):
+        check_overrides(cmd, [o for o in overrides if not o.startswith("hydra.")], fixtures)
+        composed.append(run_dir)
+        return {"metrics": {}, "wall_s": 0.0}
+
+    monkeypatch.setattr(flows.eval, "run_once", compose_only)
+    assert main(argv) == 0 and len(composed) == 2, cmd.text
 
 
 def _run_real(cmd, argv, workdir, monkeypatch, capsys):
@@ -471,5 +505,7 @@ def _run_real(cmd, argv, workdir, monkeypatch, capsys):
 def test_every_command_is_checked():
     """Each documented command falls in one of the groups above (none is silently skipped)."""
     checked = {c.text for c in RUNS + OFFLINE + REAL} | set(ALLOWED)
-    assert {c.text for c in COMMANDS} == checked
+    unchecked = sorted({c.text for c in COMMANDS} - checked)
+    assert not unchecked, f"documented commands no test here runs (a new subcommand? add it to " \
+                          f"REAL_COMMANDS or give it its own check): {unchecked}"
     assert set(EXECUTED) <= {c.text for c in RUNS}
