@@ -25,7 +25,6 @@ MAX_LINES = 600
 # Pages still being rewritten by other tasks, and the rules they may fail until then.
 # Remove an entry as soon as its page is rewritten; the test fails for an entry that passes.
 PENDING = {
-    "docs/panofloor.md": {"lines", "dating", "tmp", "paths"},
 }
 
 # Dating by the project's own work periods ("session 11", "the session-5 machine", "this
