@@ -47,9 +47,6 @@ ALLOWED = {
         "a preset of docs/plugins.md's example third-party package (not installed)",
     "doorway plugins show my_inpaint": "docs/plugins.md's example third-party plugin (not installed)",
     "doorway run flow=NAME stage=plugin stage.field=value": "the override grammar, not a command",
-    "doorway eval floorplan DIR": "needs a ZInD home folder (real data is not in the repository)",
-    "doorway eval floorplan DIR --route horizonnet pano_depth.path=PREDICTIONS":
-        "needs a ZInD home folder and HorizonNet predictions (not in the repository)",
 }
 # Plugins a page names as "your own": registered for the test as a copy of a built-in one.
 STAND_INS = {("pose_estimator", "mine"): "prescribed"}
