@@ -289,7 +289,8 @@ def compatible(produced: Any, expected: Any) -> bool:
         if (exp_origin or expected) is not (prod_origin or produced):
             return False
         ea, pa = typing.get_args(expected), typing.get_args(produced)
-        return not ea or not pa or all(compatible(p, e) for p, e in zip(pa, ea))
+        # strict=False: tuple[int, ...] and tuple[int, int] have args of different lengths
+        return not ea or not pa or all(compatible(p, e) for p, e in zip(pa, ea, strict=False))
     if isinstance(produced, type) and isinstance(expected, type):
         return issubclass(produced, expected)
     return True

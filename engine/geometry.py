@@ -107,7 +107,7 @@ def interpolate_poses(T_a: np.ndarray, T_b: np.ndarray, ts: np.ndarray) -> list[
     slerp = Slerp([0.0, 1.0], rots)
     ts = np.asarray(ts, dtype=np.float64)
     Rs = slerp(np.clip(ts, 0.0, 1.0)).as_matrix()
-    return [make_pose(R, (1 - t) * T_a[:3, 3] + t * T_b[:3, 3]) for R, t in zip(Rs, ts)]
+    return [make_pose(R, (1 - t) * T_a[:3, 3] + t * T_b[:3, 3]) for R, t in zip(Rs, ts, strict=True)]
 
 
 # -- pinhole cameras ---------------------------------------------------------------------------

@@ -94,7 +94,7 @@ class GravityUNet(nn.Module):
         self.stem = nn.Sequential(nn.Conv2d(4, channels[0], 3, stride=2, padding=(1, 0), bias=False),
                                   nn.BatchNorm2d(channels[0]), nn.ReLU(inplace=True))
         self.encoders = nn.ModuleList(
-            GafBlock(channels[max(i - 1, 0)], c, k) for i, (c, k) in enumerate(zip(channels, kernels)))
+            GafBlock(channels[max(i - 1, 0)], c, k) for i, (c, k) in enumerate(zip(channels, kernels, strict=True)))
         self.context = GravityContext(channels[-1], kernels[-1])
         self.decoders = nn.ModuleList(
             GafBlock(channels[i + 1] + channels[i], channels[i], kernels[i])
@@ -128,7 +128,7 @@ class GravityUNet(nn.Module):
             x = enc(x)
             skips.append(x)
         x = self.context(x)
-        for dec, skip in zip(self.decoders, reversed(skips[:-1])):
+        for dec, skip in zip(self.decoders, reversed(skips[:-1]), strict=True):
             x = dec(torch.cat([upsample2x(x), skip], 1))
         x = upsample2x(x)
         return self.refine(torch.cat([x, inp], 1))

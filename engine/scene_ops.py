@@ -59,7 +59,7 @@ def merge_meshes(meshes: list[Mesh]) -> Mesh:
         return empty_mesh()
     offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
     vertices = np.concatenate([np.asarray(m.vertices, np.float64) for m in meshes])
-    faces = np.concatenate([np.asarray(m.faces, np.int64) + o for m, o in zip(meshes, offsets)])
+    faces = np.concatenate([np.asarray(m.faces, np.int64) + o for m, o in zip(meshes, offsets, strict=True)])
     out = Mesh(vertices, faces.astype(np.int32))
     for name in FACE_FIELDS:
         if any(getattr(m, name) is not None for m in meshes):

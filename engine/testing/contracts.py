@@ -182,7 +182,8 @@ def check_inpainter(spec, tmp_dir) -> None:
         diff = np.abs(cand.image[keep] - view.image[keep]).mean()
         expect(diff < 0.02, spec, f"pixels outside the mask changed (mean abs diff {diff:.3f})")
     again = p.inpaint(req)
-    expect(all(np.allclose(a.image, b.image) for a, b in zip(out, again)), spec,
+    expect(len(again) == len(out)
+           and all(np.allclose(a.image, b.image) for a, b in zip(out, again, strict=True)), spec,
            "same request and seed must give the same candidates")
 
 
@@ -253,7 +254,7 @@ def check_pose_estimator(spec, tmp_dir) -> None:
     track = p.estimate(seq, seq.frames[0], seq.frames[-1])
     expect(isinstance(track, PoseTrack), spec, f"expected PoseTrack, got {type(track).__name__}")
     expect(len(track.poses) == len(track.registered) == 5, spec, "one pose and flag per frame")
-    for pose, ok in zip(track.poses, track.registered):
+    for pose, ok in zip(track.poses, track.registered, strict=True):
         if ok:
             _check_pose(spec, pose)
 
@@ -363,7 +364,7 @@ def _same(a, b) -> bool:
     if isinstance(a, np.ndarray):
         return isinstance(b, np.ndarray) and a.shape == b.shape and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
     if isinstance(a, (list, tuple)):
-        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
     if isinstance(a, dict):
         return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
     if isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b):

@@ -70,7 +70,7 @@ def _pose_scores(result: MethodResult, pose: Metric, values: dict, unavailable: 
     from engine.artifacts import PoseTrack
 
     r = result.region
-    track = PoseTrack([np.where(ok, p, np.eye(4)) for p, ok in zip(result.poses, result.registered)],
+    track = PoseTrack([np.where(ok, p, np.eye(4)) for p, ok in zip(result.poses, result.registered, strict=True)],
                       list(result.registered), method=result.method)
     pm = pose.compute(track, result.gt)
     for k in ("registered_fraction", "ate_se3_rmse_m", "ate_sim3_rmse_m"):

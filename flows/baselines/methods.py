@@ -55,7 +55,7 @@ def _series(poses, registered, gt):
     from engine.geometry import pose_error
 
     rot, trans = [], []
-    for p, ok, g in zip(poses, registered, gt):
+    for p, ok, g in zip(poses, registered, gt, strict=True):
         if ok:
             r, t = pose_error(p, g)
         else:
@@ -151,7 +151,7 @@ def run_estimator(video: RegionVideo, composite: Composite, estimator: SequenceP
         # the prompt's trajectory rides in the frames' poses (a prior; poses_known=False)
         frames = [Frame(f.image, f.camera, np.asarray(t, np.float64).copy(), depth=f.depth,
                         name=f.name, timestamp=f.timestamp)
-                  for f, t in zip(video.frames, video.trajectory)]
+                  for f, t in zip(video.frames, video.trajectory, strict=True)]
         start, end = video.task.front.blended, video.task.rear.blended
         t0 = time.perf_counter()
         track = estimator.estimate(FrameSequence(frames, poses_known=False, name=video.region),

@@ -47,7 +47,7 @@ class HomeDepth:
         plan; the depth metrics score `ranges` itself."""
         masks = self.unmapped or [None] * len(self.ranges)
         return [r if m is None else np.where(m, 0.0, r).astype(np.float32)
-                for r, m in zip(self.ranges, masks)]
+                for r, m in zip(self.ranges, masks, strict=True)]
 
 
 @artifact

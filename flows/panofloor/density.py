@@ -69,7 +69,7 @@ def density_maps(ranges: list[np.ndarray], poses: list[np.ndarray], *, size: int
     # numpy releases the GIL in its loops: the panoramas two at a time, then the two maps side by
     # side (a pool per call: a cached one would not survive a fork into a worker process)
     with ThreadPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
-        panos = [p for p in pool.map(pano_voxels, zip(ranges, poses)) if p is not None]
+        panos = [p for p in pool.map(pano_voxels, zip(ranges, poses, strict=True)) if p is not None]
         n = sum(len(p.cols[0]) for p in panos)
         if n < 3:
             raise InputError(f"home '{name}': empty density map ({n} points with range > "

@@ -17,7 +17,7 @@ def predict_depth(scene: SceneData, estimator: PanoramaDepthEstimator) -> HomeDe
     ranges, gts, unmapped, outlines = [], [], [], []
     try:
         estimates = estimator.estimate_home(list(scene.panoramas))
-        for i, (pano, (pred, leave_out, outline)) in enumerate(zip(scene.panoramas, estimates)):
+        for i, (pano, (pred, leave_out, outline)) in enumerate(zip(scene.panoramas, estimates, strict=True)):
             pred = np.asarray(pred, np.float32)
             if pred.shape != pano.image.shape[:2]:
                 raise InputError(f"{pano.name or i}: depth plugin returned {pred.shape}, "

@@ -56,7 +56,7 @@ def depth_scores(home: HomeDepth, metric: Metric) -> Metrics:
         return Metrics(unavailable={"depth": home.error})
     if not home.gt_ranges:
         return Metrics(unavailable={"depth": "the scene source gives no ground-truth depth"})
-    per = [metric.compute(p, g) for p, g in zip(home.ranges, home.gt_ranges)]
+    per = [metric.compute(p, g) for p, g in zip(home.ranges, home.gt_ranges, strict=True)]
     keys = sorted(set().union(*[m.values for m in per]))
     return Metrics({k: float(np.mean([m.values[k] for m in per if k in m.values])) for k in keys})
 
@@ -91,7 +91,7 @@ def evaluate(floorplans: list[HomeFloorplan], depths: list[Metrics], floorplan_m
         values.update({f"floorplan/{k}": v for k, v in agg.values.items()})
         unavailable.update({f"floorplan/{k}": v for k, v in agg.unavailable.items()})
         for kind in ("door", "window"):
-            pairs = [(of_kind(p, kind), of_kind(r, kind)) for p, r in zip(preds, refs)
+            pairs = [(of_kind(p, kind), of_kind(r, kind)) for p, r in zip(preds, refs, strict=True)
                      if any(o.kind == kind for o in r.openings)]
             if pairs:
                 one = floorplan_metric.compute([p for p, _ in pairs], [r for _, r in pairs])

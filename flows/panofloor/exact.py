@@ -56,7 +56,7 @@ def beyond_walls_dropped(floorplan, ranges, poses, drop_beyond: float) -> list[n
     if drop_beyond <= 0:
         return list(ranges)
     out = []
-    for rng_map, pose in zip(ranges, poses):
+    for rng_map, pose in zip(ranges, poses, strict=True):
         room = camera_room(floorplan, pose)
         if room is None:
             out.append(rng_map)
@@ -78,7 +78,7 @@ def gt_on_grid(ranges, poses, grid: DensityMap, params: dict) -> np.ndarray:
     the grid are dropped rather than piled on its border."""
     size = grid.density.shape[0]
     steps = (params["xy_step"], params["xy_step"], params["z_step"])
-    per = [voxel_indices(r, p, params["min_range"], steps)[0] for r, p in zip(ranges, poses)]
+    per = [voxel_indices(r, p, params["min_range"], steps)[0] for r, p in zip(ranges, poses, strict=True)]
     cols = [np.concatenate([c[i] for c in per]).astype(np.int64) for i in range(3)]
     out = np.zeros((size, size), np.float32)
     if len(cols[0]) == 0:

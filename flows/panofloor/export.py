@@ -71,7 +71,7 @@ def export(floorplans: list[HomeFloorplan], densities: list[HomeDensity], denois
         writer(os.path.join(ctx.out_dir, rel))
         files.append(rel)
 
-    for fp, dens, den, clut in zip(floorplans, densities, denoised, clutter):
+    for fp, dens, den, clut in zip(floorplans, densities, denoised, clutter, strict=True):
         base = safe_name(fp.name)
         if dens.density is not None:
             write(f"{base}_density.png", lambda p: cv2.imwrite(p, density_image(dens.density.density)))

@@ -83,7 +83,7 @@ def door_graph(floorplan: Floorplan, positions: list[np.ndarray], names: list[st
     notes: list[str] = []
     labels = {int(r.room_id): r.label for r in floorplan.rooms}
     nodes: list[GraphNode] = []
-    for i, (pos, name) in enumerate(zip(positions, names)):
+    for i, (pos, name) in enumerate(zip(positions, names, strict=True)):
         pos = np.asarray(pos, float).reshape(3)
         room = room_of(floorplan, pos[:2], room_tolerance)
         if room is None:

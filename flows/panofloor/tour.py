@@ -28,10 +28,10 @@ def _write(path: str, data: np.ndarray) -> str:
 def export_tour(paths: list[HomePaths], stereo: list[HomeStereo], videos: list[HomeVideos],
                 exporter: Exporter, ctx) -> FileSet:
     os.makedirs(ctx.out_dir, exist_ok=True)
-    ready = [i for i, (p, s, v) in enumerate(zip(paths, stereo, videos))
+    ready = [i for i, (p, s, v) in enumerate(zip(paths, stereo, videos, strict=True))
              if not (p.error or s.error or v.error or s.skipped or v.skipped)]
     files, skipped = [], []
-    for i, (p, s, v) in enumerate(zip(paths, stereo, videos)):
+    for i, (p, s, v) in enumerate(zip(paths, stereo, videos, strict=True)):
         if i not in ready:
             skipped.append(f"{p.name}: {p.error or s.error or v.error or s.skipped or v.skipped}")
             continue
@@ -43,7 +43,7 @@ def export_tour(paths: list[HomePaths], stereo: list[HomeStereo], videos: list[H
             k = n.node_id
             media[f"node/{k}/stereo"] = _write(os.path.join(staging, f"s{k}.jpg"), s.stereo[k])
             media[f"node/{k}/mono"] = _write(os.path.join(staging, f"m{k}.jpg"), s.mono[k])
-        for arc, data, dur in zip(p.graph.arcs, v.videos, v.durations):
+        for arc, data, dur in zip(p.graph.arcs, v.videos, v.durations, strict=True):
             key = f"arc/{arc.source}_{arc.target}"
             media[f"{key}/video"] = _write(os.path.join(staging, f"{arc.source}_{arc.target}.mp4"), data)
             media[f"{key}/duration_s"] = repr(float(dur))

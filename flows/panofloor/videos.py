@@ -126,7 +126,7 @@ def videos_home(home: HomePaths, scenes: list[SceneData], depths: list[HomeDepth
     index = {(a.source, a.target): i for i, a in enumerate(arcs)}
     crf = int(params.get("crf", 23))
     try:
-        for i, (arc, path) in enumerate(zip(arcs, home.paths)):
+        for i, (arc, path) in enumerate(zip(arcs, home.paths, strict=True)):
             if videos[i] is not None:
                 continue
             j = index.get((arc.target, arc.source))
@@ -135,7 +135,7 @@ def videos_home(home: HomePaths, scenes: list[SceneData], depths: list[HomeDepth
             b = node_panorama(scene, depth, arc.target, synth_width)
             positions, fracs = frame_positions(path, fps, speed)
             frames = [(np.clip(blended_frame(a, b, pos, float(frac), synth), 0, 1) * 255 + 0.5).astype(np.uint8)
-                      for pos, frac in zip(positions, fracs)]
+                      for pos, frac in zip(positions, fracs, strict=True)]
             for k, order in ((i, frames), (twin, frames[::-1])):
                 if k is None:
                     continue

@@ -309,7 +309,7 @@ def diagnose(opts: DensitySettings, cfg, data: PairsData, out_given: bool) -> Tr
         params = {k: v for k, v in pcfg.panofloor.density.items() if k in DENSITY_KEYS}
         segmenter, metric = state.plugin("segmenter"), state.plugin("metrics.floorplan")
         rows: dict[str, list] = {k: [] for k in rows_doc}
-        for home, dep in zip(state.value("density"), state.value("depth")):
+        for home, dep in zip(state.value("density"), state.value("depth"), strict=True):
             if home.error or not dep.gt_ranges:
                 continue
             d_in = home.density.density.astype(np.float32)

@@ -128,7 +128,7 @@ def load_maps(split: str, *, suite: str = "homes", overrides=(), cache_dir: str 
     params = OmegaConf.to_container(cfg.panofloor.openings, resolve=True)
     out = []
     for maps, dens, lab, dep in zip(state.value("denoise"), state.value("density"),
-                                    state.value("labels"), state.value("depth")):
+                                    state.value("labels"), state.value("depth"), strict=True):
         error = maps.error or lab.error or ("" if dens.reference is not None else "no GT floorplan")
         if error:
             print(f"warning: home '{maps.name}' left out: {error}", file=sys.stderr)
@@ -204,7 +204,7 @@ def search(evaluate_batch, *, random_settings: int, rounds: int, perturb: int, k
     ranked = lambda: sorted(results, key=lambda sv: -score(sv[1]))  # noqa: E731 - stable: ties keep order
 
     def run(batch):
-        for settings, values in zip(batch, evaluate_batch(batch)):
+        for settings, values in zip(batch, evaluate_batch(batch), strict=True):
             results.append((settings, values))
             if log is not None:
                 log.write(json.dumps({"settings": settings, "metrics": values}) + "\n")

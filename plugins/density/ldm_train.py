@@ -188,7 +188,7 @@ def val_metrics(ae, unet, schedule, scales, noisy, gt, steps: int, seed: int,
     out = {"plain_l1": [], "ae_l1": [], "denoised_l1": [], "residual_l1": [], "plain_ssim": [],
            "denoised_ssim": [], "residual_ssim": []}
     with torch.no_grad():
-        for d, g in zip(noisy, gt):
+        for d, g in zip(noisy, gt, strict=True):
             x = torch.from_numpy(d)[None, None].to(device)
             y = torch.from_numpy(g)[None, None].to(device)
             z_in = ae.encode(x)

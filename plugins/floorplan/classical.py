@@ -138,7 +138,7 @@ class ClassicalSegmenter(FloorplanSegmenter):
         outlines = [pad_corners(o, cfg.min_corners) for o in outlines]
         walls = [pad_corners(o, cfg.min_corners) for o in walls]
         rooms, wall_lines = [], []
-        for approx, wall in zip(outlines, walls):
+        for approx, wall in zip(outlines, walls, strict=True):
             poly = world_polygon(approx, density)
             if poly is None:
                 continue
@@ -162,9 +162,9 @@ class ClassicalSegmenter(FloorplanSegmenter):
 
         # fit, drop the vertices between walls that turn little, fit the remaining walls again
         fitted = [fit(drop_small_turns(fit(o), cfg.corner_min_turn_deg)) for o in outlines]
-        fitted = [repair_outline(f, o) for f, o in zip(fitted, outlines)]
+        fitted = [repair_outline(f, o) for f, o in zip(fitted, outlines, strict=True)]
         # a fit that reshapes a room (a jagged outline whose walls are not its edges) is not trusted
-        fitted = [f if outline_iou(f, o) >= cfg.line_fit_min_iou else o for f, o in zip(fitted, outlines)]
+        fitted = [f if outline_iou(f, o) >= cfg.line_fit_min_iou else o for f, o in zip(fitted, outlines, strict=True)]
         # regularised outlines (classical_regular); a room whose regularised outline clashes with
         # a neighbour falls back to its outline before the support snap and corner cuts (which
         # move vertices furthest), then to its fitted one, then to its contour (both rooms of a
@@ -182,18 +182,18 @@ class ClassicalSegmenter(FloorplanSegmenter):
                                  inward_px=cfg.ridge_inward_px, outward_px=cfg.ridge_outward_px,
                                  max_shift_px=cfg.line_max_shift_px, decide=k,
                                  pair_shift_px=cfg.pair_shift_px)
-                       for f, k in zip(regular, decide)]
+                       for f, k in zip(regular, decide, strict=True)]
             axis_only = regular
             if cfg.support_snap_ratio > 0:
                 regular = [snap_supported(f, d, cfg.snap_deg, cfg.support_snap_ratio, keep=k)
-                           for f, k in zip(regular, decide)]
+                           for f, k in zip(regular, decide, strict=True)]
             regular = [cut_corner_cuts(f, cfg.corner_cut_px, cfg.snap_deg, cfg.corner_cut_edges)
                        for f in regular]
             if cfg.support_snap_ratio > 0 or cfg.corner_cut_px > 0:
                 # a slant turned onto an axis leaves its neighbours' vertices on a straight wall
                 regular = [drop_collinear(f, np.radians(cfg.corner_min_turn_deg)) for f in regular]
-        regular = [repair_outline(r, f) for r, f in zip(regular, fitted)]
-        axis_only = [repair_outline(r, f) for r, f in zip(axis_only, fitted)]
+        regular = [repair_outline(r, f) for r, f in zip(regular, fitted, strict=True)]
+        axis_only = [repair_outline(r, f) for r, f in zip(axis_only, fitted, strict=True)]
         if cfg.clash_fallback_single:
             regular = resolve_clashes([regular, axis_only, fitted, outlines], d.shape)
         else:
@@ -257,7 +257,7 @@ class ClassicalSegmenter(FloorplanSegmenter):
             seg = np.stack([seg[0] - grow * axis, seg[1] + grow * axis])
             if not cfg.door_min <= float(np.linalg.norm(seg[1] - seg[0])) <= cfg.door_max:
                 continue
-            ids = {int(labels[r, q]) - 1 for r, q in zip(rr, cc)}
+            ids = {int(labels[r, q]) - 1 for r, q in zip(rr, cc, strict=True)}
             ids |= {int(v) - 1 for v in other[rr, cc] if v > 0}
             found.append(Opening(seg, "door", sorted(ids)))
         return found
@@ -423,7 +423,7 @@ def shared_boundaries(labels: np.ndarray) -> dict[tuple[int, int], np.ndarray]:
     for dy, dx in NEIGHBOURS:
         nb = padded[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
         touch = (labels > 0) & (nb > 0) & (nb != labels)
-        for a, b in set(zip(labels[touch].tolist(), nb[touch].tolist())):
+        for a, b in set(zip(labels[touch].tolist(), nb[touch].tolist(), strict=True)):
             key = (min(a, b), max(a, b))
             mask = touch & (((labels == a) & (nb == b)) | ((labels == b) & (nb == a)))
             out[key] = out[key] | mask if key in out else mask

@@ -59,7 +59,7 @@ def runs(flags: np.ndarray) -> list[tuple[int, int]]:
     padded = np.r_[False, flags, False]
     starts = np.flatnonzero(~padded[:-1] & padded[1:])
     stops = np.flatnonzero(padded[:-1] & ~padded[1:])
-    return list(zip(starts.tolist(), stops.tolist()))
+    return list(zip(starts.tolist(), stops.tolist(), strict=True))
 
 
 def window_segments(polygons: list[np.ndarray], labels: np.ndarray, density: np.ndarray,

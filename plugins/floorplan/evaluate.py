@@ -42,7 +42,7 @@ class FloorplanMetric(Metric):
             raise InputError(f"floorplan metric: {len(preds)} predictions for {len(refs)} "
                              "references; give one prediction per scene")
         scores = [self.scene_scores(p, r, mask if len(preds) == 1 else None)
-                  for p, r in zip(preds, refs)]
+                  for p, r in zip(preds, refs, strict=True)]
         return aggregate(scores)
 
     def example_inputs(self):

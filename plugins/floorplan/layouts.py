@@ -201,7 +201,7 @@ class LayoutSegmenter(FloorplanSegmenter):
         centre = np.stack([lo[0] + (xs + 0.5) * c.cell, lo[1] + (ys + 0.5) * c.cell], axis=-1)
         best = np.full(shape, np.inf)
         label = np.full(shape, -1)
-        for k, (u, g) in enumerate(zip(unions, groups)):
+        for k, (u, g) in enumerate(zip(unions, groups, strict=True)):
             m = np.zeros(shape, np.uint8)
             for part in getattr(u, "geoms", [u]):
                 ext = ((np.asarray(part.exterior.coords) - lo) / c.cell).astype(np.int32)

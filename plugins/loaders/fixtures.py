@@ -65,7 +65,7 @@ def write_colmap(root: str, width: int = 40, height: int = 30) -> dict:
     rng = np.random.default_rng(7)
     pts = rng.uniform(-1, 1, (25, 3))
     colors = rng.integers(0, 256, (25, 3)).astype(np.uint8)
-    for p, col in zip(pts, colors):
+    for p, col in zip(pts, colors, strict=True):
         rec.add_point3D(p, pycolmap.Track(), col)
     truth["points"], truth["colors"] = pts, colors.astype(np.float32) / 255.0
     for sub, writer in (("sparse/0", rec.write_binary), ("sparse_txt/0", rec.write_text)):
@@ -276,7 +276,7 @@ class _S3dBuilder:
     def polygon_plane(self, kind: str, corners_mm, normal) -> int:
         ids = [self.junction(p) for p in corners_mm]
         lines = []
-        for a, b in zip(ids, ids[1:] + ids[:1]):
+        for a, b in zip(ids, ids[1:] + ids[:1], strict=True):
             self.lines.append((a, b))
             lines.append(len(self.lines) - 1)
         pa = np.asarray(corners_mm[0], float)

@@ -238,7 +238,7 @@ class RgbdSource(SceneSource):
                 raise InputError(f"rgbd redwood: {path} needs 'intrinsic_matrix' (9 numbers, "
                                  "column-major)") from err
         entries = [(os.path.relpath(im, root), im, d, T, None)
-                   for im, d, T in zip(images, depths, poses)]
+                   for im, d, T in zip(images, depths, poses, strict=True)]
         return entries, K, 0
 
     def _scannet(self, root):

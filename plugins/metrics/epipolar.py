@@ -210,11 +210,11 @@ class EpipolarConsistency(Metric):
         if len(keep) != len(frames):
             raise InputError(f"epipolar: mask has {len(keep)} entries for {len(frames)} frames")
         size = keys[0].image.shape[:2]
-        for f in [f for f, k in zip(frames, keep) if k] + keys:
+        for f in [f for f, k in zip(frames, keep, strict=True) if k] + keys:
             if f.image.shape[:2] != size:
                 raise InputError(f"epipolar: '{f.name}' is {f.image.shape[:2]} but the first "
                                  f"keyframe is {size}; frames and keyframes share intrinsics")
-        scores = [self.score(f, keys) for f, k in zip(frames, keep) if k]
+        scores = [self.score(f, keys) for f, k in zip(frames, keep, strict=True) if k]
         if not scores:
             why = "no frame to score (none registered)"
             return Metrics(unavailable={k: why for k in ("geo_inliers", "geo_reproj_px")})

@@ -75,8 +75,8 @@ class PoseErrors(Metric):
             keep = np.asarray(mask, dtype=bool).reshape(-1)
             if len(keep) != len(est):
                 raise InputError(f"pose: mask has {len(keep)} entries for {len(est)} frames")
-            est = [p for p, k in zip(est, keep) if k]
-            ref = [p for p, k in zip(ref, keep) if k]
+            est = [p for p, k in zip(est, keep, strict=True) if k]
+            ref = [p for p, k in zip(ref, keep, strict=True) if k]
             reg = reg[keep]
         values = {"registered_fraction": float(reg.mean()) if len(reg) else 0.0,
                   "frames": float(len(reg))}

@@ -173,7 +173,7 @@ def validate(estimator, homes, metric) -> dict[str, float]:
         panos = captured(home)
         preds = estimator.predict([np.asarray(p.image, np.float32) for p in panos])
         scores = [metric.compute(p, np.asarray(g.depth, np.float32)).values
-                  for p, g in zip(preds, panos)]
+                  for p, g in zip(preds, panos, strict=True)]
         per_home.append({k: float(np.mean([s[k] for s in scores])) for k in ("mae", "rmse", "delta1")})
         n += len(panos)
     if not per_home:

@@ -290,7 +290,7 @@ def fit_to_route(curves, route1, route2, t1, t2, x0, bounds) -> np.ndarray:
 
     def residual(x):
         out = []
-        for seg, t, line, probe in zip(curves(x), (t1, t2), lines, probes):
+        for seg, t, line, probe in zip(curves(x), (t1, t2), lines, probes, strict=True):
             pts = hermite(*seg, t)
             out.append(shapely.distance(line, shapely.points(pts)))
             out.append(shapely.distance(LineString(pts), probe))

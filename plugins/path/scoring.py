@@ -171,7 +171,7 @@ def heading_poses(xyz: np.ndarray) -> list[np.ndarray]:
     """T_world_pano per sample: gravity aligned, yawed along the direction of travel."""
     d = np.gradient(xyz[:, :2], axis=0) if len(xyz) > 1 else np.array([[1.0, 0.0]])
     yaw = np.arctan2(d[:, 1], d[:, 0])
-    return [geometry.yaw_pose(p, a) for p, a in zip(xyz, yaw)]
+    return [geometry.yaw_pose(p, a) for p, a in zip(xyz, yaw, strict=True)]
 
 
 def finish(planner_config, scorer: PathScorer, door: Opening, context, first: np.ndarray,

@@ -73,7 +73,7 @@ class ColmapEstimator(SequencePoseEstimator):
             img_dir = os.path.join(tmp, "images")
             os.makedirs(img_dir)
             names = [f"{i:05d}.png" for i in range(n)]
-            for name, f in zip(names, frames):
+            for name, f in zip(names, frames, strict=True):
                 u8 = (np.clip(f.image, 0, 1) * 255 + 0.5).astype(np.uint8)
                 cv2.imwrite(os.path.join(img_dir, name), cv2.cvtColor(u8, cv2.COLOR_RGB2BGR))
             db = os.path.join(tmp, "database.db")

@@ -97,7 +97,7 @@ def build_architecture(layout: Layout, style: str, bank: MaterialBank) -> tuple[
     region = layout.wall_region()
     levels = sorted({0.0, layout.height} | {g.z0 for g in layout.gaps} | {g.z1 for g in layout.gaps})
     meshes: list[Mesh] = []
-    for z0, z1 in zip(levels[:-1], levels[1:]):
+    for z0, z1 in zip(levels[:-1], levels[1:], strict=True):
         if z1 - z0 < 1e-6:
             continue
         active = [g for g in layout.gaps if g.z0 <= z0 + 1e-9 and g.z1 >= z1 - 1e-9]

@@ -183,7 +183,7 @@ def _footprint(centre, w, d, yaw) -> Polygon:
 
 def _edges(poly: Polygon):
     c = np.asarray(poly.exterior.coords)
-    return [(a, b) for a, b in zip(c[:-1], c[1:]) if np.linalg.norm(b - a) > 1e-6]
+    return [(a, b) for a, b in zip(c[:-1], c[1:], strict=True) if np.linalg.norm(b - a) > 1e-6]
 
 
 def _inward(poly: Polygon, a, b) -> np.ndarray:

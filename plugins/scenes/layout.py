@@ -175,7 +175,7 @@ def _longest_edge(shared) -> tuple[np.ndarray, np.ndarray] | None:
     best = None
     for piece in pieces:
         c = np.asarray(piece.coords)
-        for a, b in zip(c[:-1], c[1:]):
+        for a, b in zip(c[:-1], c[1:], strict=True):
             if best is None or np.linalg.norm(b - a) > np.linalg.norm(best[1] - best[0]):
                 best = (a.copy(), b.copy())
     return best
@@ -275,7 +275,7 @@ def _windows(rng, footprint, cells, cfg, sill: float, top: float) -> list[Gap]:
         segs = []
         for line in lines:
             c = np.asarray(line.coords)
-            segs += [(a, b) for a, b in zip(c[:-1], c[1:]) if np.linalg.norm(b - a) > 1.4 + 2 * t]
+            segs += [(a, b) for a, b in zip(c[:-1], c[1:], strict=True) if np.linalg.norm(b - a) > 1.4 + 2 * t]
         rng.shuffle(segs)
         for a, b in segs[: cfg.windows]:
             width = float(min(rng.uniform(0.8, 1.8), np.linalg.norm(b - a) - 0.6 - 2 * t))

@@ -129,7 +129,7 @@ class DiffusersKeyframesVideo(VideoGenerator):
         poses = list(request.trajectory) if len(request.trajectory) == n else \
             interpolate_poses(a.pose, b.pose, np.linspace(0, 1, n))
         frames = []
-        for i, (img, pose) in enumerate(zip(video, poses)):
+        for i, (img, pose) in enumerate(zip(video, poses, strict=True)):
             if c.keep_keyframes and i in (0, n - 1):
                 out = (a if i == 0 else b).image.astype(np.float32).copy()
             else:

@@ -65,7 +65,7 @@ def _rotate_ray(R_row: np.ndarray, rays, r: np.ndarray, t: np.float32, out: np.n
     """out = (R_row . ray) * r + t, summed left to right like the plain expression; exact zero
     coefficients (and t) are skipped: adding a zero product does not change a float."""
     first = True
-    for c, comp in zip(R_row, rays):
+    for c, comp in zip(R_row, rays, strict=True):
         if c == 0:
             continue
         if first:
@@ -109,13 +109,13 @@ def project_points(range_map: np.ndarray, T_world_src: np.ndarray, T_world_tgt: 
     # elementwise work in two halves on two threads (numpy releases the GIL in its loops)
     cuts = [0, n // 2, n] if n >= 2**16 else [0, n]
     args = [(slice(i0, i1), R, t, rays, r, cos_s, bufs, width, w, max_footprint)
-            for i0, i1 in zip(cuts[:-1], cuts[1:])]
+            for i0, i1 in zip(cuts[:-1], cuts[1:], strict=True)]
     if len(args) > 1 and (os.cpu_count() or 1) > 1:
         parts = list(_pool().map(lambda a: _project_chunk(*a), args))
     else:
         parts = [_project_chunk(*a) for a in args]
     if max_footprint > 1:
-        out["big"] = np.concatenate([p[0] + i0 for p, i0 in zip(parts, cuts)])
+        out["big"] = np.concatenate([p[0] + i0 for p, i0 in zip(parts, cuts, strict=False)])
         out["su"] = np.concatenate([p[1] for p in parts])
         out["sv"] = np.concatenate([p[2] for p in parts])
     return out
@@ -177,7 +177,7 @@ def zbuffer(pix: list[np.ndarray], keys: list[np.ndarray], size: int, empty: int
     nearest point (ties: the lower index) in one unbuffered pass per list entry, no sort."""
     sentinel = np.iinfo(np.int64).max if empty is None else int(empty)
     buf = np.full(size, sentinel, np.int64)
-    for p, k in zip(pix, keys):
+    for p, k in zip(pix, keys, strict=True):
         np.minimum.at(buf, p, k)
     if empty is None:
         return np.where(buf == sentinel, -1, buf & _LOW32)
@@ -350,7 +350,7 @@ class ForwardWarp(ViewSynthesizer):
         pixels no source wrote are filled once, on the blend (one inpainting per frame, not one
         per source)."""
         acc, total = None, None
-        for src, w in zip(sources, weights):
+        for src, w in zip(sources, weights, strict=True):
             image, _, written = self._warped(src, pose)
             wv = np.where(written, np.float32(float(w) + 1e-3), np.float32(0.0))
             if acc is None:

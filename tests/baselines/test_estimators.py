@@ -26,7 +26,7 @@ def unposed(seq: FrameSequence) -> FrameSequence:
 
 
 def errors(track, gt):
-    return np.array([pose_error(p, g) for p, g, ok in zip(track.poses, gt, track.registered) if ok])
+    return np.array([pose_error(p, g) for p, g, ok in zip(track.poses, gt, track.registered, strict=True) if ok])
 
 
 @pytest.mark.parametrize("matching", ["sequential", "exhaustive"])
@@ -46,7 +46,7 @@ def test_colmap_registers_the_sequence_and_aligns_it_to_the_keyframes(room_seque
     # ~200 features per 160x120 frame make this tiny SfM noisy (medians measured 0.25-1.7 deg,
     # 1.6-10 cm over runs); a sanity bound: poses follow the 0.8 m path, not garbage
     assert np.median(e[:, 0]) < 6.0 and np.median(e[:, 1]) < 0.25, e
-    unregistered = [s.reason for s, ok in zip(track.stats, track.registered) if not ok]
+    unregistered = [s.reason for s, ok in zip(track.stats, track.registered, strict=True) if not ok]
     assert all(unregistered)  # every unregistered frame says why
 
 
@@ -119,11 +119,11 @@ def test_prescribed_returns_the_requested_trajectory(room_sequence):
     seq, gt = room_sequence
     wanted = [g.copy() for g in gt]
     wanted[3][:3, 3] += 0.1
-    frames = [dataclasses.replace(f, pose=w) for f, w in zip(seq.frames, wanted)]
+    frames = [dataclasses.replace(f, pose=w) for f, w in zip(seq.frames, wanted, strict=True)]
     est = registry().build("pose_estimator", "prescribed", {})
     track = est.estimate(FrameSequence(frames, poses_known=False), frames[0], frames[-1])
     assert all(track.registered)
-    for p, w in zip(track.poses, wanted):
+    for p, w in zip(track.poses, wanted, strict=True):
         np.testing.assert_array_equal(p, w)
     with pytest.raises(InputError, match="requested pose"):
         est.estimate(unposed(seq), seq.frames[0], seq.frames[-1])

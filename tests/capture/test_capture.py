@@ -110,7 +110,7 @@ def test_rgbd_loader_layouts_agree(tmp_path):
     for fmt in ("tum", "scannet"):
         frames = loaded[fmt]
         assert len(frames) == len(ref)
-        for a, b in zip(frames, ref):
+        for a, b in zip(frames, ref, strict=True):
             assert np.allclose(a.pose, b.pose, atol=1e-5)
             assert np.allclose(a.camera.K, b.camera.K)
             assert np.abs(a.depth - b.depth).max() < 1.1e-3  # mm vs 1/5000 m quantisation

@@ -12,7 +12,7 @@ from flows.compare import compare, main, per_scene, statistics
 def _run(p, r, extra=None, prefix="home"):
     """Flat metrics of a run: per-scene room precision/recall (and extras), like the panofloor flow."""
     m = {}
-    for i, (pi, ri) in enumerate(zip(p, r)):
+    for i, (pi, ri) in enumerate(zip(p, r, strict=True)):
         m[f"{prefix}/h{i}/room_precision"] = float(pi)
         m[f"{prefix}/h{i}/room_recall"] = float(ri)
         m[f"{prefix}/h{i}/room_f1"] = 2 * pi * ri / (pi + ri)

@@ -29,7 +29,7 @@ def fill(view: Frame, inpainter: Inpainter, ctx: StepContext) -> Frame:
 
 
 def score(views: list[Frame], filled: list[Frame], params: dict) -> Metrics:
-    err = np.mean([np.abs(f.image - v.image).mean() for v, f in zip(views, filled)])
+    err = np.mean([np.abs(f.image - v.image).mean() for v, f in zip(views, filled, strict=True)])
     return Metrics({"err": float(err) * params["gain"]})
 
 

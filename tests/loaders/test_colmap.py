@@ -26,7 +26,7 @@ def test_reads_poses_intrinsics_images_points(model, fmt):
     data = load(path=model[fmt])
     frames = data.sequences[0].frames
     assert [f.name for f in frames] == [t["name"] for t in model["frames"]]
-    for f, t in zip(frames, model["frames"]):
+    for f, t in zip(frames, model["frames"], strict=True):
         np.testing.assert_allclose(f.pose, t["pose"], atol=1e-9)
         np.testing.assert_allclose(f.camera.K, t["K"], atol=1e-9)
         assert f.image.dtype == np.float32 and f.image.shape == (30, 40, 3)

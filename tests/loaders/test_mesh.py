@@ -28,11 +28,11 @@ def test_mesh_colours_and_posed_images(tmp_path, ext):
     np.testing.assert_allclose(_canon(mesh.vertices, mesh.faces), _canon(t["vertices"], t["faces"]))
     assert mesh.vertex_colors is not None
     # colour of each loaded vertex equals the written colour of the same position
-    for v, col in zip(mesh.vertices, mesh.vertex_colors):
+    for v, col in zip(mesh.vertices, mesh.vertex_colors, strict=True):
         j = np.flatnonzero(np.all(np.isclose(t["vertices"], v), axis=1))[0]
         np.testing.assert_allclose(col, t["colors"][j], atol=1 / 255 + 1e-6)
     frames = data.sequences[0].frames
-    for f, tf in zip(frames, t["frames"]):
+    for f, tf in zip(frames, t["frames"], strict=True):
         np.testing.assert_allclose(f.pose, tf["pose"])
         np.testing.assert_allclose(f.camera.K, tf["K"])
         assert np.abs(f.image - tf["image"]).max() <= 0.5 / 255 + 1e-6

@@ -25,7 +25,7 @@ def test_poses_become_opencv_and_intrinsics_per_frame(dataset):
     data = load(path=dataset["path"])
     train, test = data.sequences
     assert test.name == "test" and len(train.frames) == 3 and len(test.frames) == 1
-    for f, t in zip(train.frames + test.frames, dataset["frames"]):
+    for f, t in zip(train.frames + test.frames, dataset["frames"], strict=True):
         np.testing.assert_allclose(f.pose, t["pose"], atol=1e-12)
         np.testing.assert_allclose(f.camera.K, t["K"], atol=1e-12)
         np.testing.assert_allclose(f.depth, t["depth"], atol=1e-6)
@@ -41,7 +41,9 @@ def test_poses_become_opencv_and_intrinsics_per_frame(dataset):
 def test_undo_applied_transform(dataset):
     data = load(path=dataset["path"], undo_applied_transform=True, include_test_frames=False)
     A = dataset["applied_transform"]
-    for f, t in zip(data.sequences[0].frames, dataset["frames"]):
+    frames = data.sequences[0].frames
+    assert len(frames) == 3  # the train frames; the test frame is left out
+    for f, t in zip(frames, dataset["frames"][:3], strict=True):
         np.testing.assert_allclose(A @ f.pose, t["pose"], atol=1e-12)
 
 

@@ -27,7 +27,7 @@ def test_rooms_and_openings_in_metres(home):
     data = load(path=home["path"])
     fp = data.floorplan
     assert [r.label for r in fp.rooms] == ["room_a", "room_b"]
-    for room, key in zip(fp.rooms, ("room_a", "room_b")):
+    for room, key in zip(fp.rooms, ("room_a", "room_b"), strict=True):
         got, want = Polygon(room.polygon), Polygon(home["rooms"][key])
         assert got.exterior.is_ccw
         assert got.symmetric_difference(want).area < 1e-9
@@ -46,7 +46,7 @@ def test_panorama_poses_match_the_pixels(home):
     data = load(path=home["path"])
     assert [p.name for p in data.panoramas] == [t["name"] for t in home["panos"]]
     assert [p.room_id for p in data.panoramas] == [0, 0, 1]
-    for pano, t in zip(data.panoramas, home["panos"]):
+    for pano, t in zip(data.panoramas, home["panos"], strict=True):
         np.testing.assert_allclose(pano.pose[:3, 3], t["position"], atol=1e-9)
         np.testing.assert_allclose(pano.pose[:3, 2], [0, 0, 1], atol=1e-12)  # gravity aligned
         h, w = pano.image.shape[:2]

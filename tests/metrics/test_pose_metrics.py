@@ -19,7 +19,7 @@ def trajectory(n=12, seed=0):
     rng = np.random.default_rng(seed)
     centres = np.cumsum(rng.normal(0, 0.3, (n, 3)), axis=0)
     rots = Rotation.random(n, random_state=seed).as_matrix()
-    return [make_pose(R, c) for R, c in zip(rots, centres)]
+    return [make_pose(R, c) for R, c in zip(rots, centres, strict=True)]
 
 
 def similarity(poses, s, R, t):

@@ -37,7 +37,7 @@ def test_seeds(tiny_inpaint):
     p = build(**tiny_inpaint)
     a, b = p.inpaint(request(seed=5, candidates=1)), p.inpaint(request(seed=5, candidates=1))
     c = p.inpaint(request(seed=6, candidates=1))
-    assert all(np.array_equal(x.image, y.image) for x, y in zip(a, b))
+    assert all(np.array_equal(x.image, y.image) for x, y in zip(a, b, strict=True))
     assert not np.array_equal(a[0].image, c[0].image)
 
 

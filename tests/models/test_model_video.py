@@ -28,7 +28,7 @@ def test_frames_at_keyframe_resolution_with_keyframes_at_the_ends(tiny_video):
     req = request(width=70, height=50)  # not a multiple of 16: generated at 64x48, resized back
     seq = build(**tiny_video).generate(req)
     assert len(seq.frames) == 5 and not seq.poses_known
-    for f, pose in zip(seq.frames, req.trajectory):
+    for f, pose in zip(seq.frames, req.trajectory, strict=True):
         assert f.image.shape == (50, 70, 3) and f.image.dtype == np.float32
         assert 0 <= f.image.min() and f.image.max() <= 1 and f.depth is None
         assert np.array_equal(f.pose, pose)  # placeholders: the requested path
@@ -51,7 +51,7 @@ def test_frame_counts_the_model_cannot_make_are_resampled(tiny_video):
 def test_seeds(tiny_video):
     p = build(**tiny_video)
     a, b, c = p.generate(request(seed=1)), p.generate(request(seed=1)), p.generate(request(seed=2))
-    assert all(np.array_equal(x.image, y.image) for x, y in zip(a.frames, b.frames))
+    assert all(np.array_equal(x.image, y.image) for x, y in zip(a.frames, b.frames, strict=True))
     assert not np.array_equal(a.frames[2].image, c.frames[2].image)
 
 

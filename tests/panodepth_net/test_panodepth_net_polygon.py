@@ -49,7 +49,7 @@ def perturbed(truth: np.ndarray, seed: int = 0) -> np.ndarray:
 
 def fitted_corners(walls) -> np.ndarray:
     pts = []
-    for a, b in zip(walls, walls[1:] + walls[:1]):
+    for a, b in zip(walls, walls[1:] + walls[:1], strict=True):
         pts.append(np.linalg.solve(np.array([a.normal, b.normal]), [a.offset, b.offset]))
     return np.array(pts)
 
@@ -76,7 +76,7 @@ def test_fitted_corners_and_walls_match_the_room(polygon):
     # columns' own points do not)...
     dirs = column_directions(WIDTH)
     cols = np.sort(corner_columns(polygon))
-    for lo, hi in zip(cols, np.r_[cols[1:], cols[0] + WIDTH]):
+    for lo, hi in zip(cols, np.r_[cols[1:], cols[0] + WIDTH], strict=True):
         run = np.arange(int(np.ceil(lo)) + 3, int(np.floor(hi)) - 3) % WIDTH
         for values, bound in ((out, 1e-6), (dist, None)):
             pts = values[run, None] * dirs[run]

@@ -96,7 +96,7 @@ def test_flag_grid_and_sorting_paths_agree(box_pano, monkeypatch):
     fast = D.density_maps(ranges, poses)
     monkeypatch.setattr(D, "MAX_BITMAP_CELLS", 0)
     slow = D.density_maps(ranges, poses)
-    for a, b in zip(fast, slow):
+    for a, b in zip(fast, slow, strict=True):
         np.testing.assert_array_equal(a.density, b.density)
 
 

@@ -63,7 +63,7 @@ def voxelize(points: np.ndarray, xy_step: float = 0.01, z_step: float = 0.1) -> 
 
 def _unique_voxels(cols: list[np.ndarray]) -> np.ndarray:
     lo = [int(c.min()) for c in cols]
-    span = [int(c.max()) - l + 1 for c, l in zip(cols, lo)]
+    span = [int(c.max()) - l + 1 for c, l in zip(cols, lo, strict=True)]
     key = ((cols[0] - lo[0]).astype(np.int64) * span[1] + (cols[1] - lo[1])) * span[2] \
         + (cols[2] - lo[2])
     key = unique_keys(key, span[0] * span[1] * span[2])
@@ -92,7 +92,7 @@ def legacy_density_maps(ranges: list[np.ndarray], poses: list[np.ndarray], *, si
                  name: str = "") -> tuple[DensityMap, DensityMap]:
     """(full density map, below-horizon height-occupancy map) on one shared pixel grid."""
     steps = (xy_step, xy_step, z_step)
-    per_pano = [_voxel_indices(rng, pose, min_range, steps) for rng, pose in zip(ranges, poses)]
+    per_pano = [_voxel_indices(rng, pose, min_range, steps) for rng, pose in zip(ranges, poses, strict=True)]
     per_pano = [(cols, n_above) for cols, n_above in per_pano if len(cols[0])]
     n = sum(len(cols[0]) for cols, _ in per_pano)
     if n < 3:
@@ -170,7 +170,7 @@ def _height_bins(per_pano, lo, span, sx, sy, cols_px, rows_px, size, band) -> np
 
 
 def _maps_equal(a, b):
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         assert x.density.dtype == y.density.dtype
         np.testing.assert_array_equal(x.density, y.density)
         assert x.origin == y.origin and x.scale == y.scale and x.name == y.name

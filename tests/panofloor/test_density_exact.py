@@ -49,7 +49,7 @@ def reference_maps(ranges, poses, size=256, min_range=0.5, xy_step=0.01, z_step=
     """The documented preprocessing written plainly (RoomFormer/HEAT: snap, deduplicate, pad the
     bounds 10 % per axis, round to pixels, count; below the horizon: distinct height bins above
     the floor band). Returns (full, below, origin, scale)."""
-    parts = [world_points(r, p, min_range) for r, p in zip(ranges, poses)]
+    parts = [world_points(r, p, min_range) for r, p in zip(ranges, poses, strict=True)]
     pts = np.concatenate([p for p, _ in parts])
     is_below = np.concatenate([b for _, b in parts])
     vox = np.rint(pts / np.array([xy_step, xy_step, z_step])).astype(np.int64)
@@ -92,7 +92,7 @@ def noisy_room():
     poses = [geometry.yaw_pose(np.array([2.2, 1.7, 1.5]), 0.4),
              tilted(geometry.yaw_pose(np.array([4.1, 2.6, 1.4]), 2.0), 0.05)]
     ranges = []
-    for height, pose in zip((64, 47), poses):
+    for height, pose in zip((64, 47), poses, strict=True):
         r = box_range(height, pose)
         r = r * (1 + 0.01 * rng.standard_normal(r.shape)).astype(np.float32)
         r[rng.random(r.shape) < 0.1] = 0.0
@@ -127,7 +127,7 @@ def test_other_settings_equal_the_reference_too(noisy_room, floor_band):
     ranges, poses = noisy_room
     kw = {"size": 96, "min_range": 1.0, "xy_step": 0.02, "z_step": 0.05, "pad": 0.05,
           "floor_band": floor_band}
-    ranges = [away_from_ties(r, p, steps=(0.02, 0.02, 0.05)) for r, p in zip(ranges, poses)]
+    ranges = [away_from_ties(r, p, steps=(0.02, 0.02, 0.05)) for r, p in zip(ranges, poses, strict=True)]
     assert_same(D.density_maps(ranges, poses, **kw), reference_maps(ranges, poses, **kw))
 
 
@@ -138,7 +138,7 @@ def test_panorama_order_does_not_matter(noisy_room):
     first = D.density_maps(ranges, poses)
     for order in ([2, 0, 1], [1, 2, 0]):
         again = D.density_maps([ranges[i] for i in order], [poses[i] for i in order])
-        for a, b in zip(first, again):
+        for a, b in zip(first, again, strict=True):
             np.testing.assert_array_equal(a.density, b.density)
             assert a.origin == b.origin and a.scale == b.scale
 

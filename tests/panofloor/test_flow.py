@@ -134,7 +134,7 @@ def test_labelled_panoramas_place_windows_and_change_nothing_upstream(tmp_path):
         dists = []
         for room in plan["rooms"]:
             poly = np.asarray(room["polygon"])
-            for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+            for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
                 u = (b - a) / np.linalg.norm(b - a)
                 normal = np.array([-u[1], u[0]])
                 dists.append(float(np.abs((seg - a) @ normal).max()))

@@ -64,7 +64,7 @@ def test_wall_faces_lie_on_their_room_polygon(home):
     for k, room in enumerate(fp.rooms):
         poly = np.asarray(room.polygon)
         mine = tri[mesh.face_room[walls] == k]
-        for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+        for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
             mid = 0.5 * (a + b)
             c = mine[:, :, :2].mean(axis=1) - a
             e = b - a
@@ -134,7 +134,7 @@ def test_a_textured_wall_has_hundreds_of_sift_keypoints(room_scene, renderer, ca
     import cv2
 
     poly = np.asarray(room_scene.floorplan.rooms[0].polygon)
-    edges = list(zip(poly, np.roll(poly, -1, axis=0)))
+    edges = list(zip(poly, np.roll(poly, -1, axis=0), strict=True))
     a, b = max(edges, key=lambda e: np.linalg.norm(e[1] - e[0]))
     mid = 0.5 * (a + b)
     d = (b - a) / np.linalg.norm(b - a)

@@ -43,7 +43,7 @@ def zbuffer(pix: list[np.ndarray], keys: list[np.ndarray], size: int) -> np.ndar
     lower index) in one unbuffered pass per footprint offset, no sort."""
     empty = np.iinfo(np.int64).max
     buf = np.full(size, empty, np.int64)
-    for p, k in zip(pix, keys):
+    for p, k in zip(pix, keys, strict=True):
         np.minimum.at(buf, p, k)
     return np.where(buf == empty, -1, buf & 0xFFFFFFFF)
 

@@ -107,7 +107,7 @@ def test_free_space_cells_agree_with_the_cost_terms():
 def test_a_catmull_rom_chain_is_c1_and_passes_through_its_points():
     pts = np.array([[0.0, 0.0], [1.0, 0.5], [2.0, 0.0], [3.0, 1.0]])
     segs = chain(pts)
-    for s0, s1 in zip(segs, segs[1:]):
+    for s0, s1 in zip(segs, segs[1:], strict=False):
         np.testing.assert_allclose(s0[1], s1[0]) and np.testing.assert_allclose(s0[3], s1[2])
     ends = [hermite(*s, np.array([0.0, 1.0])) for s in segs]
     np.testing.assert_allclose(np.concatenate([e[:1] for e in ends] + [ends[-1][1:]]), pts, atol=1e-12)

@@ -113,7 +113,7 @@ def test_the_optimised_warp_matches_the_original_bit_for_bit(move, yaw, width, f
         if holes else target[:3, :3]
     new = warp(src.image, depth, src_pose, target, width, footprint)
     old = legacy_warp.warp(src.image, depth, src_pose, target, width, footprint)
-    for a, b in zip(new, old):
+    for a, b in zip(new, old, strict=True):
         assert a.shape == b.shape and a.dtype == b.dtype
         np.testing.assert_array_equal(a, b)
     assert (~new[2]).any()  # the move uncovers something: the hole flags are compared too

@@ -61,7 +61,7 @@ def test_concurrent_passes_record_what_sequential_passes_record(region_task, com
     assert ends_s == ends_c and dec_s == dec_c and len(dec_s) >= 2
     assert {d["direction"] for d in dec_s} == {"forward", "backward"}
     assert [x[:2] for x in loc_s] == [x[:2] for x in loc_c]
-    for (_, _, a), (_, _, b) in zip(loc_s, loc_c):
+    for (_, _, a), (_, _, b) in zip(loc_s, loc_c, strict=True):
         np.testing.assert_array_equal(a, b)
 
 

@@ -26,7 +26,7 @@ def inpaint_view(view: Frame, inpainter: Inpainter, params: dict, ctx: StepConte
 
 
 def score(views: list[Frame], filled: list[Frame], params: dict) -> Metrics:
-    errs = [float(np.abs(f.image[v.mask] - v.image[v.mask]).mean()) for v, f in zip(views, filled)]
+    errs = [float(np.abs(f.image[v.mask] - v.image[v.mask]).mean()) for v, f in zip(views, filled, strict=True)]
     return Metrics({"mask_mae": float(np.mean(errs)) * params["gain"], "views": float(len(errs))})
 
 
