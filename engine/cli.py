@@ -272,7 +272,7 @@ def _key_siblings(err: Exception, overrides: list[str]) -> tuple[str, list[str]]
             node, depth = node[parts[depth]], depth + 1
     except Exception:  # noqa: BLE001 - only a hint
         return "", []
-    return (parts[depth], [str(k) for k in node.keys()]) if isinstance(node, DictConfig) else ("", [])
+    return (parts[depth], [str(k) for k in node]) if isinstance(node, DictConfig) else ("", [])
 
 
 def _explain_compose_error(err: Exception, overrides: list[str] = (),

@@ -266,7 +266,7 @@ def _hints(fn: Callable, step: str) -> dict[str, Any]:
     try:
         return typing.get_type_hints(fn)
     except Exception as err:  # noqa: BLE001
-        raise FlowBuildError(f"step '{step}': cannot read the type hints of {fn.__name__}: {err}")
+        raise FlowBuildError(f"step '{step}': cannot read the type hints of {fn.__name__}: {err}") from err
 
 
 def _list_element(tp: Any):

@@ -333,10 +333,10 @@ def field_docs(config: type) -> list[FieldDoc]:
             continue
         body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
         for stmt, nxt in zip(body, body[1:] + [None], strict=True):
-            if isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name):
-                if isinstance(nxt, ast.Expr) and isinstance(getattr(nxt, "value", None), ast.Constant) \
-                        and isinstance(nxt.value.value, str):
-                    docs[stmt.target.id] = inspect.cleandoc(nxt.value.value)
+            if isinstance(stmt, ast.AnnAssign) and isinstance(stmt.target, ast.Name) \
+                    and isinstance(nxt, ast.Expr) and isinstance(getattr(nxt, "value", None), ast.Constant) \
+                    and isinstance(nxt.value.value, str):
+                docs[stmt.target.id] = inspect.cleandoc(nxt.value.value)
     out = []
     for f in dataclasses.fields(config):
         if f.default is not dataclasses.MISSING:

@@ -9,8 +9,10 @@ alternatives each checked, `...` elisions dropped. Then:
   fixture folders of the chosen scene source and an ALL-CAPS placeholder value (`split=X`)
   replaced by a check that its key exists; the cheap ones (EXECUTED) really run, with SHRINK
   overrides appended, into run folders the other commands then read;
-- `plugins`, `cache`, `inspect`, `report`, `compare`, `scenes`, `view`, `--help`: executed for
-  real on those run folders (`view` with its wait for Ctrl-C skipped, `scenes preview` shrunk);
+- `plugins`, `cache`, `inspect`, `report`, `compare`, `scenes`, `view`, `eval`, `--help`:
+  executed for real on those run folders (`view` with its wait for Ctrl-C skipped, `scenes
+  preview` shrunk, `eval floorplan` on the ZInD fixture; with a placeholder setting such as
+  `pano_depth.path=PREDICTIONS` its runs are composed and built instead);
 - `train` and `bench` (minutes to hours): a trainer's settings and data overrides are composed and
   checked as `doorway train` does before it loads anything (flows.train.check_command); a
   benchmark's arguments are parsed by its own parser and its name is checked.
@@ -21,7 +23,6 @@ from __future__ import annotations
 
 import glob
 import importlib
-import itertools
 import os
 import re
 import shlex
@@ -94,7 +95,9 @@ class Command:
 
 def _spans(path: str):
     """(line, text, is_block) of the shell code in one Markdown file."""
-    for tok in MarkdownIt("commonmark").parse(open(os.path.join(ROOT, path)).read()):
+    with open(os.path.join(ROOT, path)) as f:
+        text = f.read()
+    for tok in MarkdownIt("commonmark").parse(text):
         if tok.type in ("fence", "code_block") and tok.info.strip() in SHELL:
             yield tok.map[0] + 1, tok.content, True
         elif tok.type == "inline":
@@ -266,14 +269,19 @@ def _flow_of(argv) -> str:
     return "transition"
 
 
-def test_executed_runs_finished(executed, workdir):
+def _status(path: str) -> str:
     import json
 
+    with open(path) as f:
+        return json.load(f)["status"]
+
+
+def test_executed_runs_finished(executed, workdir):
     for text, run_dir in executed.items():
         if run_dir:
-            assert json.load(open(os.path.join(run_dir, "metrics.json")))["status"] == "ok", text
+            assert _status(os.path.join(run_dir, "metrics.json")) == "ok", text
     jobs = glob.glob(str(workdir / "multirun" / "table1" / "*" / "prescribed" / "*" / "metrics.json"))
-    assert len(jobs) == 1 and json.load(open(jobs[0]))["status"] == "ok"
+    assert len(jobs) == 1 and _status(jobs[0]) == "ok"
 
 
 # -- doorway run ------------------------------------------------------------------------------------
@@ -368,7 +376,7 @@ def _fill(argv, workdir) -> list[str]:
     """Placeholder values of a trainer's settings (`--out DIR`, `steps=N`) -> values of the right
     kind; a Hydra override of the data (`denoiser=X`) is resolved by check_overrides instead."""
     out = []
-    for prev, a in zip((None,) + tuple(argv), argv):
+    for a in argv:
         if "=" in a and not a.startswith("-"):
             key, value = a.split("=", 1)
             if CAPS.match(value) or PATHLIKE.search(value):

@@ -36,9 +36,9 @@ DATING = re.compile(
     re.IGNORECASE)
 # Top-level entries of the repository a path in the docs can start with.
 TOP = ("engine", "plugins", "flows", "conf", "tests", "docs", "viewer", ".ci")
-PATH = re.compile(r"^(?:\./)?(?:%s)/[\w.\-/]*$|^(?:README\.md|pyproject\.toml)$"
-                  % "|".join(re.escape(t) for t in TOP))
-BARE = re.compile(r"(?<![\w/.$<{\-])((?:%s)/[\w.\-/]*[\w/])" % "|".join(re.escape(t) for t in TOP))
+_TOPS = "|".join(re.escape(t) for t in TOP)
+PATH = re.compile(rf"^(?:\./)?(?:{_TOPS})/[\w.\-/]*$|^(?:README\.md|pyproject\.toml)$")
+BARE = re.compile(rf"(?<![\w/.$<{{\-])((?:{_TOPS})/[\w.\-/]*[\w/])")
 PLACEHOLDER = re.compile(r"[A-Z]{2,}|<|\*|\.\.\.|\{")  # conf/suite/NAME.yaml, outputs/<flow>/
 MD_NAME = re.compile(r"(?<![\w/.\-])([\w\-]+\.md)\b")  # a page named without its folder: GUIDE.md
 
@@ -91,7 +91,7 @@ def _exists(path: str) -> bool:
     return os.path.exists(os.path.join(ROOT, path.rstrip("/"))) or _ignored(path)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _ignored(path: str) -> bool:
     try:
         return subprocess.run(["git", "check-ignore", "-q", path], cwd=ROOT).returncode == 0

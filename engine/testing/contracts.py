@@ -175,7 +175,8 @@ def check_inpainter(spec, tmp_dir) -> None:
     req = InpaintRequest(view=view, prompt="a plain wall", candidates=2, seed=3,
                          context=samples.box_room_scene())
     out = p.inpaint(req)
-    expect(isinstance(out, list) and len(out) == 2, spec, f"expected 2 candidates, got {len(out) if isinstance(out, list) else out}")
+    expect(isinstance(out, list) and len(out) == 2, spec,
+           f"expected 2 candidates, got {len(out) if isinstance(out, list) else out}")
     keep = ~view.mask
     for cand in out:
         _check_frame(spec, cand, 64, 48)
@@ -243,7 +244,8 @@ def check_localizer(spec, tmp_dir) -> None:
     if loc.success:
         _check_pose(spec, loc.pose)
         r, t = geometry.pose_error(loc.pose, anchor.pose)
-        expect(r < 1.0 and t < 0.05, spec, f"the anchor against itself must localize at its pose ({r:.2f} deg, {t:.3f} m)")
+        expect(r < 1.0 and t < 0.05, spec,
+               f"the anchor against itself must localize at its pose ({r:.2f} deg, {t:.3f} m)")
     else:
         expect(bool(loc.reason), spec, "a failed localization must say why")
 
@@ -318,7 +320,8 @@ def check_upsampler(spec, tmp_dir) -> None:
     p = build(spec, tmp_dir)
     img = samples.textured_image(32, 16)
     out = p.upsample(img, 2)
-    expect(out.shape == (32, 64, 3) and out.dtype == np.float32, spec, f"2x of 32x16 must be 64x32x3 float32, got {out.shape}")
+    expect(out.shape == (32, 64, 3) and out.dtype == np.float32, spec,
+           f"2x of 32x16 must be 64x32x3 float32, got {out.shape}")
 
 
 def check_exporter(spec, tmp_dir) -> None:
@@ -345,7 +348,8 @@ def check_metric(spec, tmp_dir) -> None:
 
 
 CHECKS: dict[str, Callable[[PluginSpec, str], None]] = {
-    "scene_source": check_scene_source, "capture": check_capture, "renderer": check_renderer, "inpainter": check_inpainter,
+    "scene_source": check_scene_source, "capture": check_capture, "renderer": check_renderer,
+    "inpainter": check_inpainter,
     "depth": check_depth, "pano_depth": check_pano_depth, "pano_semantics": check_pano_semantics,
     "video": check_video,
     "localizer": check_localizer, "pose_estimator": check_pose_estimator,

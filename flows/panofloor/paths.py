@@ -127,8 +127,9 @@ def plan_home(home: HomeGraph, depths: list[HomeDepth], planner: PathPlanner, ct
 def corridor_note(arc, cost: dict) -> str:
     """The line the tour lists for an arc without a clutter-free corridor."""
     via = f"door {arc.door}" if arc.door >= 0 else "no door"
+    miss = max(-cost.get("corridor_slack", 0.0), 0.0)
     return (f"arc {arc.source} -> {arc.target} ({via}): kept, but no path clear of walls and "
-            f"clutter: the widest corridor misses the safety margins by {max(-cost.get('corridor_slack', 0.0), 0.0):.2f} m "
+            f"clutter: the widest corridor misses the safety margins by {miss:.2f} m "
             f"(free width {cost.get('corridor_width', 0.0):.2f} m at its narrowest); "
             f"{int(cost.get('clutter_hits', 0))} clutter and {int(cost.get('wall_hits', 0))} wall samples"
             + (f" (kept out of the clutter by passing up to {cost['wall_margin_used']:.2f} m from a wall)"

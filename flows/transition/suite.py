@@ -112,9 +112,10 @@ def main(argv: list[str] | None = None) -> int:
                 if f"{region}/geo_frames" in m:
                     P["geo"].append((m.get(f"{region}/inliers", 0.0), m[f"{region}/geo_frames"],
                                      m.get(f"{region}/reproj_px", 0.0), m.get(f"{region}/geo_inlier_total", 0.0)))
-            print(f"[{i:02d} {pair['name']} {structure} {variant}] {seconds:.0f}s psnr={m.get('psnr', float('nan')):.2f} "
-                  f"rot={m.get('rot_err_med_deg', float('nan')):.3f} trans={m.get('trans_err_med_m', float('nan')):.4f} "
-                  f"loc={m.get('localized_fraction', float('nan')):.2f}", flush=True)
+            nan = float("nan")
+            print(f"[{i:02d} {pair['name']} {structure} {variant}] {seconds:.0f}s psnr={m.get('psnr', nan):.2f} "
+                  f"rot={m.get('rot_err_med_deg', nan):.3f} trans={m.get('trans_err_med_m', nan):.4f} "
+                  f"loc={m.get('localized_fraction', nan):.2f}", flush=True)
     text = table(pooled, len(pairs), opts)
     print(text)
     if not opts.no_write:

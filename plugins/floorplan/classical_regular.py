@@ -162,7 +162,7 @@ def pair_snap_flags(polys: list[np.ndarray], max_deg: float, keep_deg: float, pa
                     and point_segment_distance(mid, a2, b2) <= pair_px:
                 paired |= {(r, i), (r2, i2)}
     out = [[None] * len(p) for p in polys]
-    for r, i, a, b, off in edges:
+    for r, i, _a, _b, off in edges:
         if keep_deg <= abs(off) <= max_deg:
             out[r][i] = (r, i) not in paired
     return out

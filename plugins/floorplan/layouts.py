@@ -184,7 +184,7 @@ class LayoutSegmenter(FloorplanSegmenter):
         axis = home_axes([p for p in polys if p is not None])
         masks, origin = self.assign(unions, groups, cams)
         rooms = []
-        for k, mask in enumerate(masks):
+        for mask in masks:
             poly = self.polygon(mask, origin, axis)
             if poly is not None:
                 rooms.append(Room(poly, room_id=len(rooms)))

@@ -277,11 +277,11 @@ def fit_to_route(curves, route1, route2, t1, t2, x0, bounds) -> np.ndarray:
     """The six tangent parameters whose two Hermite segments lie closest (least squares of the
     samples' distances, both ways) to the corridor's two halves."""
     lines = [LineString(route1), LineString(route2)]
-    probes = [shapely.points(route1[:: max(1, len(route1) // 12)]), shapely.points(route2[:: max(1, len(route2) // 12)])]
+    probes = [shapely.points(route[:: max(1, len(route) // 12)]) for route in (route1, route2)]
     lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
     # a start whose directions follow each route's first and last steps (a quarter of the way)
     x_start = np.array(x0, float)
-    for k, (route, i_dir) in enumerate(((route1, 0), (route2, 4))):
+    for route, i_dir in ((route1, 0), (route2, 4)):
         j = max(1, len(route) // 4)
         v = route[j] - route[0]
         if np.linalg.norm(v) > 1e-6:

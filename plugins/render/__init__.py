@@ -1,7 +1,6 @@
 """render plugins: specs here (light imports only), implementations in submodules."""
 
 from dataclasses import dataclass
-from typing import List
 
 from engine.ranges import ranged
 from engine.registry import PluginSpec

@@ -240,7 +240,7 @@ def poster(c: _Ctx) -> np.ndarray:
     palette[0] = c.base
     palette[1] = c.accent
     img = c.mix(palette[0], palette[1], v * 0.8 + 0.2 * u)
-    for k in range(int(rng.integers(4, 9))):
+    for _ in range(int(rng.integers(4, 9))):
         col = palette[rng.integers(2, 6)]
         kind = rng.integers(0, 3)
         cu, cv = rng.uniform(0.1, 0.9, 2)

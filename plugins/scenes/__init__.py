@@ -4,7 +4,7 @@ Built-in suites of `synthetic` configs live in conf/suite/ and are read by flows
 """
 
 from dataclasses import dataclass, field
-from typing import List, Optional
+from typing import Optional
 
 from engine.ranges import ranged
 from engine.registry import PluginSpec

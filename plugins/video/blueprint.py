@@ -189,6 +189,7 @@ class BlueprintVideo(VideoGenerator):
         fx, fy = rng.uniform(0.01, 0.04, 2)
         map_x = gx + amp * np.sin(gy * fy * 2 * np.pi + rng.uniform(0, 6))
         map_y = gy + amp * np.cos(gx * fx * 2 * np.pi + rng.uniform(0, 6))
-        out = cv2.remap(image.astype(np.float32), map_x.astype(np.float32), map_y.astype(np.float32), cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+        out = cv2.remap(image.astype(np.float32), map_x.astype(np.float32), map_y.astype(np.float32),
+                        cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
         out = cv2.GaussianBlur(out, (0, 0), rng.uniform(1.5, 3.0))
         return out * rng.uniform(0.7, 1.3, 3).astype(np.float32)

@@ -41,7 +41,8 @@ def cfg(**extra):
 def test_wrong_type_names_both_steps():
     flow = Flow("t", cfg())
     p = flow.step("make_pano", pano)
-    with pytest.raises(FlowBuildError, match="step 'use' input 'frame' expects Frame but step 'make_pano' produces Panorama"):
+    with pytest.raises(FlowBuildError,
+                       match="step 'use' input 'frame' expects Frame but step 'make_pano' produces Panorama"):
         flow.step("use", uses_frame, inputs={"frame": p})
 
 

@@ -43,7 +43,7 @@ def test_rooms_doors_windows(scene):
 def test_panorama_depth_back_projects_onto_the_room_box(scene):
     data = load(path=scene["path"])
     assert [p.room_id for p in data.panoramas] == [10, 11]
-    for pano, (room, cam) in zip(data.panoramas, sorted(scene["cameras"].items()), strict=True):
+    for pano, (_room, cam) in zip(data.panoramas, sorted(scene["cameras"].items()), strict=True):
         np.testing.assert_allclose(pano.pose[:3, 3], cam["position"])
         pts, idx = backproject_equirect(pano.depth, pano.pose)
         assert len(idx) == pano.depth.size  # every pixel hits a wall, floor or ceiling

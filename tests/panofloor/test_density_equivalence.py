@@ -63,7 +63,7 @@ def voxelize(points: np.ndarray, xy_step: float = 0.01, z_step: float = 0.1) -> 
 
 def _unique_voxels(cols: list[np.ndarray]) -> np.ndarray:
     lo = [int(c.min()) for c in cols]
-    span = [int(c.max()) - l + 1 for c, l in zip(cols, lo, strict=True)]
+    span = [int(c.max()) - first + 1 for c, first in zip(cols, lo, strict=True)]
     key = ((cols[0] - lo[0]).astype(np.int64) * span[1] + (cols[1] - lo[1])) * span[2] \
         + (cols[2] - lo[2])
     key = unique_keys(key, span[0] * span[1] * span[2])

@@ -65,7 +65,6 @@ def test_wall_faces_lie_on_their_room_polygon(home):
         poly = np.asarray(room.polygon)
         mine = tri[mesh.face_room[walls] == k]
         for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
-            mid = 0.5 * (a + b)
             c = mine[:, :, :2].mean(axis=1) - a
             e = b - a
             near = np.abs(e[0] * c[:, 1] - e[1] * c[:, 0]) / np.linalg.norm(e)

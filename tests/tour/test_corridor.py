@@ -35,7 +35,8 @@ def plan(fp, g, **kw):
 
 def test_the_path_goes_round_the_sofa_through_the_gap_below_it():
     fp, g = room_with_sofa(0.9)  # gap 0.9 m: 0.3 m from the wall + 0.15 m from the sofa fit
-    straight = StraightPlanner(StraightConfig(disocclusion_views=0)).plan(g.nodes[0], g.nodes[1], fp.openings[0], fp, {})
+    planner = StraightPlanner(StraightConfig(disocclusion_views=0))
+    straight = planner.plan(g.nodes[0], g.nodes[1], fp.openings[0], fp, {})
     path = plan(fp, g)
     assert straight.cost["clutter_hits"] > 0
     assert path.cost["clutter_hits"] == 0 and path.cost["wall_hits"] == 0 and path.cost["crosses_wall"] == 0

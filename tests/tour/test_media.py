@@ -113,7 +113,8 @@ def test_the_mono_panorama_is_the_photo_turned_world_aligned():
     from flows.panofloor.stereo import world_aligned
 
     rng = np.random.default_rng(3)
-    img = np.clip(cv2.resize(rng.random((16, 32, 3)).astype(np.float32), (128, 64), interpolation=cv2.INTER_CUBIC), 0, 1)
+    small = rng.random((16, 32, 3)).astype(np.float32)
+    img = np.clip(cv2.resize(small, (128, 64), interpolation=cv2.INTER_CUBIC), 0, 1)
     quarter = world_aligned(img, geometry.yaw_pose(np.zeros(3), np.pi / 2))
     # the photo's column of longitude 0 looks along world +90 deg: it moves a quarter turn right
     np.testing.assert_allclose(quarter, np.roll(img, 32, axis=1), atol=1e-6)

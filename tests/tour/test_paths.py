@@ -38,7 +38,8 @@ def test_hermite_length_matches_a_straight_segment_and_a_known_curve():
 def test_optimised_path_avoids_clutter_the_straight_path_hits():
     box = [[1.9, 1.2], [2.4, 1.2], [2.4, 1.8], [1.9, 1.8]]  # on the line node0 -> door centre
     fp, g = two_rooms([box])
-    straight = StraightPlanner(StraightConfig(disocclusion_views=0)).plan(g.nodes[0], g.nodes[1], fp.openings[0], fp, {})
+    planner = StraightPlanner(StraightConfig(disocclusion_views=0))
+    straight = planner.plan(g.nodes[0], g.nodes[1], fp.openings[0], fp, {})
     opt = HermiteAnnealingPlanner(HermiteAnnealingConfig(**FAST)).plan(g.nodes[0], g.nodes[1], fp.openings[0], fp, {})
     assert straight.cost["clutter_hits"] > 0
     assert opt.cost["clutter_hits"] == 0 and opt.cost["crosses_wall"] == 0 and opt.cost["wall_hits"] == 0

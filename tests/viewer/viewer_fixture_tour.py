@@ -51,7 +51,8 @@ def panorama_rgb(node_id: int, eye: str | None = None) -> np.ndarray:
     lat = np.arcsin(np.clip(d[..., 2], -1, 1))
     img = np.asarray(SECTOR_RGB[node_id], np.uint8)[sector_of(lon)]
     # 15 degree grid, darker below the horizon: visible markings for a person checking screenshots.
-    grid = (np.abs(np.mod(np.degrees(lon) + 7.5, 15) - 7.5) < 0.6) | (np.abs(np.mod(np.degrees(lat) + 7.5, 15) - 7.5) < 0.6)
+    grid = ((np.abs(np.mod(np.degrees(lon) + 7.5, 15) - 7.5) < 0.6)
+            | (np.abs(np.mod(np.degrees(lat) + 7.5, 15) - 7.5) < 0.6))
     img[grid] = (img[grid] * 0.4).astype(np.uint8)
     img[lat < np.radians(-60)] = (img[lat < np.radians(-60)] * 0.5).astype(np.uint8)
     img[lat > np.radians(80)] = 255
