@@ -144,7 +144,8 @@ def test_documented_scene_source_keys_exist():
               for f in dataclasses.fields(registry().get("scene_source", name).config)}
     found = []
     for path in [os.path.join(ROOT, "README.md")] + sorted(glob.glob(os.path.join(ROOT, "docs", "*.md"))):
-        text = open(path).read()
+        with open(path) as f:
+            text = f.read()
         found += [(os.path.relpath(path, ROOT), m.group(0)) for m in KEY.finditer(text)]
     assert found  # the docs do show how to set a source
     unknown = [(where, key) for where, key in found if key.split(".", 1)[1] not in fields]
