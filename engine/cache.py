@@ -14,6 +14,7 @@ is its command line (engine.cli).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -137,10 +138,9 @@ class Cache:
 
     def get(self, key: str) -> Any:
         value = store.load(self.path(key))
-        try:  # the last use, for `prune` (a read-only shared cache is still readable)
+        # the last use, for `prune` (a read-only shared cache is still readable)
+        with contextlib.suppress(OSError):
             os.utime(os.path.join(self.path(key), "meta.json"))
-        except OSError:
-            pass
         return value
 
     def put(self, key: str, value: Any, meta: dict | None = None, failure: bool = False) -> None:
@@ -260,10 +260,8 @@ def _folder_bytes(path: str) -> int:
     total = 0
     for root, _, files in os.walk(path):
         for name in files:
-            try:
+            with contextlib.suppress(OSError):  # removed while we walk (another prune, a refresh)
                 total += os.lstat(os.path.join(root, name)).st_size
-            except OSError:  # removed while we walk (another prune, a refresh)
-                pass
     return total
 
 
@@ -346,10 +344,8 @@ def prune(root: str, *, max_bytes: int | None = None, older_than_s: float | None
         for e in removed:
             # renamed out of place first: a reader sees the entry whole or not at all
             trash = tempfile.mkdtemp(prefix="prune-", dir=tmp)
-            try:
+            with contextlib.suppress(OSError):  # already gone
                 os.rename(os.path.join(root, e.key[:2], e.key), os.path.join(trash, "entry"))
-            except OSError:
-                pass  # already gone
             shutil.rmtree(trash, ignore_errors=True)
         for path in stale:
             shutil.rmtree(path, ignore_errors=True)

@@ -166,10 +166,8 @@ def _alive(pid: int) -> bool:
 def run_metadata(cfg) -> dict[str, str]:
     versions = {}
     for pkg in PACKAGES:
-        try:
+        with contextlib.suppress(importlib.metadata.PackageNotFoundError):
             versions[pkg] = importlib.metadata.version(pkg)
-        except importlib.metadata.PackageNotFoundError:
-            pass
     return {"flow": str(cfg.flow.name), "python": sys.version.split()[0],
             "platform": platform.platform(), "git_commit": git_commit(),
             "versions": json.dumps(versions), "argv": json.dumps(sys.argv)}

@@ -63,10 +63,10 @@ def test_keyframe_alignment_undoes_a_known_similarity(room_sequence):
     S[:3, 3] = [4.0, -2.0, 0.5]
     own = {}
     for i, T in enumerate(gt):
-        O = np.eye(4)
-        O[:3, :3] = S[:3, :3] @ T[:3, :3] / 0.37  # rotations compose; the scale acts on positions
-        O[:3, 3] = S[:3, :3] @ T[:3, 3] + S[:3, 3]
-        own[i] = O
+        P = np.eye(4)
+        P[:3, :3] = S[:3, :3] @ T[:3, :3] / 0.37  # rotations compose; the scale acts on positions
+        P[:3, 3] = S[:3, :3] @ T[:3, 3] + S[:3, 3]
+        own[i] = P
     aligned = align_to_keyframes(own, len(gt) - 1, gt[0], gt[-1])
     for i, T in enumerate(gt):
         np.testing.assert_allclose(aligned[i], T, atol=1e-9)

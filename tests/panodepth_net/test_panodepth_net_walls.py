@@ -30,7 +30,7 @@ def test_column_distances_are_the_rays_to_the_outline():
     assert np.isnan(d).any() and np.isfinite(d).any()  # only rays back towards the room cross it
 
 
-def test_refine_sets_the_wall_distance_and_drop_beyond_removes_what_lies_past_it(rendered):
+def test_refine_sets_the_wall_distance_and_drop_beyond_removes_what_lies_past_it(rendered):  # noqa: F811
     exact = np.asarray(rendered[False].depth)
     pred = perturbed(exact)
     truth = true_wall_distance(WIDTH)

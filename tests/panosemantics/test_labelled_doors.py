@@ -48,8 +48,8 @@ def test_the_two_jambs_of_a_door_give_one_door_joining_the_room_behind_its_wall(
 def test_jambs_too_far_apart_one_jamb_or_too_few_pixels_are_no_door():
     pano = samples.panorama(H)
     fp = Floorplan([Room(ROOM, 0), Room(NEXT, 1)])
-    place = lambda labels, **kw: doors_from_panoramas(fp, [labels], [pano.depth], [pano.pose],
-                                                      **{**SETTINGS, **kw})
+    def place(labels, **kw):
+        return doors_from_panoramas(fp, [labels], [pano.depth], [pano.pose], **{**SETTINGS, **kw})
     assert place(jamb_labels(-30, 30)) == []  # 2.3 m apart: two narrow groups
     assert place(jamb_labels(12)) == []  # one jamb spans 7 cm
     assert place(jamb_labels(-12, 12), min_pixels=1e6) == []
@@ -69,7 +69,8 @@ def test_the_two_rooms_sightings_of_one_door_are_one_door_on_the_wall_centre_lin
 
 
 def test_a_labelled_door_replaces_the_segmenters_door_there_and_takes_its_rooms():
-    seg = lambda y0, y1, x=2.0: np.array([[x, y0], [x, y1]])
+    def seg(y0, y1, x=2.0):
+        return np.array([[x, y0], [x, y1]])
     labelled = [Opening(seg(-0.45, 0.45), "door", [0])]
     near = Opening(seg(-0.3, 0.5), "door", [0, 1])
     far = Opening(seg(1.0, 1.8), "door", [0, 2])
