@@ -41,7 +41,10 @@ def test_flow_runs_end_to_end_and_a_bad_home_does_not_stop_the_batch(grid_source
                    f"cache_dir={tmp_path / 'cache'}", "quiet=true"])
     out = tmp_path / "run"
     result = run_flow(cfg, str(out))
-    assert result["status"] == "ok"
+    assert result["status"] == "partial"  # two homes finished, one failed at its scene step
+    (failure,) = result["failures"]
+    assert failure["item"] == "brokenoutside_seed2" and failure["step"] == "scene"
+    assert "outside every room" in failure["error"]
     m = result["metrics"]
     assert m["homes"] == 3 and m["homes_failed"] == 1
     assert "outside every room" in result["unavailable"]["home/brokenoutside_seed2"]
