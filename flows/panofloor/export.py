@@ -67,21 +67,22 @@ def export(floorplans: list[HomeFloorplan], densities: list[HomeDensity], denois
     os.makedirs(ctx.out_dir, exist_ok=True)
     files = []
 
-    def write(rel: str, writer) -> None:
-        writer(os.path.join(ctx.out_dir, rel))
+    def out(rel: str) -> str:
         files.append(rel)
+        return os.path.join(ctx.out_dir, rel)
 
     for fp, dens, den, clut in zip(floorplans, densities, denoised, clutter, strict=True):
         base = safe_name(fp.name)
         if dens.density is not None:
-            write(f"{base}_density.png", lambda p: cv2.imwrite(p, density_image(dens.density.density)))
-            write(f"{base}_below.png", lambda p: cv2.imwrite(p, density_image(dens.below.density)))
+            cv2.imwrite(out(f"{base}_density.png"), density_image(dens.density.density))
+            cv2.imwrite(out(f"{base}_below.png"), density_image(dens.below.density))
         if den.density is not None:
-            write(f"{base}_denoised.png", lambda p: cv2.imwrite(p, density_image(den.density.density)))
+            cv2.imwrite(out(f"{base}_denoised.png"), density_image(den.density.density))
         if fp.error:
-            write(f"{base}_error.txt", lambda p: open(p, "w").write(fp.error + "\n"))
+            with open(out(f"{base}_error.txt"), "w") as f:
+                f.write(fp.error + "\n")
             continue
-        write(f"{base}_floorplan.json",
-              lambda p: json.dump(floorplan_json(fp), open(p, "w"), indent=1))
-        write(f"{base}_floorplan.png", lambda p: cv2.imwrite(p, plot(fp, clut.mask)))
+        with open(out(f"{base}_floorplan.json"), "w") as f:
+            json.dump(floorplan_json(fp), f, indent=1)
+        cv2.imwrite(out(f"{base}_floorplan.png"), plot(fp, clut.mask))
     return FileSet(files, root=ctx.out_dir)

@@ -164,8 +164,8 @@ def free_floor_side(scene: Scene, keep: str, strip: float, inset: float,
             break
         (x0, y0), (x1, y1) = np.percentile(f, 1, axis=0), np.percentile(f, 99, axis=0)
         wall_x = x1
-        in_strip = lambda p: (p[:, 0] > wall_x - strip) & (p[:, 0] < wall_x - inset) & \
-            (p[:, 1] > y0) & (p[:, 1] < y1)  # noqa: E731
+        in_strip = lambda p, wall_x=wall_x, y0=y0, y1=y1: (p[:, 0] > wall_x - strip) \
+            & (p[:, 0] < wall_x - inset) & (p[:, 1] > y0) & (p[:, 1] < y1)  # noqa: E731
         # obstacles: anything standing on the floor inside the room, away from its outer walls
         z = centres[:, 2] - z0
         inner = (xy[:, 0] > x0 + inset) & (xy[:, 0] < x1 - inset) & (xy[:, 1] > y0 + inset) & \

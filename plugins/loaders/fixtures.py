@@ -219,7 +219,7 @@ def write_zind(root: str, height: int = 32) -> dict:
     merger: dict = {"floor_01": {}, "floor_02": {}}
     truth_panos = []
     for cr, pr, pk, room, pos, rot, primary in panos:
-        def wdo(segs_heights):
+        def wdo(segs_heights, pos=pos, rot=rot):  # this pano's pose, bound now
             out = []
             for seg, (zb, zt) in segs_heights:
                 left, right = _zind_local(seg, pos, rot, scale)
