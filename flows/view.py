@@ -81,7 +81,7 @@ class _TourHandler(http.server.SimpleHTTPRequestHandler):
             self.send_header("Content-Range", f"bytes */{size}")
             self.end_headers()
             return None
-        f = open(path, "rb")
+        f = open(path, "rb")  # noqa: SIM115 - returned to SimpleHTTPRequestHandler, which closes it
         f.seek(start)
         self.send_response(206)
         self.send_header("Content-Type", self.guess_type(str(path)))

@@ -223,7 +223,8 @@ def search(evaluate_batch, *, random_settings: int, rounds: int, perturb: int, k
 def read_log(path: str) -> list[tuple[dict, dict]]:
     """(settings, metrics) of a --log file; settings completed with today's defaults."""
     try:
-        rows = [json.loads(line) for line in open(path) if line.strip()]
+        with open(path) as f:
+            rows = [json.loads(line) for line in f if line.strip()]
         return [({**default_settings(), **r["settings"]}, r["metrics"]) for r in rows]
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise ConfigError(f"start={path}: not a `doorway train segmenter log=FILE` file ({err})") from None
@@ -322,7 +323,7 @@ def train(args: SegmenterTrainConfig, data: TrainData) -> TrainReport:
     tuning = load_maps(args.split, suite=args.suite, overrides=args.overrides,
                        cache_dir=args.cache_dir)
     print(f"tuning on {len(tuning)} homes ({args.suite}/{args.split})", file=sys.stderr)
-    log = open(args.log, "w") if args.log else None
+    log = open(args.log, "w") if args.log else None  # noqa: SIM115 - closed in the finally below
     evaluator = Evaluator(tuning, args.workers)
     try:
         ranked = search(evaluator, random_settings=args.random, rounds=args.rounds,

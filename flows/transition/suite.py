@@ -164,7 +164,10 @@ def table(pooled: dict, n_pairs: int, opts) -> str:
 def write_section(text: str, path: str = DOCS) -> None:
     """Replace this section of docs/results.md (up to the next `## ` heading), keeping the rest."""
     path = os.path.abspath(path)
-    doc = open(path).read() if os.path.exists(path) else "# Results\n"
+    doc = "# Results\n"
+    if os.path.exists(path):
+        with open(path) as f:
+            doc = f.read()
     body = f"{HEADING}\n\n{text}\n"
     if HEADING in doc:
         head, rest = doc.split(HEADING, 1)
