@@ -100,7 +100,7 @@ def learned_rows(res: BenchResult, panos, density, repeats: int, width: int) -> 
     for steps in (100, 1):  # the seed's sampler length; the shipped weights' default (1)
         ldm = _plugin("denoiser", "ldm", device="cpu", steps=steps, threads=1)
         ldm.denoise(density)
-        t = median_time(lambda: ldm.denoise(density), max(1, min(repeats, 3)))
+        t = median_time(lambda ldm=ldm: ldm.denoise(density), max(1, min(repeats, 3)))
         res.add(f"ldm denoising, {steps} step{'s' if steps > 1 else ''}", t * 1e3, "ms", "", None,
                 "256x256 map, CPU, 1 thread")
 
