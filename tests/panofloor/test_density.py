@@ -6,6 +6,7 @@ import pytest
 from engine import geometry
 from engine.errors import InputError
 from flows.panofloor import density as D
+from flows.panofloor.voxels import voxelize
 from synthhome import Home, Wall, cast, grid_home
 
 BOX = Home(rooms=[np.array([[0.0, 0.0], [6.0, 0.0], [6.0, 4.0], [0.0, 4.0]])],
@@ -56,7 +57,7 @@ def test_duplicate_points_count_once(box_pano):
 
 def test_voxelize_snaps_10mm_xy_and_100mm_z_and_dedupes():
     pts = np.array([[0.004, 0.0, 0.04], [0.0, 0.004, 0.0], [0.006, 0.0, 0.0], [0.0, 0.0, 0.06]])
-    vox = D.voxelize(pts)
+    vox = voxelize(pts)
     assert sorted(map(tuple, vox.tolist())) == [(0, 0, 0), (0, 0, 1), (1, 0, 0)]
 
 
