@@ -256,17 +256,18 @@ def warp(image: np.ndarray, range_map: np.ndarray, T_world_src: np.ndarray, T_wo
 
 def fill_cracks(image: np.ndarray, range_map: np.ndarray, written: np.ndarray):
     """Unwritten pixels with >= 5 of 8 written neighbours take their neighbours' mean colour and
-    nearest range; returns copies and the updated written flags."""
+    nearest range; returns copies and the updated written flags. `image` must be 0 where not
+    written (as `warp` leaves it), so its neighbour sums are the written neighbours' sums."""
     wf = written.astype(np.float32)
     kernel = np.ones((3, 3), np.float32)
     count = cv2.filter2D(wf, -1, kernel, borderType=cv2.BORDER_REFLECT) - wf
     crack = ~written & (count >= 5 - 1e-3)
     if not crack.any():
         return image, range_map, written
-    summed = cv2.filter2D(image * wf[..., None], -1, kernel, borderType=cv2.BORDER_REFLECT)
+    summed = cv2.filter2D(image, -1, kernel, borderType=cv2.BORDER_REFLECT)
     img = image.copy()
     img[crack] = summed[crack] / count[crack][:, None]
-    big = np.where(written, range_map, np.float32(1e9)).astype(np.float32)
+    big = np.where(written, range_map, np.float32(1e9)).astype(np.float32, copy=False)
     nearest = cv2.erode(big, np.ones((3, 3), np.uint8))
     rng = range_map.copy()
     rng[crack] = nearest[crack]
@@ -319,8 +320,9 @@ class ForwardWarp(ViewSynthesizer):
 
     Config = ForwardWarpConfig
 
-    def _warped(self, source: Panorama, pose: np.ndarray):
-        """(image, range, written) of the source at `pose`: warp, cracks, downsampling; no fill."""
+    def _warped(self, source: Panorama, pose: np.ndarray, cracks: bool = True):
+        """(image, range, written) of the source at `pose`: warp, cracks (unless `cracks` is
+        False), downsampling; no fill."""
         c = self.config
         if source.depth is None:
             raise InputError(f"view_synth/forward_warp: panorama '{source.name}' has no range depth; "
@@ -330,7 +332,7 @@ class ForwardWarp(ViewSynthesizer):
         ss = max(1, int(c.supersample))
         image, rng, written = warp(source.image, source.depth, np.asarray(source.pose, float),
                                    np.asarray(pose, float), width * ss, c.max_footprint)
-        for _ in range(int(c.crack_passes)):
+        for _ in range(int(c.crack_passes) if cracks else 0):
             image, rng, written = fill_cracks(image, rng, written)
         if ss > 1:
             image, rng, written = area_downsample(image, rng, written, width)
@@ -348,10 +350,12 @@ class ForwardWarp(ViewSynthesizer):
         """Each source warped (no fill); per pixel the mean of the sources that wrote it, weighted
         by `weights` (+ 1/1000, so a source of weight 0 still counts where it alone sees); the
         pixels no source wrote are filled once, on the blend (one inpainting per frame, not one
-        per source)."""
+        per source). Without supersampling the cracks are filled on the blend too: a gap one
+        source leaves is mostly written by the other."""
+        joint = max(1, int(self.config.supersample)) == 1
         acc, total = None, None
         for src, w in zip(sources, weights, strict=True):
-            image, _, written = self._warped(src, pose)
+            image, _, written = self._warped(src, pose, cracks=not joint)
             wv = np.where(written, np.float32(float(w) + 1e-3), np.float32(0.0))
             if acc is None:
                 acc, total = image * wv[..., None], wv
@@ -361,6 +365,11 @@ class ForwardWarp(ViewSynthesizer):
         holes = total <= 0
         blend = (acc / np.maximum(total, 1e-6)[..., None]).astype(np.float32)
         blend[holes] = 0.0
+        if joint:
+            rng, written = np.zeros(holes.shape, np.float32), ~holes
+            for _ in range(int(self.config.crack_passes)):
+                blend, rng, written = fill_cracks(blend, rng, written)
+            holes = ~written
         name = "+".join(s.name or "panorama" for s in sources)
         return np.clip(self._fill(blend, holes, pose, name), 0, 1).astype(np.float32, copy=False)
 
