@@ -6,10 +6,10 @@ DIR is a ZInD home (its `zind_data.json` and `panos/`). The command runs the pan
 twice, part 1 only (the tour is off): with all panoramas, and with one panorama per room
 (`panofloor.input.per_room=1`: each room's primary panorama), each a `doorway run` into
 `OUT/all` and `OUT/one_per_room` (OUT default: outputs/eval/<folder name>). The route is the
-preset `conf/experiment/NAME.yaml` (default `real`: the route for photographs without depth;
-`--route none`: the panofloor preset as it is); KEY=VALUE overrides go to both runs (e.g.
-`pano_depth=layout_json pano_depth.path=PRED` with `--route horizonnet`). It prints, and writes
-to `OUT/eval.md`:
+preset `conf/experiment/NAME.yaml` (default `real`: Doorway's route for photographs without
+depth; `horizonnet`: another model's layouts, with `pano_depth.path=PRED`; `panofloor_net`: the
+learned route; `--route none`: the panofloor preset as it is); KEY=VALUE overrides go to both
+runs. It prints, and writes to `OUT/eval.md`:
 
     | panoramas | Room F1 | Corner F1 | Angle F1 | Door F1 | Window F1 | wall error (m) | runtime (s) |
 
