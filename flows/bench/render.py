@@ -1,15 +1,20 @@
 """`doorway bench render`: CPU renderer and TSDF integration speed on a built-in synthetic room.
 
 Rows: end-to-end Mrays/s (rays generated, cast, shaded, labels gathered) for a 640x480 pinhole
-and a 1024x512 panorama, the raw Embree cast of the same rays for reference, and TSDF integration
-ms/frame at 320x240 with the `tsdf` reconstructor (skipped with a note when none is installed).
-Plugins are reached through the registry, as flows do.
+and a 1024x512 panorama, the raw Embree cast of the same rays, the shaded frame's speed as a share
+of that cast (frames and casts alternate, so both see the same load; the share is the median of
+the per-pair ratios), and TSDF integration ms/frame at 320x240 with the `tsdf` reconstructor
+(skipped with a note when none is installed). Notes give the CPU time per frame (both threads),
+which a busy machine inflates less than the wall time. Plugins are reached through the registry,
+as flows do.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
+import time
 
 import numpy as np
 
@@ -20,6 +25,37 @@ from engine.registry import registry
 from flows.bench import BenchResult, median_time
 
 TARGET_MRAYS = 10.0
+TARGET_SHARE = 0.75  # shaded frame speed / raw cast speed
+
+
+def _timed(fn) -> tuple[float, float]:
+    """(wall, CPU) seconds of one call."""
+    c0, t0 = time.process_time(), time.perf_counter()
+    fn()
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def side_by_side(frame, cast, repeats: int) -> tuple[list, list]:
+    """Alternate `frame()` and `cast()` (order flipped every pair); their (wall, CPU) times."""
+    frame(), cast()
+    frames, casts = [], []
+    for i in range(repeats):
+        if i % 2:
+            casts.append(_timed(cast))
+            frames.append(_timed(frame))
+        else:
+            frames.append(_timed(frame))
+            casts.append(_timed(cast))
+    return frames, casts
+
+
+def _cast_tensor(renderer, rays_cam: np.ndarray, pose: np.ndarray):
+    import open3d as o3d
+
+    R, o = pose[:3, :3].astype(np.float32), pose[:3, 3].astype(np.float32)
+    rays = np.empty((rays_cam.shape[1], 6), np.float32)
+    rays[:, :3], rays[:, 3:] = o, (R @ rays_cam).T
+    return o3d.core.Tensor.from_numpy(rays)
 
 
 def _plugin(stage: str, name: str, **values):
@@ -44,7 +80,7 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     parser.add_argument("--seed", type=int, default=0, help="synthetic scene seed")
     parser.add_argument("--threads", type=int, default=0, help="ray-casting threads (0: all)")
     opts = parser.parse_args(args)
-    repeats = 2 if quick else 7
+    repeats = 2 if quick else 9
     source = _plugin("scene_source", "synthetic", seed=opts.seed, sequences={"count": 0},
                      panoramas={"per_room": 0})
     scene = source.build_scene()[0]
@@ -56,32 +92,43 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     cam = PinholeCamera(intrinsics_from_fov(640, 480, np.radians(60)), 640, 480)
     poses = _views(scene, 4)
     renderer.render(scene, cam, poses[0])  # builds the Embree scene and bakes the textures
-    it = iter(range(10**9))
-    t = median_time(lambda: renderer.render(scene, cam, poses[next(it) % len(poses)]),
-                    repeats=repeats)
-    mrays = 640 * 480 / t / 1e6
-    result.add("pinhole 640x480, shaded, end to end", mrays, "Mrays/s", f">= {TARGET_MRAYS:g}",
-               mrays >= TARGET_MRAYS, note_scene)
-    result.add("pinhole 640x480 frame time", t * 1e3, "ms")
-
-    import open3d as o3d
-
     prep = renderer.prepared(scene)
-    rays_cam = renderer._pinhole_rays(cam)
-    R, o = poses[0][:3, :3].astype(np.float32), poses[0][:3, 3].astype(np.float32)
-    rays = np.empty((rays_cam.shape[1], 6), np.float32)
-    rays[:, :3], rays[:, 3:] = o, (R @ rays_cam).T
-    tensor = o3d.core.Tensor.from_numpy(rays)
-    t_raw = median_time(lambda: prep.raycaster.cast_rays(tensor, nthreads=opts.threads),
-                        repeats=repeats)
+    pin_rays = _cast_tensor(renderer, renderer._pinhole_rays(cam), poses[0])
+    frames, casts = side_by_side(lambda: renderer.render(scene, cam, poses[0]),
+                                 lambda: prep.raycaster.cast_rays(pin_rays, nthreads=opts.threads),
+                                 repeats)
+    t = statistics.median(w for w, _ in frames)
+    t_raw = statistics.median(w for w, _ in casts)
+    share = statistics.median(c[0] / f[0] for f, c in zip(frames, casts))
+    mrays = 640 * 480 / t / 1e6
+    cpu = statistics.median(c for _, c in frames) * 1e3
+    cpu_raw = statistics.median(c for _, c in casts) * 1e3
+    result.add("pinhole 640x480, shaded, end to end", mrays, "Mrays/s", f">= {TARGET_MRAYS:g}",
+               mrays >= TARGET_MRAYS, note_scene + f"; CPU {cpu:.1f} ms per frame")
+    result.add("pinhole 640x480 frame time", t * 1e3, "ms")
     result.add("pinhole 640x480, Embree cast only", 640 * 480 / t_raw / 1e6, "Mrays/s",
-               note="reference: the share of the frame time spent outside numpy")
+               note=f"the same rays; CPU {cpu_raw:.1f} ms per cast")
+    result.add("pinhole shaded speed / cast speed", share, "x", f">= {TARGET_SHARE:g}",
+               share >= TARGET_SHARE,
+               note=f"median of {repeats} alternating pairs, range "
+                    f"{min(c[0] / f[0] for f, c in zip(frames, casts)):.2f}-"
+                    f"{max(c[0] / f[0] for f, c in zip(frames, casts)):.2f}; CPU ratio {cpu_raw / cpu:.2f}")
 
     renderer.render_panorama(scene, 1024, poses[0])
-    t_pano = median_time(lambda: renderer.render_panorama(scene, 1024, poses[0]), repeats=repeats)
+    pano_rays = _cast_tensor(renderer, renderer._rays[("equirect", 1024)], poses[0])
+    frames, casts = side_by_side(lambda: renderer.render_panorama(scene, 1024, poses[0]),
+                                 lambda: prep.raycaster.cast_rays(pano_rays, nthreads=opts.threads),
+                                 repeats)
+    t_pano = statistics.median(w for w, _ in frames)
     mrays_pano = 1024 * 512 / t_pano / 1e6
+    cpu = statistics.median(c for _, c in frames) * 1e3
+    cpu_raw = statistics.median(c for _, c in casts) * 1e3
     result.add("equirect 1024x512, shaded, end to end", mrays_pano, "Mrays/s",
-               f">= {TARGET_MRAYS:g}", mrays_pano >= TARGET_MRAYS)
+               f">= {TARGET_MRAYS:g}", mrays_pano >= TARGET_MRAYS, f"CPU {cpu:.1f} ms per frame")
+    result.add("equirect 1024x512, Embree cast only",
+               1024 * 512 / statistics.median(w for w, _ in casts) / 1e6, "Mrays/s",
+               note=f"CPU {cpu_raw:.1f} ms per cast; shaded / cast "
+                    f"{statistics.median(c[0] / f[0] for f, c in zip(frames, casts)):.2f}")
 
     try:
         recon = _plugin("reconstructor", "tsdf")

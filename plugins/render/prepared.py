@@ -7,8 +7,11 @@ in texels (see plugins.render.textures for the chart rules). A hit then costs a 
 interpolation of its face's chart corners (open3d returns the barycentrics), a bit-masked wrap
 and one gather from the atlas.
 
-Shading works on structure-of-arrays (3 x N float32) so every step is a contiguous numpy loop,
-split over two threads (numpy releases the GIL inside its loops).
+Shading is computed per face where it can be (see PreparedScene.shade_into) and per ray
+otherwise, in contiguous planes (one float32 array per quantity) so every step is a contiguous
+numpy loop; cv2.split / cv2.merge convert from and to the interleaved arrays (open3d's outputs, the
+image), which numpy's strided loops do several times slower. Rays are shaded in chunks on two
+threads (numpy and OpenCV release the GIL inside their loops).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
+import cv2
 import numpy as np
 
 from engine.artifacts import Lighting, Material, Mesh, Scene
@@ -33,6 +37,7 @@ _BAKE_LOCK = threading.Lock()
 GREY = np.float32(0.6)
 _POOL: ThreadPoolExecutor | None = None
 _POOL_PID = -1
+_INV255 = np.float32(1.0 / 255.0)
 CHUNK = 65536  # rays per shading task (small enough to stay in cache, big enough to amortise)
 
 
@@ -62,111 +67,221 @@ class PreparedScene:
     raycaster: object
     vertices: np.ndarray
     faces: np.ndarray  # int64
-    face_semantic: np.ndarray
-    face_space: np.ndarray
-    face_textured: np.ndarray  # bool
-    face_emissive: np.ndarray  # bool
+    face_semantic: np.ndarray  # M + 1 uint8; the last entry is what a miss gets
+    face_space: np.ndarray  # M + 1 uint8
+    face_textured: np.ndarray  # M + 1 bool (a miss counts as textured: nothing to fix up)
+    face_emissive: np.ndarray  # M bool
     any_untextured: bool
     any_emissive: bool
     vertex_colors: np.ndarray | None
     atlas: np.ndarray  # flat uint32 packed RGBA texels of every material
-    chart: np.ndarray  # 6 x M float32: s0, ds1, ds2, t0, dt1, dt2 (texels)
-    tex_off: np.ndarray  # M int32: start of the face's material in the atlas
-    tex_wmask: np.ndarray  # M int32: width - 1 (power of two)
-    tex_hmask: np.ndarray  # M int32
-    tex_shift: np.ndarray  # M int32: log2(width)
+    chart: np.ndarray  # 6 x (M + 1) float32: s0, ds1, ds2, t0, dt1, dt2 (texels)
+    texture: np.ndarray  # 4 x (M + 1) int32: atlas offset, width - 1, height - 1, log2(width)
+    face_normal: np.ndarray  # M x 3 float64 unit normals, Embree's orientation (v1-v0 x v2-v0)
+    face_offset: np.ndarray  # M float64: n . v0, the face's plane
+
+    @property
+    def miss_face(self) -> int:
+        """The table row a ray that hits nothing reads (zero light, zero labels)."""
+        return len(self.faces)
 
     # -- shading -------------------------------------------------------------------------------
 
-    def shade_into(self, lighting: Lighting, config, origin, dirs, prim, normals, uvs, out,
+    def shade_into(self, lighting: Lighting, config, pose, rays_cam, rays, prim, normals, uvs, out,
                    background):
-        """Shade the cast's hits chunk by chunk on two threads. `out` holds t (range along the
-        ray; misses become 0) and receives hit, image, normals (facing the viewer), semantic
-        and space."""
-        in_chunks(len(prim), lambda a, b: self._shade_chunk(
-            lighting, config, origin, dirs, prim, normals, uvs, out, background, a, b))
+        """Shade the cast's hits chunk by chunk on two threads. `rays_cam` are the camera-frame
+        directions (3 x N), `rays` the cast's N x 6 world rays; `out` holds t (range along the
+        ray; misses become 0) and receives hit, image, normals (facing the viewer), semantic and
+        space.
 
-    def _shade_chunk(self, lighting, config, origin, dirs, prim, normals, uvs, out, background,
-                     a, b):
+        The faces are planar, so what depends on the face and the camera but not on the point
+        is computed once per face: the sign that turns the normal towards the camera, the
+        ambient + directional light, and each point light's n . (light - point) (constant over
+        a plane). Per ray remain the texel lookup, the point lights' distance falloff and the
+        label gathers."""
+        view = self._view(lighting, config, pose, prim)
+        in_chunks(len(prim), lambda a, b: self._shade_chunk(
+            view, config, rays_cam, rays, prim, normals, uvs, out, background, a, b))
+
+    def _view(self, lighting: Lighting, config, pose, prim) -> _View:
+        M = len(self.faces)
+        R = np.asarray(pose[:3, :3], np.float64)
+        origin = np.asarray(pose[:3, 3], np.float64)
+        if M <= len(prim):
+            idx = slice(0, M)
+        else:  # a large mesh seen by few rays: only the faces they hit
+            touched = np.zeros(M + 1, bool)
+            touched[np.minimum(prim, M)] = True
+            idx = np.flatnonzero(touched[:M])
+        n = self.face_normal[idx]
+        side = n @ origin - self.face_offset[idx]  # > 0: the camera is on the normal's side
+        flip = np.where(side < 0, -1.0, 1.0)
+        sign = np.zeros(M + 1, np.float32)
+        sign[idx] = flip
+        lit = np.ones(M + 1, bool)
+        lit[M] = False
+        if self.any_emissive:
+            lit[:M] &= ~self.face_emissive
+        lit = lit[:M][idx]
+
+        color = np.asarray(lighting.color, np.float32)
+        ambient = np.float32(lighting.ambient) * (0.5 + 0.5 * color)
+        dvec = np.asarray(lighting.direction, np.float64)
+        dvec = (dvec / max(float(np.linalg.norm(dvec)), 1e-9)).astype(np.float32)
+        lam = np.maximum(flip * (n @ -dvec.astype(np.float64)), 0.0).astype(np.float32)
+        lam *= np.float32(lighting.intensity)
+        base = np.zeros((3, M + 1), np.float32)
+        for ch in range(3):  # x 1 / 255: the light scales 8-bit texels
+            row = lam * color[ch]
+            row += ambient[ch]
+            base[ch, idx] = np.where(lit, row, np.float32(1.0)) * _INV255  # emissive: the albedo
+
+        lights, groups = [], {}
+        for pl in lighting.point_lights:
+            pos = np.asarray(pl[:3], np.float64)
+            power = np.float32(pl[3] if len(pl) > 3 else 1.0)
+            key = tuple(float(x) for x in pl[4:7]) if len(pl) >= 7 else tuple(float(x) for x in color)
+            # n . (L - p) is n . L - n . v0 for every point p of the face
+            numer = np.zeros(M + 1, np.float32)
+            row = np.maximum(flip * (n @ pos - self.face_offset[idx]), 0.0).astype(np.float32)
+            row *= power
+            numer[idx] = np.where(lit, row, np.float32(0.0))
+            # the light in the camera frame, relative to the camera: |t r + q|^2 = |p - L|^2
+            q = (R.T @ (origin - pos)).astype(np.float32)
+            lights.append((numer, q, groups.setdefault(key, len(groups)), pos.astype(np.float32)))
+        return _View(sign, base, lights, [np.asarray(k, np.float32) * _INV255 for k in groups],
+                     np.float32(1.0 / (config.light_radius**2)))
+
+    def _shade_chunk(self, view, config, rays_cam, rays, prim, normals, uvs, out, background, a, b):
         t = out["t"][a:b]
-        hit = np.isfinite(t)
-        out["hit"][a:b] = hit
-        all_hit = bool(hit.all())
+        hit = np.isfinite(t, out=out["hit"][a:b])
         f = prim[a:b].astype(np.intp)  # fancy indexing converts any other index type per call
-        if not all_hit:
-            t[~hit] = 0.0
-            f[~hit] = 0
-        d = dirs[:, a:b]
-        nrm = np.ascontiguousarray(normals[a:b].T)  # 3 x n
-        facing = nrm[0] * d[0]
-        facing += nrm[1] * d[1]
-        facing += nrm[2] * d[2]
-        nrm *= np.where(facing > 0, np.float32(-1.0), np.float32(1.0))
-        pts = d * t
-        pts += origin[:, None]
+        miss = None
+        if not hit.all():
+            miss = ~hit
+            t[miss] = 0.0
+            f[miss] = self.miss_face
+        n = b - a
+        # Embree's normal times the face's sign (misses: Embree gives 0). Interleaving and
+        # de-interleaving go through cv2.merge / cv2.split: numpy's strided column loops cost
+        # several times more than its contiguous arithmetic
+        sign = _take(view.sign, f).reshape(-1, 1)
+        normals_out = out["normals"][a:b]
+        np.multiply(normals[a:b], cv2.merge([sign, sign, sign]).reshape(-1, 3), out=normals_out)
+        _take(self.face_semantic, f, out["semantic"][a:b])
+        _take(self.face_space, f, out["space"][a:b])
+
+        light = np.empty((3, n), np.float32)
+        for ch in range(3):
+            _take(view.base[ch], f, light[ch])
+        if view.lights:
+            self._point_lights(view, config, rays_cam[:, a:b], rays[a:b], t, f, normals_out, light)
+
         u = np.ascontiguousarray(uvs[a:b, 0])
         v = np.ascontiguousarray(uvs[a:b, 1])
-        light = _lighting(lighting, pts, nrm, config, self if config.shadows else None)
-        rgb = self._albedo(f, u, v)  # 3 x n float32 in [0, 1]
-        keep_albedo = None  # emissive surfaces and captured vertex colours show their albedo
-        if self.any_emissive:
-            keep_albedo = np.flatnonzero(self.face_emissive[f])
-        if self.any_untextured and self.vertex_colors is not None and not config.vertex_color_lighting:
-            raw = np.flatnonzero(~self.face_textured[f])
-            keep_albedo = raw if keep_albedo is None else np.concatenate([keep_albedo, raw])
-        saved = rgb[:, keep_albedo] if keep_albedo is not None and len(keep_albedo) else None
-        rgb *= light
-        # a linear response clipped at 1 (a soft roll-off would flatten the texture contrast
-        # SIFT needs); styles keep albedo x light mostly below 1
-        np.minimum(rgb, np.float32(1.0), out=rgb)
-        if saved is not None:
-            rgb[:, keep_albedo] = saved
-        image, normals_out = out["image"][a:b], out["normals"][a:b]
-        image[:] = rgb.T
-        normals_out[:] = nrm.T
-        semantic, space = out["semantic"][a:b], out["space"][a:b]
-        np.take(self.face_semantic, f, out=semantic)
-        np.take(self.face_space, f, out=space)
-        if not all_hit:
-            miss = ~hit
+        texels = cv2.split(self._texels(f, u, v).reshape(-1, 1, 4))
+        image = out["image"][a:b]
+        planes = []
+        for ch in range(3):  # `light` carries the texels' 1 / 255; cv2 converts 8-bit with SIMD
+            rgb = cv2.multiply(texels[ch], light[ch].reshape(-1, 1), dtype=cv2.CV_32F)
+            # a linear response clipped at 1 (a soft roll-off would flatten the texture contrast
+            # SIFT needs); styles keep albedo x light mostly below 1
+            planes.append(cv2.min(rgb, 1.0, dst=rgb))
+        interleave(planes, image)
+        if self.any_untextured:
+            raw = np.flatnonzero(~_take(self.face_textured, f))
+            if len(raw):
+                light_raw = light[:, raw] * np.float32(255.0)
+                image[raw] = self._untextured(f[raw], u[raw], v[raw], light_raw, config)
+        if miss is not None:
             image[miss] = background
-            normals_out[miss] = 0.0
-            semantic[miss] = 0
-            space[miss] = 0
 
-    def _albedo(self, f, u, v) -> np.ndarray:
-        c = self.chart
-        s = c[1][f] * u
-        s += c[2][f] * v
-        s += c[0][f]
-        tt = c[4][f] * u
-        tt += c[5][f] * v
-        tt += c[3][f]
+    def _point_lights(self, view, config, rc, rays, t, f, normals, light):
+        """Add each point light: numer(face) / ((1 + d^2 / r^2) d), d the distance to the hit."""
+        P = rc * t  # the hit in the camera frame, relative to the camera
+        totals: dict[int, np.ndarray] = {}
+        X = np.empty_like(P)
+        for numer, q, group, pos in view.lights:
+            np.add(P, q[:, None], out=X)
+            d2 = np.einsum("ij,ij->j", X, X)
+            falloff = cv2.addWeighted(d2, float(view.inv_r2), d2, 0.0, 1.0)  # 1 + d^2 / r^2
+            root = np.add(d2, np.float32(1e-8))
+            falloff *= np.sqrt(root, out=root)
+            contrib = _take(numer, f)
+            contrib /= falloff
+            if config.shadows:
+                contrib *= ~_occluded(self, rays, t, normals, pos, d2)
+            if group in totals:
+                totals[group] += contrib
+            else:
+                totals[group] = contrib
+        for group, total in totals.items():
+            c = view.colors[group]
+            for ch in range(3):  # light += c x total in one pass
+                cv2.scaleAdd(total, float(c[ch]), light[ch], dst=light[ch])
+
+    def _texels(self, f, u, v) -> np.ndarray:
+        """n x 4 uint8 RGBA texels of the hits (barycentric u, v on face f). One contiguous
+        table per coefficient: numpy's arithmetic on strided columns costs several times more
+        than the extra gathers."""
+        c, tex = self.chart, self.texture
+        g = np.empty(len(f), np.float32)
+        s = _take(c[1], f)
+        s *= u
+        s += np.multiply(_take(c[2], f, g), v, out=g)
+        s += _take(c[0], f, g)
+        tt = _take(c[4], f)
+        tt *= u
+        tt += np.multiply(_take(c[5], f, g), v, out=g)
+        tt += _take(c[3], f, g)
         i = s.astype(np.int32)  # charts are shifted positive at prepare time: truncation = floor
         j = tt.astype(np.int32)
-        i &= self.tex_wmask[f]
-        j &= self.tex_hmask[f]
-        j <<= self.tex_shift[f]
+        k = np.empty(len(f), np.int32)
+        i &= _take(tex[1], f, k)
+        j &= _take(tex[2], f, k)
+        j <<= _take(tex[3], f, k)
         i += j
-        i += self.tex_off[f]
-        texels = np.take(self.atlas, i).view(np.uint8).reshape(-1, 4)
-        rgb = np.empty((3, len(f)), np.float32)
-        scale = np.float32(1.0 / 255.0)
-        for ch in range(3):
-            np.multiply(texels[:, ch], scale, out=rgb[ch])
-        if self.any_untextured:
-            raw = np.flatnonzero(~self.face_textured[f])
-            if len(raw):
-                if self.vertex_colors is not None:
-                    tri = self.faces[f[raw]]
-                    uu, vv = u[raw], v[raw]
-                    vc = self.vertex_colors
-                    col = ((1.0 - uu - vv)[:, None] * vc[tri[:, 0]] + uu[:, None] * vc[tri[:, 1]]
-                           + vv[:, None] * vc[tri[:, 2]])
-                    rgb[:, raw] = col.T
-                else:
-                    rgb[:, raw] = GREY
-        return rgb
+        i += _take(tex[0], f, k)
+        return _take(self.atlas, i).view(np.uint8).reshape(-1, 4)
+
+    def _untextured(self, f, u, v, light, config) -> np.ndarray:
+        """k x 3 colours of hits on faces without a material: interpolated vertex colours
+        (unlit unless vertex_color_lighting: captured colours already hold the light), or grey."""
+        if self.vertex_colors is not None:
+            tri = self.faces[f]
+            vc = self.vertex_colors
+            col = ((1.0 - u - v)[:, None] * vc[tri[:, 0]] + u[:, None] * vc[tri[:, 1]]
+                   + v[:, None] * vc[tri[:, 2]])
+            if not config.vertex_color_lighting:
+                return col
+        else:
+            col = np.full((len(f), 3), GREY, np.float32)
+        return np.minimum(col * light.T, np.float32(1.0))
+
+
+@dataclasses.dataclass
+class _View:
+    """What one camera position makes of the faces (see PreparedScene.shade_into)."""
+
+    sign: np.ndarray  # M + 1 float32: +-1 turns the face normal towards the camera; 0 for a miss
+    base: np.ndarray  # 3 x (M + 1) float32: (ambient + directional light) / 255; 1 / 255 on
+    # emissive faces, which show their albedo
+    lights: list  # per point light: (numer M + 1 float32, q camera frame, colour group, position)
+    colors: list  # colour of each point-light group (x 1 / 255, as `base`)
+    inv_r2: np.float32
+
+
+def interleave(planes: list, dst: np.ndarray) -> None:
+    """Interleave k single-channel planes (n x 1) into the n x k array `dst`."""
+    merged = cv2.merge(planes, dst=dst.reshape(len(dst), 1, -1))
+    if not np.shares_memory(merged, dst):  # cv2 allocated instead of filling dst
+        dst[...] = merged.reshape(dst.shape)
+
+
+def _take(table: np.ndarray, index: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """table[index] for indices known to be in range. mode="clip" skips the bounds errors,
+    and with them the copy numpy makes of `out` in the default mode: 3x faster."""
+    return np.take(table, index, out=out, mode="clip")
 
 
 def _pool() -> ThreadPoolExecutor:
@@ -180,76 +295,33 @@ def _pool() -> ThreadPoolExecutor:
 
 
 def in_chunks(n: int, fn) -> None:
-    """fn(a, b) over [0, n) in CHUNK-sized pieces on the two shading threads."""
-    bounds = list(range(0, n, CHUNK)) + [n]
-    pieces = list(zip(bounds[:-1], bounds[1:]))
-    if len(pieces) <= 1:
-        for a, b in pieces:
-            fn(a, b)
+    """fn(a, b) over [0, n) in about CHUNK-sized pieces on the two shading threads; an even
+    number of equal pieces, so neither thread waits for the other's extra piece."""
+    pieces = -(-n // CHUNK)
+    if pieces <= 1:
+        if n:
+            fn(0, n)
         return
+    pieces += pieces % 2
+    bounds = [n * k // pieces for k in range(pieces + 1)]
     pool = _pool()
-    for future in [pool.submit(fn, a, b) for a, b in pieces]:
+    for future in [pool.submit(fn, a, b) for a, b in zip(bounds[:-1], bounds[1:])]:
         future.result()
 
 
-def _lighting(lighting: Lighting, pts, nrm, config, shadow_scene) -> np.ndarray:
-    """3 x n RGB irradiance factor: ambient + Lambert directional + point lights."""
-    color = np.asarray(lighting.color, np.float32)
-    ambient = np.float32(lighting.ambient) * (0.5 + 0.5 * color)
-    dvec = np.asarray(lighting.direction, np.float64)
-    dvec = (dvec / max(float(np.linalg.norm(dvec)), 1e-9)).astype(np.float32)
-    lam = nrm[0] * -dvec[0]
-    lam += nrm[1] * -dvec[1]
-    lam += nrm[2] * -dvec[2]
-    np.maximum(lam, 0.0, out=lam)
-    lam *= np.float32(lighting.intensity)
-    groups: dict[tuple, np.ndarray] = {}
-    inv_r2 = np.float32(1.0 / (config.light_radius**2))
-    for pl in lighting.point_lights:
-        pos = np.asarray(pl[:3], np.float32)
-        power = np.float32(pl[3] if len(pl) > 3 else 1.0)
-        key = tuple(float(x) for x in pl[4:7]) if len(pl) >= 7 else tuple(float(x) for x in color)
-        lx = pos[0] - pts[0]
-        ly = pos[1] - pts[1]
-        lz = pos[2] - pts[2]
-        d2 = lx * lx
-        d2 += ly * ly
-        d2 += lz * lz
-        cos = nrm[0] * lx
-        cos += nrm[1] * ly
-        cos += nrm[2] * lz
-        np.maximum(cos, 0.0, out=cos)
-        # (n . L) / d = cos(angle); contribution = power * cos / (1 + d^2 / r^2)
-        falloff = d2 * inv_r2
-        falloff += 1.0
-        falloff *= np.sqrt(d2 + np.float32(1e-8))
-        cos *= power
-        cos /= falloff
-        if shadow_scene is not None:
-            cos *= ~_occluded(shadow_scene, pts, nrm, np.stack([lx, ly, lz]), d2)
-        if key in groups:
-            groups[key] += cos
-        else:
-            groups[key] = cos
-    light = np.empty((3, pts.shape[1]), np.float32)
-    for ch in range(3):
-        np.multiply(lam, color[ch], out=light[ch])
-        light[ch] += ambient[ch]
-        for key, total in groups.items():
-            light[ch] += total * np.float32(key[ch])
-    return light
-
-
-def _occluded(prep: PreparedScene, pts, nrm, to_light, d2) -> np.ndarray:
-    """True where the segment from a hit point to a light is blocked."""
+def _occluded(prep: PreparedScene, rays, t, normals, light_pos, d2) -> np.ndarray:
+    """True where the segment from a hit point to a light is blocked. `rays` are the cast's
+    N x 6 world rays, `normals` the hits' normals facing the viewer (N x 3)."""
     import open3d as o3d
 
     dist = np.sqrt(np.maximum(d2, 1e-8))
-    rays = np.empty((pts.shape[1], 6), np.float32)
-    rays[:, :3] = (pts + nrm * 2e-3).T
-    rays[:, 3:] = (to_light / dist).T
+    pts = rays[:, :3] + rays[:, 3:] * t[:, None]
+    to_light = light_pos[None, :] - pts
+    shadow = np.empty((len(t), 6), np.float32)
+    shadow[:, :3] = pts + normals * np.float32(2e-3)
+    shadow[:, 3:] = to_light / dist[:, None]
     # test_occlusions takes one tfar for all rays: compare each ray's first hit with its light
-    hits = prep.raycaster.cast_rays(o3d.core.Tensor.from_numpy(rays))["t_hit"].numpy()
+    hits = prep.raycaster.cast_rays(o3d.core.Tensor.from_numpy(shadow))["t_hit"].numpy()
     return hits < dist - 5e-3
 
 
@@ -337,14 +409,29 @@ def prepare(scene: Scene, max_texels: int = 1_200_000) -> PreparedScene:
         (lambda arr, fill: np.full(len(faces), fill, np.int64))
     colors = None if mesh.vertex_colors is None else np.ascontiguousarray(mesh.vertex_colors, np.float32)
     face_emissive = textured & emissive_mat[safe] if n_mat else np.zeros(len(faces), bool)
+    M = len(faces)
+    chart_rows = np.zeros((6, M + 1), np.float32)
+    chart_rows[:, :M] = chart
+    texture = np.zeros((4, M + 1), np.int32)
+    texture[0, :M] = pick(offsets, 0)
+    texture[1, :M] = pick(w - 1, 0)
+    texture[2, :M] = pick(h - 1, 0)
+    texture[3, :M] = pick(np.log2(np.maximum(w, 1)).astype(np.int64), 0)
+    tri = vertices.astype(np.float64)[faces.astype(np.int64)]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-30)
     return PreparedScene(
         raycaster=raycaster, vertices=vertices, faces=faces.astype(np.int64),
-        face_semantic=face_labels(mesh, "face_semantic"), face_space=face_labels(mesh, "face_space"),
-        face_textured=textured, face_emissive=face_emissive,
+        face_semantic=_with_miss(face_labels(mesh, "face_semantic"), 0),
+        face_space=_with_miss(face_labels(mesh, "face_space"), 0),
+        face_textured=_with_miss(textured, True), face_emissive=face_emissive,
         any_untextured=bool((~textured).any()), any_emissive=bool(face_emissive.any()),
-        vertex_colors=colors, atlas=atlas, chart=chart,
-        tex_off=pick(offsets, 0).astype(np.int32), tex_wmask=pick(w - 1, 0).astype(np.int32),
-        tex_hmask=pick(h - 1, 0).astype(np.int32),
-        tex_shift=pick(np.log2(np.maximum(w, 1)).astype(np.int64), 0).astype(np.int32),
+        vertex_colors=colors, atlas=atlas, chart=chart_rows, texture=texture,
+        face_normal=normal, face_offset=np.einsum("ij,ij->i", normal, tri[:, 0]),
     )
+
+
+def _with_miss(table: np.ndarray, value) -> np.ndarray:
+    """A per-face table with one more entry, read by rays that hit nothing."""
+    return np.append(table, np.asarray(value, table.dtype))
 

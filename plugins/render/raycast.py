@@ -21,7 +21,10 @@ from engine.errors import InputError
 from engine.geometry import check_equirect_shape, equirect_rays, pixel_grid, pixels_to_rays
 from engine.stages import Renderer
 from plugins.render import RaycastConfig
-from plugins.render.prepared import PreparedScene, in_chunks, prepare
+from plugins.render.prepared import PreparedScene, in_chunks, interleave, prepare
+
+
+SCRATCH_RAYS = 1 << 20  # world rays kept between calls per thread (24 MB)
 
 
 class RaycastRenderer(Renderer):
@@ -35,6 +38,7 @@ class RaycastRenderer(Renderer):
             collections.OrderedDict()
         self._rays: dict[tuple, np.ndarray] = {}
         self._lock = threading.Lock()
+        self._scratch = threading.local()  # this thread's world-ray buffer, kept between calls
 
     # -- public API ---------------------------------------------------------------------------
 
@@ -42,7 +46,7 @@ class RaycastRenderer(Renderer):
         pose = _check_pose(pose)
         prep = self.prepared(scene)
         rays_cam = self._pinhole_rays(camera)
-        out = self._trace(prep, scene, rays_cam, pose)
+        out = self._trace(prep, scene, rays_cam, pose, unit_z=True)
         h, w = camera.height, camera.width
         return Frame(
             image=out["image"].reshape(h, w, 3), camera=camera, pose=pose.copy(),
@@ -104,26 +108,37 @@ class RaycastRenderer(Renderer):
             self._rays[key] = rays
         return rays
 
-    def _trace(self, prep: PreparedScene, scene: Scene, rays_cam: np.ndarray, pose: np.ndarray):
+    def _trace(self, prep: PreparedScene, scene: Scene, rays_cam: np.ndarray, pose: np.ndarray,
+               unit_z: bool = False):
         """Cast camera-frame rays (3 x N, float32) from `pose`; shade; gather labels. Everything
-        but the Embree cast (which threads itself) runs in ray chunks on two threads."""
+        but the Embree cast (which threads itself) runs in ray chunks on two threads. `unit_z`:
+        every ray's z is exactly 1 (pinhole rays), so z x R[j, 2] is R[j, 2]."""
         import open3d as o3d
 
         R = pose[:3, :3].astype(np.float32)
         origin = pose[:3, 3].astype(np.float32)
         n = rays_cam.shape[1]
-        rays = np.empty((n, 6), np.float32)
-        dirs = np.empty((3, n), np.float32)  # world directions (same length as the camera rays)
+        # A fresh 7-13 MB buffer per call goes back to the OS when freed (glibc trims it) and
+        # page-faults in again on the next call, a few ms per frame: keep one per thread (up to
+        # SCRATCH_RAYS rays; larger casts allocate their own)
+        rays = getattr(self._scratch, "rays", None)
+        if rays is None or len(rays) != n:
+            rays = np.empty((n, 6), np.float32)
+            if n <= SCRATCH_RAYS:
+                self._scratch.rays = rays
 
         def make_rays(a: int, b: int) -> None:
-            rays[a:b, :3] = origin
             x, y, z = rays_cam[:, a:b]
-            for j in range(3):  # three fused row updates beat numpy's 3x3 @ 3xN matmul here
-                d = dirs[j, a:b]
-                np.multiply(x, R[j, 0], out=d)
-                d += y * R[j, 1]
-                d += z * R[j, 2]
-                rays[a:b, 3 + j] = d
+            planes = [np.full((b - a, 1), origin[j], np.float32) for j in range(3)]
+            for j in range(3):  # contiguous arithmetic; cv2.merge interleaves (numpy's strided
+                d = np.multiply(x, R[j, 0])  # column stores cost more than the arithmetic)
+                d += np.multiply(y, R[j, 1])
+                if unit_z:
+                    d += R[j, 2]
+                else:
+                    d += np.multiply(z, R[j, 2])
+                planes.append(d.reshape(-1, 1))
+            interleave(planes, rays[a:b])
 
         in_chunks(n, make_rays)
         result = prep.raycaster.cast_rays(o3d.core.Tensor.from_numpy(rays),
@@ -131,9 +146,10 @@ class RaycastRenderer(Renderer):
         out = {"t": result["t_hit"].numpy(), "hit": np.empty(n, bool),
                "image": np.empty((n, 3), np.float32), "normals": np.empty((n, 3), np.float32),
                "semantic": np.empty(n, np.uint8), "space": np.empty(n, np.uint8)}
-        prep.shade_into(scene.lighting, self.config, origin, dirs, result["primitive_ids"].numpy(),
-                        result["primitive_normals"].numpy(), result["primitive_uvs"].numpy(),
-                        out, np.asarray(self.config.background, np.float32))
+        prep.shade_into(scene.lighting, self.config, pose, rays_cam, rays,
+                        result["primitive_ids"].numpy(), result["primitive_normals"].numpy(),
+                        result["primitive_uvs"].numpy(), out,
+                        np.asarray(self.config.background, np.float32))
         return out
 
 
