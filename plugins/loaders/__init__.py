@@ -3,6 +3,7 @@
 Each spec's `fixture` names a function in plugins.loaders.fixtures that writes a tiny valid
 dataset in the exact on-disk format and returns the config overrides pointing at it."""
 
+import os
 from dataclasses import dataclass
 from typing import Optional
 
@@ -98,6 +99,35 @@ class Structured3dConfig:
     """Scene name; default: the folder's name."""
 
 
+# What each loader reads, for the cache keys (engine.versioning.path_fingerprint): a loader step
+# recomputes when any of these files is edited, added or removed.
+def colmap_inputs(settings) -> list[str]:
+    """The model folder, the image folder and the MVS depth maps (the configured ones or the
+    defaults the loader finds)."""
+    from plugins.loaders.colmap import find_images_dir
+
+    path = settings.get("path")
+    if not path:
+        return []
+    depth = settings.get("depth_maps")
+    depth_dirs = [depth] if depth and depth != "auto" else [
+        d for d in (os.path.join(path, "stereo", "depth_maps"),
+                    os.path.join(path, "..", "stereo", "depth_maps")) if depth and os.path.isdir(d)]
+    return [path, find_images_dir(path, settings.get("images_dir")), *depth_dirs]
+
+
+def nerfstudio_inputs(settings) -> list[str]:
+    """The capture folder (images and depth are named relative to the transforms file)."""
+    path = settings.get("path")
+    return [path if os.path.isdir(path) else os.path.dirname(os.path.abspath(path))] if path else []
+
+
+def mesh_inputs(settings) -> list[str]:
+    """The folder of the poses file (its images and depth maps are named relative to it)."""
+    poses = settings.get("poses")
+    return [os.path.dirname(os.path.abspath(poses))] if poses else []
+
+
 @dataclass
 class RgbdConfig:
     path: str = ""
@@ -126,21 +156,24 @@ class RgbdConfig:
 SPECS = [
     PluginSpec("colmap", "scene_source", ColmapConfig, "plugins.loaders.colmap.ColmapSource",
                "COLMAP model (bin/txt, 4.x rigs/frames) via pycolmap, with its images and points",
-               fixture="plugins.loaders.fixtures.colmap_fixture"),
+               fixture="plugins.loaders.fixtures.colmap_fixture",
+               inputs="plugins.loaders.colmap_inputs"),
     PluginSpec("nerfstudio", "scene_source", NerfstudioConfig,
                "plugins.loaders.nerfstudio.NerfstudioSource",
                "nerfstudio/Blender transforms.json (ScanNet++ DSLR) with optional depth",
-               fixture="plugins.loaders.fixtures.nerfstudio_fixture"),
+               fixture="plugins.loaders.fixtures.nerfstudio_fixture",
+               inputs="plugins.loaders.nerfstudio_inputs"),
     PluginSpec("mesh", "scene_source", MeshSourceConfig, "plugins.loaders.mesh.MeshSource",
                "PLY/OBJ mesh with vertex colours plus optional posed images",
-               fixture="plugins.loaders.fixtures.mesh_fixture"),
+               fixture="plugins.loaders.fixtures.mesh_fixture", path_settings=("path",),
+               inputs="plugins.loaders.mesh_inputs"),
     PluginSpec("zind", "scene_source", ZindConfig, "plugins.loaders.zind.ZindSource",
                "Zillow Indoor Dataset home: panoramas + rooms/doors/windows in metres",
-               fixture="plugins.loaders.fixtures.zind_fixture"),
+               fixture="plugins.loaders.fixtures.zind_fixture", path_settings=("path",)),
     PluginSpec("structured3d", "scene_source", Structured3dConfig,
                "plugins.loaders.structured3d.Structured3dSource",
                "Structured3D scene: panoramas (RGB, range depth) + room/door/window layout",
-               fixture="plugins.loaders.fixtures.structured3d_fixture"),
+               fixture="plugins.loaders.fixtures.structured3d_fixture", path_settings=("path",)),
     PluginSpec("rgbd", "scene_source", RgbdConfig, "plugins.loaders.rgbd.RgbdSource",
                "RGB-D sequence folder (TUM, Redwood or ScanNet-export layout) with poses",
                fixture="plugins.loaders.fixtures.rgbd_fixture", path_settings=("path",)),
