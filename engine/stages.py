@@ -153,6 +153,18 @@ class PanoramaSemantics(Plugin):
     @abstractmethod
     def labels(self, panorama: Panorama) -> np.ndarray | None: ...
 
+    def places_doors_for(self, panorama: Panorama) -> bool:
+        """Whether this labeller's door labels place doors (not only confirm the segmenter's):
+        the flow then places doors from them as with `panofloor.openings.doors_from_labels`.
+        Default: no."""
+        return False
+
+    def labels_with_range(self, panorama: Panorama, range_map: np.ndarray) -> np.ndarray | None:
+        """`labels`, for a labeller that also reads the panorama's predicted range (HxW metres,
+        0 where the depth stage left a pixel out of the map): openings along the predicted
+        walls. Default: the image alone."""
+        return self.labels(panorama)
+
 
 class VideoGenerator(Plugin):
     """Generates the frames between two keyframes (both ends included)."""

@@ -4,11 +4,16 @@
 #   doorway run flow=panofloor                                   # 1 synthetic home -> tour (docs/tour.md)
 #   doorway run flow=panofloor panofloor.homes.suite=homes panofloor.homes.split=test
 #   doorway run -m flow=panofloor denoiser=none,classical,ldm    # the denoising ablation (ldm: torch)
+#   doorway run flow=panofloor scene_source=zind scene_source.path=DIR   # photographs: the real-photo route
 defaults:
-  - /pano_depth: oracle
+  # by what the source provides: with a ground-truth range `oracle` depth and no labels; for
+  # photographs alone (ZInD) `layout` depth and labels (the real-photo route, docs/panofloor.md
+  # "Real photographs"), whose room outlines the segmenter then uses. Logged per home; name a
+  # plugin (pano_depth=net) or set pano_depth.photos=... to choose otherwise.
+  - /pano_depth: by_source
   - /denoiser: none        # the classical baseline lowers F1 here (docs/results.md)
-  - /segmenter: classical
-  - /pano_semantics: none  # net: windows and door checks from labelled panoramas (flows/panofloor/openings.py)
+  - /segmenter: classical  # with room outlines from the depth stage: rooms from them (segmenter.outlines)
+  - /pano_semantics: by_source  # net: windows and door checks from labelled panoramas (flows/panofloor/openings.py)
   - /metric@metrics.floorplan: floorplan
   - /metric@metrics.depth: depth
   - /renderer: raycast                       # ground-truth renders for the view-synthesis scores

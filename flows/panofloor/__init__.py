@@ -77,7 +77,7 @@ def build(cfg) -> Flow:
                         plugins={"denoiser": "denoiser"}, record=record_maps)
     segmented = flow.map("segment", segment_home, over=denoised, item="home",
                          inputs={"depths": depth}, plugins={"segmenter": "segmenter"})
-    labels = flow.map("labels", label_home, over=scenes, item="scene",
+    labels = flow.map("labels", label_home, over=scenes, item="scene", inputs={"depths": depth},
                       plugins={"labeller": "pano_semantics"}, record=record_labels)
     segmented = flow.map("openings", place_openings, over=segmented, item="home",
                          inputs={"labels": labels, "depths": depth}, params=p.openings)

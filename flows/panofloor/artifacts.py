@@ -99,3 +99,5 @@ class HomeLabels:
     name: str
     labels: list[np.ndarray] = field(default_factory=list)
     error: str = ""
+    place_doors: bool = False
+    """The labeller's door labels place doors (engine.stages.PanoramaSemantics.places_doors_for)."""

@@ -66,14 +66,19 @@ REFERENCE_WIDTH = 512  # the panorama width `min_columns` is given for
 CAPTURE_TOLERANCE = 0.3  # metres outside a room a capture still counts as in it (the tour's default)
 
 
-def label_home(scene: SceneData, labeller: PanoramaSemantics) -> HomeLabels:
+def label_home(scene: SceneData, labeller: PanoramaSemantics, depths: list[HomeDepth],
+               ctx) -> HomeLabels:
+    """The labeller on every panorama, with its predicted range (`labels_with_range`)."""
     name = scene.meta.get("home", scene.name)
     if scene.meta.get("error"):
         return HomeLabels(name, error=scene.meta["error"])
+    depth = depths[ctx.index]
+    ranges = depth.mapped_ranges() if not depth.error else []
     out = []
     try:
         for i, pano in enumerate(scene.panoramas):
-            labels = labeller.labels(pano)
+            labels = labeller.labels_with_range(pano, ranges[i]) if i < len(ranges) else \
+                labeller.labels(pano)
             if labels is None:
                 return HomeLabels(name)
             labels = np.asarray(labels)
@@ -83,7 +88,8 @@ def label_home(scene: SceneData, labeller: PanoramaSemantics) -> HomeLabels:
             out.append(labels.astype(np.uint8))
     except DoorwayError as err:
         return HomeLabels(name, error=str(err))
-    return HomeLabels(name, labels=out)
+    place = bool(scene.panoramas) and labeller.places_doors_for(scene.panoramas[0])
+    return HomeLabels(name, labels=out, place_doors=place)
 
 
 LABEL_COLOURS = {"door": (0.95, 0.55, 0.1), "window": (0.2, 0.5, 1.0), "floor": (0.35, 0.35, 0.35)}
@@ -109,6 +115,8 @@ def place_openings(home: HomeFloorplan, labels: list[HomeLabels], depths: list[H
     if len(lab.labels) != len(dep.ranges):
         return dataclasses.replace(home, error=f"{home.name}: {len(lab.labels)} label maps for "
                                                f"{len(dep.ranges)} depth maps")
+    if lab.place_doors and not params.get("doors_from_labels", False):
+        params = {**params, "doors_from_labels": True}
     return dataclasses.replace(home, floorplan=labelled_openings(home.floorplan, lab, dep, params))
 
 

@@ -1,7 +1,8 @@
 """Floorplan segmenters and the floorplan evaluator: specs here (light imports only),
 implementations in submodules."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any, Dict
 
 from engine.ranges import ranged
 from engine.registry import PluginSpec
@@ -46,6 +47,12 @@ class ClassicalSegmenterConfig:
     """Outlines with fewer vertices get the midpoints of their longest edges added (a triangular
     room): the RoomFormer/HEAT evaluator, like RoomFormer's post-processing, drops predicted rooms
     with fewer than 4 corners, so a triangle found exactly would count as missed."""
+    outlines: bool = True
+    """When the depth stage outlines each panorama's room (a layout estimator such as pano_depth
+    `layout`), take the rooms from those outlines (the `layouts` segmenter,
+    plugins/floorplan/layouts.py) instead of the map; False = the map alone."""
+    outline_settings: Dict[str, Any] = field(default_factory=dict)
+    """Settings of the `layouts` segmenter used with `outlines`."""
     line_fit: bool = True
     """Move outline vertices to the intersections of wall lines fitted (weighted least squares)
     to the density ridge along each edge, instead of keeping the simplified contour's vertices."""

@@ -43,6 +43,16 @@ NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 
 class ClassicalSegmenter(FloorplanSegmenter):
     Config = ClassicalSegmenterConfig
 
+    def segment_outlines(self, density: DensityMap, outlines: list, cameras) -> Floorplan:
+        """With `outlines` (default on): the rooms from the depth stage's per-panorama room
+        outlines, by the `layouts` segmenter with `outline_settings`; else the map alone."""
+        if not self.config.outlines:
+            return self.segment(density)
+        from engine.registry import registry
+
+        layouts = registry().build("segmenter", "layouts", dict(self.config.outline_settings))
+        return layouts.segment_outlines(density, outlines, cameras)
+
     def segment(self, density: DensityMap) -> Floorplan:
         d = np.asarray(density.density, np.float32)
         if d.ndim != 2 or not np.isfinite(d).all():

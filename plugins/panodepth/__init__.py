@@ -199,6 +199,11 @@ class LayoutConfig:
     the points it holds). Their range still counts in the depth metrics."""
     distance_step: float = ranged(0.02, "(0, 1)")
     """Relative spacing of the searched wall offsets."""
+    door_closure: float = ranged(0.5, "[0, 1)")
+    """A wall's foot at distance D also counts this fraction of the clearest floor boundary
+    farther along the column: the floor seen through a door ends at the next room's wall, and
+    the wall chain then closes the door (as layouts are drawn) rather than running through it
+    into the next room; 0 = off."""
     fusion: bool = True
     """Multi-view: each panorama's evidence is joined by what the home's other panoramas see at
     the same world place, and the home's ceiling height is found from all of them
@@ -214,6 +219,21 @@ class LayoutConfig:
     """Cost of a corner, in degrees of longitude of full boundary evidence."""
     jump_cost_deg: float = ranged(6.0, "[0, inf)")
     """Cost of an occlusion jump (a wall hidden behind another), in the same unit."""
+
+
+@dataclass
+class BySourceDepthConfig:
+    """The depth plugin chosen by what the scene source provides (plugins/panodepth/by_source.py):
+    the panofloor flow's default."""
+
+    with_depth: str = "oracle"
+    """For panoramas that carry a ground-truth range (synthetic homes, Structured3D)."""
+    with_depth_settings: Dict[str, Any] = field(default_factory=dict)
+    """Its settings (`+pano_depth.with_depth_settings.noise=0`)."""
+    photos: str = "layout"
+    """For photographs alone (ZInD, captures): the real-photo route, no learned weights."""
+    photos_settings: Dict[str, Any] = field(default_factory=dict)
+    """Its settings (`+pano_depth.photos_settings.width=512`)."""
 
 
 SPECS = [
@@ -245,6 +265,13 @@ SPECS = [
                               "density-map loss) on the homes", data="homes"),
                   TrainerSpec("walls", WallsTrainConfig, "the wall head on the frozen depth "
                               "network's features", data="homes")),
+    ),
+    PluginSpec(
+        name="by_source", stage="pano_depth", config=BySourceDepthConfig,
+        target="plugins.panodepth.by_source.BySourceDepth",
+        description="picks the depth plugin by what the source gives: oracle with ground-truth "
+                    "range, layout for photographs alone",
+        test_overrides={"photos_settings": {"width": 256, "columns": 128}},
     ),
     PluginSpec(
         name="layout", stage="pano_depth", config=LayoutConfig,

@@ -177,14 +177,22 @@ class LayoutPanoramaDepth(PanoramaDepthEstimator):
         costs = {"directions": int(c.directions), "corner_cost": c.corner_cost_deg * per_deg,
                  "jump_cost": c.jump_cost_deg * per_deg}
 
+        floor_d = le.distance_evidence(ev, ev, dist, h, None, pole)
+        if c.door_closure > 0:
+            # a wall's foot at D may be a door: the floor goes on through it to a boundary farther
+            # away, which then supports the wall at D too (less than its own foot would)
+            beyond = np.maximum.accumulate(floor_d[::-1], axis=0)[::-1]
+            floor_d = np.maximum(floor_d, c.door_closure * beyond)
+
         def unary(rho):
-            own = le.distance_evidence(ev, ev, dist, h, rho, pole)
+            own = floor_d if rho is None else \
+                floor_d + le.distance_evidence(ev, ev, dist, h, rho, pole) - \
+                le.distance_evidence(ev, ev, dist, h, None, pole)
             return own if view is None else own + view(rho)
 
         def chain(rho):
             return layout_dp.solve(unary(rho), dist, yaw, **costs)
 
-        floor_d = le.distance_evidence(ev, ev, dist, h, None, pole)
         rho, lay = None, None
         if not c.ceiling:
             lay = chain(None)

@@ -3,7 +3,7 @@ submodules. The panofloor flow places the windows they label on the floorplan's 
 (flows/panofloor/openings.py)."""
 
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional
+from typing import Any, Dict, List, Optional
 
 from engine.models import ModelLoadConfig
 from engine.ranges import ranged
@@ -78,6 +78,53 @@ class LayoutJsonSemanticsConfig:
     """`opening` spans (passages without a door leaf) are labelled as doors, or `skip`ped."""
 
 
+@dataclass
+class PhotoOpeningsConfig:
+    """Doors and windows read off the photograph along the walls of its predicted room layout
+    (plugins/panosemantics/photo_openings.py; pair with pano_depth `layout`)."""
+
+    evidence: Dict[str, Any] = field(default_factory=dict)
+    """Settings of the `layout` depth plugin whose boundary evidence is read (its defaults)."""
+    beyond_strong: float = ranged(0.5, "[0, 1]")
+    """A door column has a floor boundary farther than its wall with evidence above this (the
+    next room's wall foot, seen through the door)."""
+    beyond_factor: float = ranged(1.2, "(1, inf)")
+    """'Farther': beyond this multiple of the wall distance."""
+    gap_columns: int = ranged(2, "[0, inf)")
+    """Holes of up to this many columns (of the layout's columns) in a run are closed."""
+    min_door: float = ranged(0.6, "(0, inf)")
+    """Metres: narrowest door or passage labelled."""
+    max_door: float = ranged(2.5, "(0, inf)")
+    """Metres: widest."""
+    door_top: float = ranged(2.0, "(0, inf)")
+    """Metres above the floor a door's labels reach (a typical door height)."""
+    window_bottom: float = ranged(0.9, "[0, inf)")
+    """Metres above the floor of the band a window is looked for in (a typical sill)."""
+    window_top: float = ranged(2.0, "(0, inf)")
+    """Metres above the floor the band ends (a typical window head)."""
+    window_contrast: float = ranged(10.0, "[0, inf)")
+    """Lab lightness a window pixel is above the panorama's median wall lightness (daylight)."""
+    window_fraction: float = ranged(0.5, "[0, 1]")
+    """Fraction of the band's pixels in a column that must be that bright."""
+    min_window: float = ranged(0.4, "(0, inf)")
+    """Metres: narrowest window labelled."""
+
+
+@dataclass
+class BySourceSemanticsConfig:
+    """The labeller chosen by what the scene source provides (plugins/panosemantics/
+    by_source.py): the panofloor flow's default."""
+
+    with_depth: str = "none"
+    """For panoramas that carry a ground-truth range (synthetic homes, Structured3D)."""
+    with_depth_settings: Dict[str, Any] = field(default_factory=dict)
+    """Its settings."""
+    photos: str = "layout"
+    """For photographs alone (ZInD, captures): doors and windows along the predicted walls."""
+    photos_settings: Dict[str, Any] = field(default_factory=dict)
+    """Its settings."""
+
+
 SPECS = [
     PluginSpec(
         name="none", stage="pano_semantics", config=NoSemanticsConfig,
@@ -94,6 +141,20 @@ SPECS = [
         target="plugins.panosemantics.layout_json.LayoutJsonSemantics",
         description="doors and windows from another model's spans (HorizonNet JSON per panorama)",
         fixture="plugins.panodepth.layout_fixtures.horizonnet_fixture", path_settings=("path",),
+    ),
+    PluginSpec(
+        name="by_source", stage="pano_semantics", config=BySourceSemanticsConfig,
+        target="plugins.panosemantics.by_source.BySourceSemantics",
+        description="picks the labeller by what the source gives: none with ground-truth "
+                    "range, layout for photographs alone",
+        test_overrides={"photos_settings": {"evidence": {"width": 256, "columns": 128}}},
+    ),
+    PluginSpec(
+        name="layout", stage="pano_semantics", config=PhotoOpeningsConfig,
+        target="plugins.panosemantics.photo_openings.PhotoOpenings",
+        description="doors and windows read off the photo along the predicted layout's walls "
+                    "(pano_depth=layout), no weights",
+        test_overrides={"evidence": {"width": 256, "columns": 128}},
     ),
     PluginSpec(
         name="net", stage="pano_semantics", config=NetSemanticsConfig,
