@@ -32,8 +32,8 @@ Doors from the labels (`doors_from_labels`, on in `+experiment=panofloor_net`). 
 head's maps a door leaves almost no gap in the density map: the columns that look through it get
 the fitted wall's distance, and the next room's floor just behind the opening is snapped onto
 the wall. The segmenter's door candidates then miss about half the doors (door-only F1 0.51 /
-0.56 / 0.60 on val / homes_dev2 / homes_dev, a scratch per-type count). A door's labelled pixels are its reveal: the jambs and the
-lintel's soffit, each panorama seeing mostly the far jamb. Back-projected, they lie on the wall
+0.56 / 0.60 on val / homes_dev2 / homes_dev, a scratch per-type count). A door's labelled pixels are
+its reveal: the jambs and the lintel's soffit, each panorama seeing mostly the far jamb. Back-projected, they lie on the wall
 at the door's ends:
 
 5. All panoramas' door pixels within `door_radius` of a floorplan edge are projected onto it;
@@ -171,7 +171,7 @@ def doors_from_panoramas(floorplan, labels, ranges, poses, *, radius: float, gap
         order = np.argsort(t[near])
         ts, ws = t[near][order], wts[near][order]
         cuts = np.flatnonzero(np.diff(ts) > gap) + 1
-        for group_t, group_w in zip(np.split(ts, cuts), np.split(ws, cuts)):
+        for group_t, group_w in zip(np.split(ts, cuts), np.split(ws, cuts), strict=True):
             t0, t1 = float(group_t[0]), float(group_t[-1])
             if group_w.sum() >= min_pixels and min_length <= t1 - t0 <= max_length:
                 sightings.append((np.stack([a + t0 * u, a + t1 * u]), int(room_id)))
@@ -228,7 +228,7 @@ def replace_doors(labelled: list[Opening], doors: list[Opening],
             rooms[int(np.argmin(gaps))] |= set(int(r) for r in door.rooms)
         else:
             kept.append(door)
-    return [dataclasses.replace(o, rooms=sorted(r)) for o, r in zip(labelled, rooms)], kept
+    return [dataclasses.replace(o, rooms=sorted(r)) for o, r in zip(labelled, rooms, strict=True)], kept
 
 
 def checked_doors(doors: list[Opening], seen: list[float], min_pixels: float,
@@ -241,7 +241,7 @@ def checked_doors(doors: list[Opening], seen: list[float], min_pixels: float,
     pair = [tuple(sorted(set(int(r) for r in d.rooms))) for d in doors]
     keep = [n >= min_pixels for n in seen]
     joined = nx.utils.UnionFind()
-    for p, ok in zip(pair, keep):
+    for p, ok in zip(pair, keep, strict=True):
         if ok and len(p) == 2:
             joined.union(*p)
     added = []
@@ -262,7 +262,7 @@ def checked_doors(doors: list[Opening], seen: list[float], min_pixels: float,
         trial = keep[:i] + [False] + keep[i + 1:]
         if capture_groups(trial) == groups:
             keep = trial
-    return [d for d, ok in zip(doors, keep) if ok]
+    return [d for d, ok in zip(doors, keep, strict=True) if ok]
 
 
 def door_evidence(doors: list[Opening], labels, ranges, poses, *, radius: float) -> list[float]:
@@ -286,7 +286,7 @@ def door_pixels(labels, ranges, poses) -> tuple[np.ndarray, np.ndarray]:
     """(N x 2 world top-down points of every panorama's door-labelled pixels, N weights that
     count each as its share of a 512-wide panorama's pixels)."""
     points, weights = [], []
-    for lab, rng, pose in zip(labels, ranges, poses):
+    for lab, rng, pose in zip(labels, ranges, poses, strict=True):
         px = labelled_pixels(lab, rng, pose, SEM["door"])
         points.append(px.xy)
         weights.append(np.full(len(px.xy), (REFERENCE_WIDTH / np.shape(rng)[1]) ** 2))
@@ -323,7 +323,7 @@ def windows_from_panoramas(floorplan, labels, ranges, poses, *, min_columns: int
     if not edges:
         return []
     found = []  # (edge index, t0, t1, z0, z1)
-    for lab, rng, pose in zip(labels, ranges, poses):
+    for lab, rng, pose in zip(labels, ranges, poses, strict=True):
         px = labelled_pixels(lab, rng, pose, SEM["window"])
         w = np.shape(rng)[1]
         lon, _ = geometry.equirect_to_lonlat(np.arange(w), np.zeros(w), w, np.shape(rng)[0])
@@ -404,4 +404,4 @@ def ring_runs(flags: np.ndarray) -> list[tuple[int, int]]:
     padded = np.r_[False, np.roll(flags, -shift), False]
     starts = np.flatnonzero(~padded[:-1] & padded[1:])
     stops = np.flatnonzero(padded[:-1] & ~padded[1:])
-    return [(int((s + shift) % n), int(e - s)) for s, e in zip(starts, stops)]
+    return [(int((s + shift) % n), int(e - s)) for s, e in zip(starts, stops, strict=True)]

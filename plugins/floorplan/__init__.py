@@ -2,7 +2,7 @@
 implementations in submodules."""
 
 from dataclasses import dataclass, field
-from typing import Any, Dict
+from typing import Any
 
 from engine.ranges import ranged
 from engine.registry import PluginSpec
@@ -51,7 +51,7 @@ class ClassicalSegmenterConfig:
     """When the depth stage outlines each panorama's room (a layout estimator such as pano_depth
     `layout`), take the rooms from those outlines (the `layouts` segmenter,
     plugins/floorplan/layouts.py) instead of the map; False = the map alone."""
-    outline_settings: Dict[str, Any] = field(default_factory=dict)
+    outline_settings: dict[str, Any] = field(default_factory=dict)
     """Settings of the `layouts` segmenter used with `outlines`."""
     line_fit: bool = True
     """Move outline vertices to the intersections of wall lines fitted (weighted least squares)

@@ -2,7 +2,7 @@
 in submodules."""
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional
+from typing import Any, Optional
 
 from engine.ranges import ranged
 from engine.registry import PluginSpec, TrainerSpec
@@ -57,7 +57,7 @@ class CubemapConfig:
 
     depth: str = "oracle"
     """Name of the pinhole `depth` plugin run on each face (`doorway plugins` lists them)."""
-    depth_settings: Dict[str, Any] = field(default_factory=dict)
+    depth_settings: dict[str, Any] = field(default_factory=dict)
     """Settings of that plugin (its config fields); on the command line add them with a plus:
     `+pano_depth.depth_settings.scale_bias=1.0`."""
     face_size: int = ranged(0, "[0, inf)")
@@ -228,11 +228,11 @@ class BySourceDepthConfig:
 
     with_depth: str = "oracle"
     """For panoramas that carry a ground-truth range (synthetic homes, Structured3D)."""
-    with_depth_settings: Dict[str, Any] = field(default_factory=dict)
+    with_depth_settings: dict[str, Any] = field(default_factory=dict)
     """Its settings (`+pano_depth.with_depth_settings.noise=0`)."""
     photos: str = "layout"
     """For photographs alone (ZInD, captures): the real-photo route, no learned weights."""
-    photos_settings: Dict[str, Any] = field(default_factory=dict)
+    photos_settings: dict[str, Any] = field(default_factory=dict)
     """Its settings (`+pano_depth.photos_settings.width=512`)."""
 
 

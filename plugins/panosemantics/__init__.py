@@ -3,7 +3,7 @@ submodules. The panofloor flow places the windows they label on the floorplan's 
 (flows/panofloor/openings.py)."""
 
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import Any, Optional
 
 from engine.models import ModelLoadConfig
 from engine.ranges import ranged
@@ -83,7 +83,7 @@ class PhotoOpeningsConfig:
     """Doors and windows read off the photograph along the walls of its predicted room layout
     (plugins/panosemantics/photo_openings.py; pair with pano_depth `layout`)."""
 
-    evidence: Dict[str, Any] = field(default_factory=dict)
+    evidence: dict[str, Any] = field(default_factory=dict)
     """Settings of the `layout` depth plugin whose boundary evidence is read (its defaults)."""
     beyond_strong: float = ranged(0.5, "[0, 1]")
     """A door column has a floor boundary farther than its wall with evidence above this (the
@@ -117,11 +117,11 @@ class BySourceSemanticsConfig:
 
     with_depth: str = "none"
     """For panoramas that carry a ground-truth range (synthetic homes, Structured3D)."""
-    with_depth_settings: Dict[str, Any] = field(default_factory=dict)
+    with_depth_settings: dict[str, Any] = field(default_factory=dict)
     """Its settings."""
     photos: str = "layout"
     """For photographs alone (ZInD, captures): doors and windows along the predicted walls."""
-    photos_settings: Dict[str, Any] = field(default_factory=dict)
+    photos_settings: dict[str, Any] = field(default_factory=dict)
     """Its settings."""
 
 

@@ -42,7 +42,7 @@ def close_gaps(flags: np.ndarray, gap: int) -> np.ndarray:
     n = len(flags)
     idx = np.flatnonzero(flags)
     nxt = np.roll(idx, -1)
-    for a, b in zip(idx, nxt):
+    for a, b in zip(idx, nxt, strict=True):
         hole = (b - a - 1) % n
         if 0 < hole <= gap:
             out[(a + 1 + np.arange(hole)) % n] = True

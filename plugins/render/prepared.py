@@ -305,7 +305,7 @@ def in_chunks(n: int, fn) -> None:
     pieces += pieces % 2
     bounds = [n * k // pieces for k in range(pieces + 1)]
     pool = _pool()
-    for future in [pool.submit(fn, a, b) for a, b in zip(bounds[:-1], bounds[1:])]:
+    for future in [pool.submit(fn, a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]:
         future.result()
 
 
