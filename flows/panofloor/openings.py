@@ -33,8 +33,8 @@ head's maps a door leaves almost no gap in the density map: the columns that loo
 the fitted wall's distance, and the next room's floor just behind the opening is snapped onto
 the wall. The segmenter's door candidates then miss about half the doors (door-only F1 0.51 /
 0.56 / 0.60 on val / homes_dev2 / homes_dev, a scratch per-type count). A door's labelled pixels are
-its reveal: the jambs and the lintel's soffit, each panorama seeing mostly the far jamb. Back-projected, they lie on the wall
-at the door's ends:
+its reveal: the jambs and the lintel's soffit, each panorama seeing mostly the far jamb.
+Back-projected, they lie on the wall at the door's ends:
 
 5. All panoramas' door pixels within `door_radius` of a floorplan edge are projected onto it;
    along the edge, points less than `door_gap` metres apart form one group (the two jambs of
