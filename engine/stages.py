@@ -43,7 +43,7 @@ class NoConfig:
     """This plugin has no settings."""
 
 
-class Plugin(ABC):
+class Plugin(ABC):  # noqa: B024 - abstract by role: each stage subclass declares its methods
     """Base of every plugin. Built from its config: `Plugin(config)` or `Plugin(**fields)` (which
     is what `hydra.utils.instantiate` calls)."""
 
@@ -259,7 +259,7 @@ class ViewSynthesizer(Plugin):
         may fill only what no source sees, once."""
         views = [self.synthesize(s, pose) for s in sources]
         acc, total = 0.0, 0.0
-        for v, w in zip(views, weights):
+        for v, w in zip(views, weights, strict=True):
             wv = float(w) * (1.0 - 0.999 * (v.mask if v.mask is not None else 0))
             wv = np.asarray(wv, np.float32)[..., None]
             acc, total = acc + wv * v.image, total + wv
@@ -325,7 +325,7 @@ class TrainReport:
     """Validation figures (flat name -> number); a sweep's objective is one of them."""
 
 
-class TrainData(ABC):
+class TrainData(ABC):  # noqa: B024 - abstract by role: each data kind subclasses it
     """What a training flow hands `Trainable.train`: the data, loaded by the flow, and how the run
     was asked for. Each subclass is one kind of data (`kind`), which a TrainerSpec names."""
 

@@ -53,7 +53,7 @@ def steal_share(start: list[int] | None, end: list[int] | None) -> float:
     nominal cores a benchmark really had."""
     if not start or not end or len(start) < 8 or len(end) < 8:
         return float("nan")
-    delta = [b - a for a, b in zip(start, end)]
+    delta = [b - a for a, b in zip(start, end, strict=True)]
     return delta[7] / sum(delta) if sum(delta) > 0 else float("nan")
 
 
@@ -101,7 +101,10 @@ def write_section(name: str, text: str, path: str | None = None) -> None:
     begin, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
     path = os.path.abspath(path or DOCS)
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    doc = open(path).read() if os.path.exists(path) else "# Benchmarks\n\nRegenerate each section with the command it names.\n"
+    doc = "# Benchmarks\n\nRegenerate each section with the command it names.\n"
+    if os.path.exists(path):
+        with open(path) as f:
+            doc = f.read()
     block = f"{begin}\n## {name}\n\n{text}\n{end}"
     if begin in doc and end in doc:
         head, rest = doc.split(begin, 1)

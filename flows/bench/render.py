@@ -99,7 +99,7 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
                                  repeats)
     t = statistics.median(w for w, _ in frames)
     t_raw = statistics.median(w for w, _ in casts)
-    share = statistics.median(c[0] / f[0] for f, c in zip(frames, casts))
+    share = statistics.median(c[0] / f[0] for f, c in zip(frames, casts, strict=True))
     mrays = 640 * 480 / t / 1e6
     cpu = statistics.median(c for _, c in frames) * 1e3
     cpu_raw = statistics.median(c for _, c in casts) * 1e3
@@ -111,8 +111,9 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     result.add("pinhole shaded speed / cast speed", share, "x", f">= {TARGET_SHARE:g}",
                share >= TARGET_SHARE,
                note=f"median of {repeats} alternating pairs, range "
-                    f"{min(c[0] / f[0] for f, c in zip(frames, casts)):.2f}-"
-                    f"{max(c[0] / f[0] for f, c in zip(frames, casts)):.2f}; CPU ratio {cpu_raw / cpu:.2f}")
+                    f"{min(c[0] / f[0] for f, c in zip(frames, casts, strict=True)):.2f}-"
+                    f"{max(c[0] / f[0] for f, c in zip(frames, casts, strict=True)):.2f}; "
+                    f"CPU ratio {cpu_raw / cpu:.2f}")
 
     renderer.render_panorama(scene, 1024, poses[0])
     pano_rays = _cast_tensor(renderer, renderer._rays[("equirect", 1024)], poses[0])
@@ -128,7 +129,7 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     result.add("equirect 1024x512, Embree cast only",
                1024 * 512 / statistics.median(w for w, _ in casts) / 1e6, "Mrays/s",
                note=f"CPU {cpu_raw:.1f} ms per cast; shaded / cast "
-                    f"{statistics.median(c[0] / f[0] for f, c in zip(frames, casts)):.2f}")
+                    f"{statistics.median(c[0] / f[0] for f, c in zip(frames, casts, strict=True)):.2f}")
 
     try:
         recon = _plugin("reconstructor", "tsdf")
