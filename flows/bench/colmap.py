@@ -190,7 +190,7 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     result = BenchResult("colmap")
     wall = {k: statistics.median(w for w, _ in v) for k, v in times.items() if v}
     cpu = {k: statistics.median(c for _, c in v) for k, v in times.items() if v}
-    ratios = [b[0] / a[0] for a, b in zip(times["plain"], times["plugin"])]
+    ratios = [b[0] / a[0] for a, b in zip(times["plain"], times["plugin"], strict=True)]
     note = f"{what}, {w}x{h}, known intrinsics, plugin defaults"
     result.add("plain pycolmap (extract, match sequential, map)", wall["plain"], "s",
                note=f"{note}; {registered['plain']} registered; CPU {cpu['plain']:.1f} s")
