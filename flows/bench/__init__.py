@@ -101,7 +101,7 @@ def write_section(name: str, text: str, path: str | None = None) -> None:
     begin, end = f"<!-- bench:{name} -->", f"<!-- /bench:{name} -->"
     path = os.path.abspath(path or DOCS)
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    doc = "# Benchmarks\n\nRegenerate each section with the command it names.\n"
+    doc = "# Benchmarks\n\nRegenerate each section with the command it names plus `--record`.\n"
     if os.path.exists(path):
         with open(path) as f:
             doc = f.read()

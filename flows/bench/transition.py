@@ -1,19 +1,20 @@
 """`doorway bench transition`: Progressive Anchoring speed at 320x240 on the built-in pair.
 
-Measured: video generation per frame; localization (SIFT on the query, BF matching, balanced
-PnP-RANSAC + LM, and carrying the query's features onto the anchor blended from it) and
+Measured: video generation per frame; localization (SIFT on the images not seen before, BF
+matching, balanced PnP-RANSAC + LM, and, with carry_features, moving the query's features onto
+the anchor blended from it) and
 volumetric blending (render at the estimated pose, depth estimate, eq. 4 alignment, 3D filter,
 Laplacian blending) per generated frame, in three patterns:
 
 * one anchor for several frames (frames 1-4 against the front keyframe; the anchor's SIFT comes
   from the localizer's feature cache after the first frame);
 * one pass as the loop runs it on one thread: each localized frame is blended and becomes the
-  next anchor, carrying the frame's features (`localizer.carry_features`), so one image is
-  extracted per frame;
+  next anchor (extracted again, or carrying the frame's features with
+  `localizer.carry_features=true`);
 * both passes of the first video as the loop runs them (forward and backward on two threads):
   the loop's localization + blending throughput and CPU per frame, which the >= 20 frames/s and
   <= 80 ms targets apply to; side by side (interleaved repeats) with the BLAS library's default
-  threads and with `carry_features=false` (every anchor extracted again);
+  threads and with the other `carry_features` setting;
 
 where the CPU of one frame goes (process CPU time, one thread, a chained pass); and the wall time
 of the whole anchoring loop per sub-region (videos, passes, densification, closing). Everything
@@ -259,7 +260,8 @@ def _measure(cfg, comp, tasks, renderer, depth, video, localizer, params, *, qui
             out.add(f"CPU per frame, one thread: {label}", med * 1e3, "ms",
                     note=f"{100 * med / total:.0f} % of {total * 1e3:.0f} ms")
 
-    carry_settings = {"carry_features": False} if hasattr(localizer.config, "carry_features") else None
+    carry = getattr(localizer.config, "carry_features", None)  # sift_pnp: the other setting side by side
+    carry_settings = None if carry is None else {"carry_features": not carry}
 
     def both_passes(**settings):
         """(frames/s, CPU seconds of this process per frame, images extracted per frame)."""
@@ -271,13 +273,13 @@ def _measure(cfg, comp, tasks, renderer, depth, video, localizer, params, *, qui
         got = extractions(lz)
         return lp.attempted / wall, cpu / lp.attempted, (float("nan") if got is None else got / lp.attempted)
 
-    limited, default, uncarried = [], [], []
+    limited, default, other = [], [], []
     for _ in range(repeats):  # interleaved: all see the same machine load
         limited.append(both_passes())
         with threadpool_limits(limits=library_default, user_api="blas"):
             default.append(both_passes())
         if carry_settings:
-            uncarried.append(both_passes(**carry_settings))
+            other.append(both_passes(**carry_settings))
 
     def med(runs, k):
         return sorted(r[k] for r in runs)[len(runs) // 2]
@@ -291,12 +293,14 @@ def _measure(cfg, comp, tasks, renderer, depth, video, localizer, params, *, qui
     if per_frame == per_frame:
         out.add("SIFT extractions per generated frame, both passes", per_frame, "images",
                 note="the two keyframes included")
-    if uncarried:
-        fps_u, cpu_u, per_u = (med(uncarried, k) for k in (0, 1, 2))
-        out.add(f"the same with carry_features=false (every anchor extracted), {w}x{h}", fps_u, "frames/s",
-                note=f"carrying is {fps / fps_u:.2f}x this; {per_u:.2f} extractions per frame")
-        out.add("CPU time per frame, both passes, carry_features=false", cpu_u * 1e3, "ms",
-                note=f"{cpu_u / cpu:.2f}x the carried run's")
+    if other:
+        fps_o, cpu_o, per_o = (med(other, k) for k in (0, 1, 2))
+        what = ("carry_features=false (every anchor extracted)" if carry else
+                "carry_features=true (anchors carry their frame's features)")
+        out.add(f"the same with {what}, {w}x{h}", fps_o, "frames/s",
+                note=f"{fps_o / fps:.2f}x the default's; {per_o:.2f} extractions per frame")
+        out.add(f"CPU time per frame, both passes, carry_features={str(not carry).lower()}", cpu_o * 1e3, "ms",
+                note=f"{cpu_o / cpu:.2f}x the default's")
     fps_default, cpu_default = med(default, 0), med(default, 1)
     out.add(f"the same with the BLAS library's default ({library_default} threads), {w}x{h}",
             fps_default, "frames/s", note=f"blas_threads={blas_threads} is {fps / fps_default:.2f}x this")

@@ -60,19 +60,23 @@ class SiftPnPConfig(PnPGatesConfig):
     """SIFT results kept per localizer, keyed by image content, so an image localized or used as
     an anchor again (the closing iteration, a pass resumed after re-generation, one anchor for
     several queries) is not extracted twice; 0 disables. Results are identical either way."""
-    carry_features: bool = True
+    carry_features: bool = False
     """An anchor blended from a frame this localizer localized takes that frame's SIFT features
     instead of a second extraction: descriptors as extracted on the frame, points moved onto the
-    anchor image by pyramidal Lucas-Kanade flow. Outside the blend mask the anchor shows the
-    scene rendered at the estimated pose, a fraction of a pixel away from what the frame showed;
-    the moved points read that render's exact depth, so pose errors do not carry over from anchor
-    to anchor. false: every anchor is extracted."""
+    anchor image by Lucas-Kanade flow (outside the blend mask the anchor shows the scene rendered
+    at the estimated pose, a fraction of a pixel away from what the frame showed). It saves one
+    SIFT extraction per frame (-25 % CPU in the loop) but is off by default: on point-sampled
+    renders the flow recovers only 60-70 % of sub-pixel moves, so part of each estimate's error
+    passes on to the next anchor; on the transition suite it raised the median rotation /
+    translation error from 0.058 deg / 0.28 cm to 0.062 / 0.31 and the mean from 0.081 / 0.41 to
+    0.097 / 0.49, where null changes (max_features 999) moved them by under 3 %
+    (docs/benchmarks.md). Worth trying with anti-aliased renders or real generated video."""
     carry_window: int = ranged(21, "[3, 101]")
     """Lucas-Kanade window side in pixels for moving carried features. Larger windows average out
     more of the renders' aliasing (median flow error 0.10-0.16 px at 11 px, 0.10-0.14 at 21 on a
     test room); 21 was chosen on 6 dev pairs (scene seeds 5101-5602, none of them in the
-    transition suite), where it kept the pose errors of extracting every anchor and 11 or 15 did
-    not quite (docs/benchmarks.md)."""
+    transition suite), where it came closest to the pose errors of extracting every anchor (11
+    and 15 px were further off; docs/benchmarks.md)."""
     carry_levels: int = ranged(0, "[0, 8]")
     """Lucas-Kanade pyramid levels above full resolution: none are needed for the few-pixel moves
     that `carry_max_shift` keeps (same flow error with 0 and 1 on the test room)."""

@@ -6,10 +6,10 @@ PnP and the gates are plugins.pose.gated_pnp, shared with the learned-matcher lo
 SIFT dominates the cost (matching is one BLAS product, engine.matching; PnP ~3 %), so each image
 is extracted at most once. Extractions are cached by image content: a frame that comes back (an
 anchor used for several queries, the closing iteration's middle frame tried against both anchors,
-a pass resumed after re-generation) is not extracted again. An anchor blended from a localized
-frame (`derived_anchor`) is not extracted at all: it carries the frame's features, their points
-moved onto the anchor by optical flow (`carry_features`), so the loop extracts one image per
-generated frame instead of two."""
+a pass resumed after re-generation) is not extracted again. With `carry_features` an anchor
+blended from a localized frame (`derived_anchor`) is not extracted at all: it carries the frame's
+features, their points moved onto the anchor by optical flow, so the loop extracts one image per
+generated frame instead of two (off by default: the setting says what it costs in accuracy)."""
 
 from __future__ import annotations
 

@@ -124,7 +124,7 @@ def test_a_derived_anchor_carries_the_frame_features_onto_its_own_geometry(deriv
     _, frame, anchor, query = derived_views
     q = type(query)(query.image, query.camera, np.eye(4))
     settings = dict(min_balance=0.0, cap_ratio=100.0)
-    loc = make_plugin("localizer", "sift_pnp", **settings)
+    loc = make_plugin("localizer", "sift_pnp", carry_features=True, **settings)
     pf, df = loc.features(frame.image)  # the loop localized the frame first: extracted once
     loc.derived_anchor(frame, anchor)
     assert loc.cache.misses == 1 and len(loc.carried) == 1
@@ -151,10 +151,10 @@ def test_a_derived_anchor_carries_the_frame_features_onto_its_own_geometry(deriv
     assert rot_n > 2 * rot and trans_n > 2 * trans
 
     # with the cache off the carried features are the same: they are not cache entries
-    plain = make_plugin("localizer", "sift_pnp", feature_cache=0, **settings)
+    plain = make_plugin("localizer", "sift_pnp", carry_features=True, feature_cache=0, **settings)
     plain.derived_anchor(frame, anchor)
     np.testing.assert_array_equal(plain.localize(q, anchor).pose, carried.pose)
-    off = make_plugin("localizer", "sift_pnp", carry_features=False, **settings)
+    off = make_plugin("localizer", "sift_pnp", **settings)  # the default: every anchor extracted
     off.derived_anchor(frame, anchor)
     assert len(off.carried) == 0
 
@@ -165,7 +165,7 @@ def test_carried_features_live_as_long_as_their_anchor(derived_views, make_plugi
     from engine.matching import to_gray_u8
 
     _, frame, anchor, _ = derived_views
-    loc = make_plugin("localizer", "sift_pnp")
+    loc = make_plugin("localizer", "sift_pnp", carry_features=True)
     first = type(anchor)(anchor.image.copy(), anchor.camera, anchor.pose, depth=anchor.depth)
     second = type(anchor)(anchor.image.copy(), anchor.camera, anchor.pose, depth=anchor.depth)
     loc.derived_anchor(frame, first)
@@ -181,7 +181,7 @@ def test_carried_features_live_as_long_as_their_anchor(derived_views, make_plugi
 
 def test_an_unblended_anchor_needs_no_carrying(derived_views, make_plugin):
     _, frame, anchor, _ = derived_views
-    loc = make_plugin("localizer", "sift_pnp")
+    loc = make_plugin("localizer", "sift_pnp", carry_features=True)
     same = type(anchor)(frame.image, anchor.camera, anchor.pose, depth=anchor.depth, space=anchor.space)
     loc.derived_anchor(frame, same)
     assert len(loc.carried) == 0  # the content is the frame's: the cache already serves it
