@@ -27,10 +27,11 @@ blas_threads: 1
 
 hydra:
   run:
-    # the process id keeps two runs started in the same second apart
+    # the run id (process id, PID-N for a process's later runs) keeps two runs started in the
+    # same second apart
     dir: outputs/${flow.name}/${now:%Y-%m-%d_%H-%M-%S}-${doorway_run_id:}
   sweep:
-    dir: multirun/${flow.name}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: multirun/${flow.name}/${now:%Y-%m-%d_%H-%M-%S}-${doorway_run_id:}
     subdir: ${hydra.job.num}
   job:
     chdir: false

@@ -102,6 +102,7 @@ def cmd_run(args: list[str]) -> int:
     from engine.registry import registry
 
     registry().register_configs()
+    register_resolvers(new_run=True)
     overrides = [a for a in args if not a.startswith("-") and "=" in a]
     validate_overrides(overrides, multirun=any(a in ("-m", "--multirun") for a in args))
     # Hydra's parser wants its flags before the overrides.
@@ -139,13 +140,24 @@ def _task(cfg) -> float | None:
     return result["metrics"].get(objective) if objective else None
 
 
-def register_resolvers() -> None:
-    """OmegaConf resolvers conf/config.yaml uses: `doorway_run_id` (this process's id, which
-    keeps the folders of runs started in the same second apart)."""
+_RUNS_STARTED = [0]  # runs this process has started: a second run in one process gets PID-N
+
+
+def _run_id() -> str:
+    n = _RUNS_STARTED[0]
+    return str(os.getpid()) if n <= 1 else f"{os.getpid()}-{n}"
+
+
+def register_resolvers(new_run: bool = False) -> None:
+    """OmegaConf resolvers conf/config.yaml uses: `doorway_run_id`, which keeps the folders of
+    runs started in the same second apart: the process id, then PID-2, PID-3, ... for further
+    runs of one process (the Python API, notebooks, tests). `new_run` starts the next id."""
     from omegaconf import OmegaConf
 
+    if new_run:
+        _RUNS_STARTED[0] += 1
     if not OmegaConf.has_resolver("doorway_run_id"):
-        OmegaConf.register_new_resolver("doorway_run_id", lambda: str(os.getpid()))
+        OmegaConf.register_new_resolver("doorway_run_id", _run_id)
 
 
 def _hydra_run(args: list[str]) -> int:

@@ -36,3 +36,25 @@ def test_the_default_run_folder_names_the_process():
     with open(os.path.join(os.path.dirname(BATCH), "..", "..", "conf", "config.yaml")) as f:
         hydra = yaml.safe_load(f)["hydra"]
     assert hydra["run"]["dir"].endswith("${now:%Y-%m-%d_%H-%M-%S}-${doorway_run_id:}")
+
+
+def test_runs_of_one_process_do_not_share_a_folder(tmp_path, batch_run):
+    """The Python API (or a notebook) running twice in the same minute: each run its own folder
+    (PID, then PID-N)."""
+    (tmp_path / "a").write_text("alpha")
+    stamp = "hydra.run.dir=outputs/batch/${now:%Y-%m-%d_%H-%M}-${doorway_run_id:}"
+    first = batch_run([tmp_path / "a"], stamp)
+    second = batch_run([tmp_path / "a"], stamp)
+    assert first[0] == second[0] == 0 and first[1] is not None and second[1] is not None
+    runs = sorted(os.listdir(tmp_path / "outputs" / "batch"))
+    assert len(runs) == 2
+    ids = [r.split(f"-{os.getpid()}", 1)[1] for r in runs]  # "" for a first run, "-N" after
+    assert len(set(ids)) == 2 and all(i == "" or i[1:].isdigit() for i in ids)
+
+
+def test_the_sweep_folder_names_the_process_too():
+    import yaml
+
+    with open(os.path.join(os.path.dirname(BATCH), "..", "..", "conf", "config.yaml")) as f:
+        hydra = yaml.safe_load(f)["hydra"]
+    assert hydra["sweep"]["dir"].endswith("-${doorway_run_id:}")

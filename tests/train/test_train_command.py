@@ -145,7 +145,8 @@ def test_a_missing_torch_is_named_by_the_plugin_that_needs_it(monkeypatch):
 
 
 # files of plugins/panosemantics that still borrow from plugins/panodepth, each with its reason
-PENDING = {"layout_json.py": "reads HorizonNet JSON with plugins/panodepth/layout_json.py's reader"}
+PENDING = {"layout_json.py": "reads HorizonNet JSON with plugins/panodepth/layout_json.py's reader",
+           "photo_openings.py": "finds openings on plugins/panodepth/layout_evidence.py's boundary evidence"}
 
 
 def test_panosemantics_imports_nothing_from_panodepth():
