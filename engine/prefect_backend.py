@@ -66,6 +66,13 @@ def _recorded(client, flow_run_ids: list[str]) -> int:
     return int(response.json())
 
 
+def expect_task_runs(flow_run_id, count: int) -> None:
+    """Count `count` finished task runs of a Prefect flow run this process ran outside the
+    executor (a benchmark's raw flows) in the exit wait."""
+    _FINISHED[str(flow_run_id)] = _FINISHED.get(str(flow_run_id), 0) + int(count)
+    _register_exit_wait()
+
+
 def wait_for_server(stall_s: float = EXIT_STALL_S) -> bool:
     """Wait until Prefect's server has recorded every task run this process finished, as long
     as it keeps recording (at most `stall_s` seconds without progress). True when it has."""

@@ -306,7 +306,6 @@ STAGES: dict[str, type[Plugin]] = {
 }
 
 
-
 # -- training --------------------------------------------------------------------------------------
 # A plugin that trains its own model is also `Trainable`: its PluginSpec declares each trainer
 # (engine.registry.TrainerSpec: name, settings dataclass, the kind of data it needs) and

@@ -62,6 +62,8 @@ def raw_prefect(n: int, workers: int = 2) -> float:
     from prefect.cache_policies import NONE
     from prefect.task_runners import ThreadPoolTaskRunner
 
+    from engine.prefect_backend import expect_task_runs
+
     empty = task(_empty, cache_policy=NONE, persist_result=False)
 
     def body() -> None:
@@ -71,8 +73,10 @@ def raw_prefect(n: int, workers: int = 2) -> float:
     raw = flow(body, name="bench-raw-prefect", task_runner=ThreadPoolTaskRunner(max_workers=workers),
                validate_parameters=False)
     t0 = time.perf_counter()
-    raw(return_state=True)
-    return (time.perf_counter() - t0) / n
+    final = raw(return_state=True)
+    seconds = (time.perf_counter() - t0) / n
+    expect_task_runs(final.state_details.flow_run_id, n)  # the exit wait covers these too
+    return seconds
 
 
 def _private_server_database() -> None:
@@ -97,11 +101,18 @@ def _prefect_rows(result: BenchResult, n: int, pairs: int, root: str) -> None:
                time.perf_counter() - t0, "s", note="once per process; 0 with PREFECT_API_URL")
     raw_prefect(n)  # warm both paths before timing
     executor_overhead(PrefectExecutor(workers=2), n, root)
-    engine, raw, ratios = [], [], []
+    engine, raw, ratios, cpu = [], [], [], {"engine": [], "raw": []}
+
+    def timed(which: str) -> float:
+        c0 = time.process_time()
+        seconds = raw_prefect(n) if which == "raw" else \
+            executor_overhead(PrefectExecutor(workers=2), n, root)
+        cpu[which].append((time.process_time() - c0) / n)
+        return seconds
+
     for i in range(pairs):  # alternate the order so drift in the machine's load cancels
         order = ("raw", "engine") if i % 2 == 0 else ("engine", "raw")
-        times = {which: raw_prefect(n) if which == "raw" else
-                 executor_overhead(PrefectExecutor(workers=2), n, root) for which in order}
+        times = {which: timed(which) for which in order}
         engine.append(times["engine"])
         raw.append(times["raw"])
         ratios.append(times["engine"] / times["raw"])
@@ -114,7 +125,9 @@ def _prefect_rows(result: BenchResult, n: int, pairs: int, root: str) -> None:
                note="thread runner, 2 workers, submit + wait, no caching or result persistence")
     result.add("Prefect overhead over raw Prefect", ratio, "x", "<= 1.2", ratio <= 1.2,
                note=f"median of {pairs} back-to-back pairs (engine / raw), "
-                    f"range {min(ratios):.2f}-{max(ratios):.2f}"
+                    f"range {min(ratios):.2f}-{max(ratios):.2f}; this process's CPU per task "
+                    f"{statistics.median(cpu['engine']) * 1e3:.1f} / "
+                    f"{statistics.median(cpu['raw']) * 1e3:.1f} ms (server excluded)"
                     + ("" if recorded else "; the server was still recording task runs"))
 
 
@@ -139,7 +152,7 @@ def _measure(args: list[str], quick: bool, root: str) -> BenchResult:
         if importlib.util.find_spec("prefect") is None:
             print("note: Prefect rows skipped: prefect is not installed (pip install 'doorway[prefect]')")
         else:
-            _prefect_rows(result, 50 if quick else 200, 3 if quick else 7, root)
+            _prefect_rows(result, 50 if quick else 200, 3 if quick else 9, root)
 
     cache = Cache(os.path.join(root, "cache"))
     frame = samples.frame(640, 480)

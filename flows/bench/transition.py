@@ -117,10 +117,11 @@ def chained_pass(loop, localizer, frames, gt, anchor, order):
 
 
 def cpu_breakdown(loop, localizer, frames, gt, anchor, order) -> dict[str, list[float]]:
-    """Process CPU seconds per frame of each piece of a chained pass on this thread: the query's
-    feature extraction (when the localizer exposes `features`), the rest of the localizer's call,
-    carrying features onto the new anchor, and the anchor's render, depth estimate and blend (as
-    `_Loop.make_anchor` runs them)."""
+    """Process CPU seconds per frame of each piece of a chained pass on this thread: feature
+    extraction of the query and the anchor (when the localizer exposes `features`; the first
+    step's anchor is the keyframe), the rest of the localizer's call, carrying features onto the
+    new anchor, and the anchor's render, depth estimate and blend (as `_Loop.make_anchor` runs
+    them)."""
     from engine.artifacts import SPACE_T
     from flows.transition.blending import volumetric_blend
 
@@ -135,11 +136,12 @@ def cpu_breakdown(loop, localizer, frames, gt, anchor, order) -> dict[str, list[
 
     P = loop.params
     features = getattr(localizer, "features", None)  # sift_pnp: extraction timed on its own
-    if features is not None:
-        features(anchor.image)
     for i in order:
-        if features is not None:
-            timed("extract", features, frames[i].image)
+        if features is not None:  # the anchor's features come from the cache when it carried them
+            c0 = time.process_time()
+            features(frames[i].image)
+            features(anchor.image)
+            out["extract"].append(time.process_time() - c0)
         loc = timed("localize", localizer.localize, frames[i], anchor)
         if not loc.success:
             break
@@ -248,11 +250,13 @@ def _measure(cfg, comp, tasks, renderer, depth, video, localizer, params, *, qui
     for _ in range(repeats):
         for k, v in cpu_breakdown(loop, fresh(localizer), frames, gt, front, range(1, mid + 1)).items():
             parts.setdefault(k, []).extend(v)
-    labels = {"extract": "SIFT extraction of the query",
+    labels = {"extract": "SIFT extraction (the query; the anchor unless it carries its frame's features)",
               "localize": "localization without extraction (matching, PnP + gates)",
               "carry": "carrying the frame's features onto its anchor (optical flow)",
               "render": "render at the estimated pose", "depth": "depth estimate",
               "blend": "blending (align, 3D filter, feathering, pyramid)"}
+    if not getattr(localizer.config, "carry_features", False):
+        parts.pop("carry", None)  # a no-op call
     total = sum(statistics.median(v) for v in parts.values() if v)
     for k, label in labels.items():
         if parts.get(k):

@@ -25,16 +25,18 @@ def test_engine_bench_skips_the_prefect_rows_on_a_core_install(capsys, monkeypat
 @pytest.mark.prefect
 @pytest.mark.slow
 def test_prefect_runs_exit_without_server_tracebacks(tmp_path):
-    """A process that ran Prefect flows waits at exit until the temporary server has recorded
-    every task run, so stopping the server interrupts no write (and prints no traceback)."""
+    """A process that ran Prefect flows (the executor's and a benchmark's raw one) waits at exit
+    until the temporary server has recorded every task run, so stopping the server interrupts
+    no write (and prints no traceback)."""
     pytest.importorskip("prefect")
     script = textwrap.dedent(f"""
         import tempfile
         from engine.prefect_backend import PrefectExecutor, _FINISHED
-        from flows.bench.engine import executor_overhead
+        from flows.bench.engine import executor_overhead, raw_prefect
         root = tempfile.mkdtemp(dir={str(tmp_path)!r})
         for n in (5, 120):
             executor_overhead(PrefectExecutor(workers=2), n, root)
+        raw_prefect(40)  # a plain Prefect flow the bench runs beside the executor's
         print("finished", sum(_FINISHED.values()))
     """)
     env = {k: v for k, v in os.environ.items() if not k.startswith("PREFECT_")}
@@ -43,7 +45,7 @@ def test_prefect_runs_exit_without_server_tracebacks(tmp_path):
     proc = subprocess.run([sys.executable, "-c", script], cwd=REPO, env=env, capture_output=True,
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "finished 125" in proc.stdout
+    assert "finished 165" in proc.stdout
     assert "Traceback" not in proc.stderr and "Error flushing" not in proc.stderr, proc.stderr[-2000:]
 
     # and the server recorded all of them before it stopped
@@ -58,4 +60,4 @@ def test_prefect_runs_exit_without_server_tracebacks(tmp_path):
     proc = subprocess.run([sys.executable, "-c", check], cwd=REPO, env=env, capture_output=True,
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "recorded 125" in proc.stdout
+    assert "recorded 165" in proc.stdout
