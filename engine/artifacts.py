@@ -211,6 +211,10 @@ class Scene:
     floorplan: Floorplan | None = None
     style: str = ""
     seed: int = 0
+    views: list[Frame] = field(default_factory=list)
+    """Photographs of a captured scene (posed colour with z-depth, in the scene's world) that an
+    image-based renderer projects onto the mesh (renderer=captured_views); each view's `space`
+    names the part of a composite it shows. Empty for generated scenes."""
 
 
 @artifact

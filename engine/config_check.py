@@ -24,7 +24,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from engine.errors import ConfigError
-from engine.ranges import Interval, field_range
+from engine.ranges import Interval, field_range, settings_of
 
 
 def check_config(cfg) -> None:
@@ -112,10 +112,23 @@ def check_section(node, schema, path: str) -> None:
         value = node[f.name]
         t = hints.get(f.name, f.type)
         nested = _nested_dataclass(t)
+        other = settings_of(f)
         if nested is not None:
             check_section(value, nested, key)
+        elif other is not None:
+            check_value(key, value, t, None, docs.get(f.name, ""))
+            check_section(value, _named_plugin_config(other[0], node, other[1], cls), key)
         else:
             check_value(key, value, t, field_range(f), docs.get(f.name, ""))
+
+
+def _named_plugin_config(stage: str, node, name_field: str, cls: type) -> type:
+    """The config dataclass of the `stage` plugin that `node[name_field]` (or its default) names."""
+    from engine.registry import registry
+
+    name = node[name_field] if name_field in node else \
+        next(f.default for f in dataclasses.fields(cls) if f.name == name_field)
+    return registry().get(stage, str(name)).config
 
 
 def check_value(key: str, value, t, interval: Interval | None, doc: str = "") -> None:

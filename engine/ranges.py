@@ -85,3 +85,18 @@ def ranged(default: Any, interval: str, **field_kwargs) -> Any:
 def field_range(f: dataclasses.Field) -> Interval | None:
     """The interval declared on a dataclass field, or None."""
     return f.metadata.get(RANGE_KEY) if f.metadata else None
+
+
+SETTINGS_OF_KEY = "settings_of"
+
+
+def plugin_settings(stage: str, name_field: str) -> Any:
+    """A dataclass field holding the settings of another plugin, the one of `stage` named by the
+    sibling field `name_field` (e.g. a wrapper's `base` renderer): the composed config's check
+    (engine.config_check) holds them to that plugin's types and ranges."""
+    return dataclasses.field(default_factory=dict, metadata={SETTINGS_OF_KEY: (stage, name_field)})
+
+
+def settings_of(f: dataclasses.Field) -> tuple[str, str] | None:
+    """(stage, name field) of a `plugin_settings` field, else None."""
+    return f.metadata.get(SETTINGS_OF_KEY) if f.metadata else None

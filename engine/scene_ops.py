@@ -122,13 +122,16 @@ def compose(scenes_with_labels, name: str = "composite") -> Scene:
     The meshes are concatenated, material indices shifted to the concatenated material list,
     room ids shifted so they stay unique (the floorplans are merged the same way), and every face
     of a scene given a label gets `face_space = label` (None keeps the scene's own face_space).
-    Lighting: the first scene's ambient and directional light, every scene's point lights."""
+    Lighting: the first scene's ambient and directional light, every scene's point lights.
+    Captured views are kept, each labelled with its scene's space."""
     items = list(scenes_with_labels)
     if not items:
         raise InputError("compose: give at least one (scene, space_label) pair")
-    meshes, materials, rooms, openings, clutter, point_lights = [], [], [], [], [], []
+    meshes, materials, rooms, openings, clutter, point_lights, views = [], [], [], [], [], [], []
     room_offset = 0
     for scene, label in items:
+        views.extend(v if label is None else dataclasses.replace(
+            v, space=np.full(v.image.shape[:2], int(label), np.uint8)) for v in scene.views)
         mesh = _require_mesh(scene, "compose")
         part = dataclasses.replace(mesh)
         material = face_labels(mesh, "face_material").astype(np.int32)
@@ -159,7 +162,7 @@ def compose(scenes_with_labels, name: str = "composite") -> Scene:
         floorplan = Floorplan(rooms, openings, clutter, thickness)
     return Scene(name=name, mesh=merge_meshes(meshes), materials=materials, lighting=lighting,
                  floorplan=floorplan, style="+".join(s.style for s, _ in items if s.style),
-                 seed=first.seed)
+                 seed=first.seed, views=views)
 
 
 def prune(scene: Scene, plane_point, plane_normal, keep: str = "positive",
@@ -269,7 +272,8 @@ def bounds(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
 def transform_scene(scene: Scene, T: np.ndarray) -> Scene:
     """Move a mesh scene by a gravity-preserving rigid transform (rotation about z + translation),
     keeping its look: materials get the move in their frame params, point lights move along and
-    the directional light turns with the scene. Floorplan polygons and openings move too."""
+    the directional light turns with the scene. Floorplan polygons, openings and captured views
+    move too."""
     T = np.asarray(T, np.float64)
     R = T[:3, :3]
     if T.shape != (4, 4) or not np.allclose(R @ R.T, np.eye(3), atol=1e-6) \
@@ -300,8 +304,9 @@ def transform_scene(scene: Scene, T: np.ndarray) -> Scene:
             [Opening(np.asarray(o.segment) @ R2.T + t2, o.kind, list(o.rooms), list(o.height_range))
              for o in fp.openings],
             [np.asarray(c) @ R2.T + t2 for c in fp.clutter], fp.wall_thickness)
+    views = [dataclasses.replace(v, pose=T @ np.asarray(v.pose, np.float64)) for v in scene.views]
     return dataclasses.replace(scene, mesh=moved, materials=materials, lighting=lighting,
-                               floorplan=floorplan)
+                               floorplan=floorplan, views=views)
 
 
 def material_frame(material: Material) -> np.ndarray:

@@ -1,6 +1,9 @@
-"""`doorway eval floorplan DIR`: the floorplan scores of one ZInD home folder.
+"""`doorway eval floorplan DIR`: the floorplan scores of one ZInD home folder
+(`doorway eval anchors ...`: anchors rendered from a capture against its held-out photographs,
+flows/eval_anchors.py).
 
     doorway eval floorplan DIR [--route NAME] [--out OUT] [KEY=VALUE ...]
+    doorway eval anchors scene_source=NAME scene_source.path=DIR [--renderers A,B] [--hold-out K]
 
 DIR is a ZInD home (its `zind_data.json` and `panos/`). The command runs the panofloor flow on it
 twice, part 1 only (the tour is off): with all panoramas, and with one panorama per room
@@ -121,6 +124,11 @@ def main(args: list[str]) -> int:
     if not args or args[0] in ("-h", "--help"):
         print(__doc__.strip())
         return 0
+    if args[0] == "anchors":
+        from flows.eval_anchors import anchors_command
+
+        return anchors_command(args[1:])
     if args[0] != "floorplan":
-        raise ConfigError(f"doorway eval {args[0]}: unknown evaluation; use `doorway eval floorplan DIR`")
+        raise ConfigError(f"doorway eval {args[0]}: unknown evaluation; use `doorway eval floorplan "
+                          "DIR` or `doorway eval anchors scene_source=NAME scene_source.path=DIR`")
     return floorplan_command(args[1:])

@@ -11,7 +11,8 @@ alternatives each checked, `...` elisions dropped. Then:
   overrides appended, into run folders the other commands then read;
 - `plugins`, `cache`, `inspect`, `report`, `compare`, `scenes`, `view`, `eval`, `--help`:
   executed for real on those run folders (`view` with its wait for Ctrl-C skipped, `scenes
-  preview` shrunk, `eval floorplan` on the ZInD fixture; with a placeholder setting such as
+  preview` shrunk, `eval floorplan` on the ZInD fixture, `eval anchors` on a capture of the
+  known box room; with a placeholder setting such as
   `pano_depth.path=PREDICTIONS` its runs are composed and built instead);
 - `train` and `bench` (minutes to hours): a trainer's settings and data overrides are composed and
   checked as `doorway train` does before it loads anything (flows.train.check_command); a
@@ -62,7 +63,7 @@ EXECUTED = [
 SHRINK = {
     # tests/transition/test_flow_smoke.py's sizes (smaller ones stop localizing)
     "transition": ["anchoring.frames=10", "selection.candidates=2", "export.flythrough_frames=3",
-                   "scene_a.clutter=4", "scene_b.clutter=4", "renderer.max_texels=300000",
+                   "scene_a.clutter=4", "scene_b.clutter=4", "renderer.base_settings.max_texels=300000",
                    "record.images=false", "quiet=true"],
     "panofloor": ["panofloor.homes.set.panoramas.width=128", "+panofloor.homes.set.rooms=2",
                   "+panofloor.homes.set.clutter=1", "+panofloor.homes.set.posters=0",
@@ -466,6 +467,14 @@ def _run_eval(cmd, argv, fixtures, monkeypatch):
     runs are composed and built instead of run."""
     import flows.eval
 
+    if argv[1] == "anchors":  # a capture of the known box room, big enough to localize in
+        from plugins.loaders.room_captures import write_room_redwood
+
+        room = write_room_redwood(os.path.join(os.path.dirname(fixtures["rgbd"]), "anchors_room"),
+                                  n=72, width=160, height=120, fx=125.0, cell=0.03)["config"]["path"]
+        argv = [f"scene_source.path={room}" if a.startswith("scene_source.path=") else a for a in argv]
+        assert main(argv + ["--out", os.path.join(os.path.dirname(room), "anchors_out")]) == 0, cmd.text
+        return
     argv = [fixtures["zind"] if i == 2 and (CAPS.match(a) or PATHLIKE.search(a)) else a
             for i, a in enumerate(argv)]
     if not any("=" in a and CAPS.match(a.split("=", 1)[1]) for a in argv):

@@ -1,7 +1,7 @@
 # @package _global_
 # TranSpace (seed 000): connect two scenes with a synthesized transition. `doorway run` runs this.
 defaults:
-  - /renderer: raycast
+  - /renderer: captured_views_320           # photographs of captured rooms, else raycast
   - /scene_source@scene_a: apartment_room   # the built-in pair (conf/scene_source/); any source:
   - /scene_source@scene_b: office_room      #   scene_source@scene_b=colmap scene_b.path=DIR
   - /capture@capture_a: fusion              # captures -> aligned mesh (TSDF); generated scenes pass
@@ -22,9 +22,6 @@ flow:
   name: transition
   build: flows.transition.build
   settings: flows.transition.settings.SECTIONS  # types and ranges of its sections, checked before a run
-
-renderer:
-  max_texels: 400000   # texels per baked material: plenty at 320x240, bakes 3x faster
 
 layout:
   cut_a: null          # x (scene A's own frame) where A is cut; null: keep_fraction of it stays

@@ -52,6 +52,12 @@ class FusionConfig:
     at 2 cm has millions of faces; 0 keeps all."""
     block_count: int = ranged(20000, "[1, inf)")
     """Initial capacity of the TSDF block hash map (it grows when needed)."""
+    views: int = ranged(32, "[0, inf)")
+    """Fused frames (evenly spread) kept with the scene as photographs for the image-based
+    renderer (renderer=captured_views: anchors in the captured images' detail, not the TSDF's
+    voxel-blurred colours); 0 keeps none."""
+    view_width: int = ranged(320, "[16, inf)")
+    """Width in pixels the kept views are stored at (aspect kept; at most their own width)."""
 
 
 @dataclass

@@ -56,6 +56,29 @@ def move_data(data: SceneData, A: np.ndarray, s: float, scene: Scene | None) -> 
     return dataclasses.replace(data, scene=scene, sequences=seqs, panoramas=panos, points=points)
 
 
+def kept_views(frames: list[Frame], count: int, width: int) -> list[Frame]:
+    """`count` frames evenly spread over the sequence, as photographs for image-based rendering:
+    colour (area-averaged) and depth (nearest: no mixed depths at edges) at `width` pixels."""
+    import cv2
+
+    if count <= 0 or not frames:
+        return []
+    pick = np.unique(np.linspace(0, len(frames) - 1, min(count, len(frames))).astype(int))
+    out = []
+    for f in (frames[i] for i in pick):
+        factor = min(1.0, width / f.camera.width)
+        camera = f.camera.scaled(factor) if factor < 1.0 else f.camera
+        size = (camera.width, camera.height)
+        image = np.asarray(f.image, np.float32)
+        depth = np.asarray(f.depth, np.float32)
+        if factor < 1.0:
+            image = cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+            depth = cv2.resize(depth, size, interpolation=cv2.INTER_NEAREST)
+        out.append(Frame(image=image, camera=camera, pose=np.asarray(f.pose, np.float64),
+                         depth=depth, name=f.name, timestamp=f.timestamp))
+    return out
+
+
 def label_faces(mesh: Mesh, floor_tol: float = 0.1, ceiling_band: float = 0.15) -> np.ndarray:
     """Per-face semantic codes from the aligned geometry (see the module docstring)."""
     v = np.asarray(mesh.vertices)[np.asarray(mesh.faces)]
@@ -160,7 +183,7 @@ class FusionCapture(CaptureBuilder):
         else:
             moved = [move_frame(f, A, s) for f in frames]
             mesh = self._fuse(moved, where)
-            base = Scene(name=data.name)
+            base = Scene(name=data.name, views=kept_views(moved, c.views, c.view_width))
             record["source"] = f"tsdf of {len(moved)} frames"
             record["frames_fused"] = len(moved)
         mesh = decimate(drop_small_components(mesh, c.min_component_faces), c.max_faces)

@@ -1,7 +1,7 @@
 """A known box room captured in every on-disk format the capture stage reads (loader fixtures).
 
 `render_room` ray-casts an axis-aligned room (floor at z = 0, z up, metres) holding one table,
-with a colour texture of 10 cm cells (SIFT finds corners in it), from a hand-held-like orbit.
+with a colour texture of 10 cm cells by default (SIFT finds corners in it), from a hand-held-like orbit.
 Each `write_room_<format>(root, ...)` stores those frames in that format inside an arbitrary
 capture world (`T_capture_room`: tilted, turned, moved, and for COLMAP scaled to SfM units) and
 returns the truth (`room` extents, `T_capture_room`, `scale`) plus the loader's config
@@ -31,9 +31,9 @@ def capture_transform(angles_deg=(18.0, -27.0, 63.0), t=(1.2, -0.4, 3.0), scale=
     return T
 
 
-def _colour(points: np.ndarray, seed: int) -> np.ndarray:
-    """Deterministic colour of 10 cm cells (hash of the cell index), a little shading per axis."""
-    cell = np.floor(points / 0.1).astype(np.int64)
+def _colour(points: np.ndarray, seed: int, cell_m: float = 0.1) -> np.ndarray:
+    """Deterministic colour of `cell_m` cells (hash of the cell index)."""
+    cell = np.floor(points / cell_m).astype(np.int64)
     h = (cell[:, 0] * 73856093) ^ (cell[:, 1] * 19349663) ^ (cell[:, 2] * 83492791) ^ (seed * 2654435761)
     rgb = np.stack([(h >> s) & 255 for s in (0, 8, 16)], axis=1).astype(np.float32) / 255.0
     return (0.15 + 0.75 * rgb).astype(np.float32)
@@ -78,8 +78,9 @@ def room_poses(n: int, room=ROOM, height: float = 1.45, radius: float = 0.7,
 
 
 def render_room(n: int = 24, width: int = 96, height: int = 72, fx: float = 60.0,
-                room=ROOM, table=TABLE, seed: int = 0):
-    """[(image HxWx3 float32, z-depth HxW metres, T_room_cam)], K."""
+                room=ROOM, table=TABLE, seed: int = 0, cell: float = 0.1):
+    """[(image HxWx3 float32, z-depth HxW metres, T_room_cam)], K; `cell`: the texture's cell
+    size in metres (finer than the TSDF voxel, the fused mesh's colours blur it)."""
     K = intrinsics(fx, fx, (width - 1) / 2, (height - 1) / 2)
     v, u = np.mgrid[0:height, 0:width].astype(np.float64)
     rays = np.stack([(u - K[0, 2]) / fx, (v - K[1, 2]) / fx, np.ones_like(u)], -1).reshape(-1, 3)
@@ -91,7 +92,7 @@ def render_room(n: int = 24, width: int = 96, height: int = 72, fx: float = 60.0
         if table is not None:
             t = np.minimum(t, _ray_box_outside(o, d, np.asarray(table["lo"]), np.asarray(table["hi"])))
         p = o + t[:, None] * d
-        image = _colour(p, seed).reshape(height, width, 3)
+        image = _colour(p, seed, cell).reshape(height, width, 3)
         depth = t.reshape(height, width).astype(np.float32)  # rays have z = 1: t is z-depth
         out.append((image, depth, T))
     return out, K

@@ -4,7 +4,7 @@ in submodules."""
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
-from engine.ranges import ranged
+from engine.ranges import plugin_settings, ranged
 from engine.registry import PluginSpec, TrainerSpec
 from plugins.panodepth.train_settings import DepthTrainConfig, WallsTrainConfig
 
@@ -228,11 +228,11 @@ class BySourceDepthConfig:
 
     with_depth: str = "oracle"
     """For panoramas that carry a ground-truth range (synthetic homes, Structured3D)."""
-    with_depth_settings: dict[str, Any] = field(default_factory=dict)
+    with_depth_settings: dict[str, Any] = plugin_settings("pano_depth", "with_depth")
     """Its settings (`+pano_depth.with_depth_settings.noise=0`)."""
     photos: str = "layout"
     """For photographs alone (ZInD, captures): the real-photo route, no learned weights."""
-    photos_settings: dict[str, Any] = field(default_factory=dict)
+    photos_settings: dict[str, Any] = plugin_settings("pano_depth", "photos")
     """Its settings (`+pano_depth.photos_settings.width=512`)."""
 
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any, Optional
 
 from engine.models import ModelLoadConfig
-from engine.ranges import ranged
+from engine.ranges import plugin_settings, ranged
 from engine.registry import PluginSpec, TrainerSpec
 from plugins.panosemantics.train_settings import SemanticsTrainConfig
 
@@ -117,11 +117,11 @@ class BySourceSemanticsConfig:
 
     with_depth: str = "none"
     """For panoramas that carry a ground-truth range (synthetic homes, Structured3D)."""
-    with_depth_settings: dict[str, Any] = field(default_factory=dict)
+    with_depth_settings: dict[str, Any] = plugin_settings("pano_semantics", "with_depth")
     """Its settings."""
     photos: str = "layout"
     """For photographs alone (ZInD, captures): doors and windows along the predicted walls."""
-    photos_settings: dict[str, Any] = field(default_factory=dict)
+    photos_settings: dict[str, Any] = plugin_settings("pano_semantics", "photos")
     """Its settings."""
 
 

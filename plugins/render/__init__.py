@@ -1,8 +1,9 @@
 """render plugins: specs here (light imports only), implementations in submodules."""
 
 from dataclasses import dataclass
+from typing import Any
 
-from engine.ranges import ranged
+from engine.ranges import plugin_settings, ranged
 from engine.registry import PluginSpec
 
 
@@ -29,6 +30,29 @@ class RaycastConfig:
     """Ray-casting threads (0: all cores)."""
 
 
+@dataclass
+class CapturedViewsConfig:
+    """Image-based rendering for captured scenes (plugins/render/captured_views.py): the `base`
+    renderer's geometry coloured from the captured photographs that see each pixel (the capture
+    stage keeps them: capture_a.views); a scene without photographs renders as with `base`. The
+    defaults are a priori choices (a hand-held RGB-D sensor's depth noise), not tuned."""
+
+    base: str = "raycast"
+    """The renderer plugin that casts the geometry (depth, labels, the colour of unseen pixels)."""
+    base_settings: dict[str, Any] = plugin_settings("renderer", "base")
+    """Its settings (`+renderer.base_settings.threads=1`)."""
+    nearest: int = ranged(4, "[1, inf)")
+    """Photographs tried per rendered view, the closest first."""
+    angle_weight: float = ranged(0.5, "[0, inf)")
+    """Metres of camera distance one radian of viewing-direction difference counts for when
+    ranking the photographs."""
+    depth_tol: float = ranged(0.05, "[0, inf)")
+    """A photograph sees a surface point when its depth there agrees within depth_tol (metres)
+    + depth_tol_rel x the depth."""
+    depth_tol_rel: float = ranged(0.03, "[0, 1]")
+    """Relative part of that tolerance (sensor noise grows with depth)."""
+
+
 SPECS: list = [
     PluginSpec(
         name="raycast",
@@ -36,6 +60,14 @@ SPECS: list = [
         config=RaycastConfig,
         target="plugins.render.raycast.RaycastRenderer",
         description="CPU ray casting (open3d/Embree) with procedural textures and lighting",
+        test_overrides={},
+    ),
+    PluginSpec(
+        name="captured_views",
+        stage="renderer",
+        config=CapturedViewsConfig,
+        target="plugins.render.captured_views.CapturedViewsRenderer",
+        description="image-based: a base renderer's geometry coloured from the captured photographs",
         test_overrides={},
     ),
 ]

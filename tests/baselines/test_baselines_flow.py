@@ -13,7 +13,7 @@ from engine.registry import registry
 from engine.runner import run_flow
 
 SMALL = ["flow=baselines", "anchoring.frames=10", "selection.candidates=2", "scene_a.clutter=4",
-         "scene_b.clutter=4", "renderer.max_texels=300000", "quiet=true", "record.enabled=false"]
+         "scene_b.clutter=4", "renderer.base_settings.max_texels=300000", "quiet=true", "record.enabled=false"]
 
 
 def compose(overrides):

@@ -161,7 +161,7 @@ def test_a_mesh_scene_runs_through_the_transition_flow(fixture_paths, tmp_path):
     overrides = cli("scene_a", "mesh", fixture_paths["mesh"]) + [
         "record.images=false", "anchoring.frames=4", "anchoring.max_iterations=1",
         "anchoring.require_localized=false", "selection.candidates=1", "keyframes.width=128",
-        "keyframes.height=96", "renderer.max_texels=100000", "export.flythrough_frames=3",
+        "keyframes.height=96", "renderer.base_settings.max_texels=100000", "export.flythrough_frames=3",
         f"cache_dir={tmp_path / 'cache'}", "quiet=true"]
     validate_overrides(overrides)
     result = run_flow(compose(overrides), str(tmp_path / "run"))

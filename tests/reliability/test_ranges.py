@@ -88,7 +88,7 @@ def test_the_walker_finds_an_unranged_field_also_in_nested_and_container_fields(
 MEASURED = [
     ("keyframes.width=-320", "keyframes.width=-320", "[1, inf)"),
     ("anchoring.frames=0", "anchoring.frames=0", "[2, inf)"),
-    ("renderer.max_texels=-5", "renderer.max_texels=-5", "[1, inf)"),
+    ("renderer.base_settings.max_texels=-5", "renderer.base_settings.max_texels=-5", "[1, inf)"),
     ("localizer.ransac_confidence=7", "localizer.ransac_confidence=7", "(0, 1)"),
     ("export.flythrough_frames=-3", "export.flythrough_frames=-3", "[0, inf)"),
     ("structure.opening_width=-1.8", "structure.opening_width=-1.8", "(0, inf)"),
@@ -162,7 +162,7 @@ BOUNDS = [  # (inside, just outside)
     ("structure.opening_width=0.01", "structure.opening_width=0"),
     ("scene_a.sequences.width=1", "scene_a.sequences.width=0"),
     ("seed=7", "seed=-1"),
-    ("renderer.max_texels=1", "renderer.max_texels=0"),
+    ("renderer.base_settings.max_texels=1", "renderer.base_settings.max_texels=0"),
     ("keyframes.standoff_search=[0.5,3.0]", "keyframes.standoff_search=[0.5,0.0]"),
     ("layout.keep_fraction=1.0", "layout.keep_fraction=0.0"),
     ("record.downscale=1", "record.downscale=0"),

@@ -9,7 +9,7 @@ from engine.registry import registry
 from engine.runner import run_flow
 
 SMALL = ["anchoring.frames=10", "selection.candidates=2", "export.flythrough_frames=3",
-         "scene_a.clutter=4", "scene_b.clutter=4", "renderer.max_texels=300000", "quiet=true"]
+         "scene_a.clutter=4", "scene_b.clutter=4", "renderer.base_settings.max_texels=300000", "quiet=true"]
 
 
 @pytest.fixture(scope="module")
