@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 from engine.errors import ConfigError, did_you_mean
 
-BENCHMARKS = ("engine", "render", "transition", "panofloor", "colmap")
+BENCHMARKS = ("engine", "render", "transition", "panofloor", "colmap", "runs")
 _REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 # In a checkout the figures go to the repo's docs/; from an installed wheel, to ./docs/.
 DOCS = os.path.join(_REPO if os.path.exists(os.path.join(_REPO, "pyproject.toml")) else os.getcwd(),
