@@ -468,7 +468,7 @@ def _run_eval(cmd, argv, fixtures, monkeypatch):
     import flows.eval
 
     if argv[1] == "anchors":  # a capture of the known box room, big enough to localize in
-        from plugins.loaders.room_captures import write_room_redwood
+        from plugins.loaders.testing.room_captures import write_room_redwood
 
         room = write_room_redwood(os.path.join(os.path.dirname(fixtures["rgbd"]), "anchors_room"),
                                   n=72, width=160, height=120, fx=125.0, cell=0.03)["config"]["path"]

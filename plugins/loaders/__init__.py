@@ -1,6 +1,6 @@
 """Scene sources that read datasets researchers have on disk (formats: docs/loaders.md).
 
-Each spec's `fixture` names a function in plugins.loaders.fixtures that writes a tiny valid
+Each spec's `fixture` names a function in plugins.loaders.testing.fixtures that writes a tiny valid
 dataset in the exact on-disk format and returns the config overrides pointing at it."""
 
 import os
@@ -156,25 +156,25 @@ class RgbdConfig:
 SPECS = [
     PluginSpec("colmap", "scene_source", ColmapConfig, "plugins.loaders.colmap.ColmapSource",
                "COLMAP model (bin/txt, 4.x rigs/frames) via pycolmap, with its images and points",
-               fixture="plugins.loaders.fixtures.colmap_fixture",
+               fixture="plugins.loaders.testing.fixtures.colmap_fixture",
                inputs="plugins.loaders.colmap_inputs"),
     PluginSpec("nerfstudio", "scene_source", NerfstudioConfig,
                "plugins.loaders.nerfstudio.NerfstudioSource",
                "nerfstudio/Blender transforms.json (ScanNet++ DSLR) with optional depth",
-               fixture="plugins.loaders.fixtures.nerfstudio_fixture",
+               fixture="plugins.loaders.testing.fixtures.nerfstudio_fixture",
                inputs="plugins.loaders.nerfstudio_inputs"),
     PluginSpec("mesh", "scene_source", MeshSourceConfig, "plugins.loaders.mesh.MeshSource",
                "PLY/OBJ mesh with vertex colours plus optional posed images",
-               fixture="plugins.loaders.fixtures.mesh_fixture", path_settings=("path",),
+               fixture="plugins.loaders.testing.fixtures.mesh_fixture", path_settings=("path",),
                inputs="plugins.loaders.mesh_inputs"),
     PluginSpec("zind", "scene_source", ZindConfig, "plugins.loaders.zind.ZindSource",
                "Zillow Indoor Dataset home: panoramas + rooms/doors/windows in metres",
-               fixture="plugins.loaders.fixtures.zind_fixture", path_settings=("path",)),
+               fixture="plugins.loaders.testing.fixtures.zind_fixture", path_settings=("path",)),
     PluginSpec("structured3d", "scene_source", Structured3dConfig,
                "plugins.loaders.structured3d.Structured3dSource",
                "Structured3D scene: panoramas (RGB, range depth) + room/door/window layout",
-               fixture="plugins.loaders.fixtures.structured3d_fixture", path_settings=("path",)),
+               fixture="plugins.loaders.testing.fixtures.structured3d_fixture", path_settings=("path",)),
     PluginSpec("rgbd", "scene_source", RgbdConfig, "plugins.loaders.rgbd.RgbdSource",
                "RGB-D sequence folder (TUM, Redwood or ScanNet-export layout) with poses",
-               fixture="plugins.loaders.fixtures.rgbd_fixture", path_settings=("path",)),
+               fixture="plugins.loaders.testing.fixtures.rgbd_fixture", path_settings=("path",)),
 ]

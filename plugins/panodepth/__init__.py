@@ -241,7 +241,7 @@ SPECS = [
         name="layout_json", stage="pano_depth", config=LayoutJsonConfig,
         target="plugins.panodepth.layout_json.LayoutJsonDepth",
         description="layouts from another model (HorizonNet JSON per panorama) as floor / wall / ceiling range",
-        fixture="plugins.panodepth.layout_fixtures.horizonnet_fixture", path_settings=("path",),
+        fixture="plugins.panodepth.testing.layout_fixtures.horizonnet_fixture", path_settings=("path",),
     ),
     PluginSpec(
         name="oracle", stage="pano_depth", config=OracleConfig,

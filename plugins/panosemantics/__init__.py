@@ -140,7 +140,7 @@ SPECS = [
         name="layout_json", stage="pano_semantics", config=LayoutJsonSemanticsConfig,
         target="plugins.panosemantics.layout_json.LayoutJsonSemantics",
         description="doors and windows from another model's spans (HorizonNet JSON per panorama)",
-        fixture="plugins.panodepth.layout_fixtures.horizonnet_fixture", path_settings=("path",),
+        fixture="plugins.panodepth.testing.layout_fixtures.horizonnet_fixture", path_settings=("path",),
     ),
     PluginSpec(
         name="by_source", stage="pano_semantics", config=BySourceSemanticsConfig,

@@ -1,5 +1,5 @@
 """Capture -> scene (stage `capture`, plugin `fusion`): every capture format of the known box
-room (plugins.loaders.room_captures) comes back as a mesh in Doorway's world."""
+room (plugins.loaders.testing.room_captures) comes back as a mesh in Doorway's world."""
 
 import numpy as np
 import pytest
@@ -8,7 +8,7 @@ from engine.artifacts import SEM, SceneData
 from engine.errors import ConfigError, InputError
 from engine.registry import registry
 from plugins.capture.fusion import FusionCapture
-from plugins.loaders import room_captures as rc
+from plugins.loaders.testing import room_captures as rc
 
 
 def _load(fmt, root, **over):

@@ -11,7 +11,7 @@ from engine.artifacts import SPACE_A, SPACE_B, Frame
 from engine.geometry import look_at
 from engine.registry import registry
 from plugins.capture.fusion import FusionCapture
-from plugins.loaders import room_captures as rc
+from plugins.loaders.testing import room_captures as rc
 
 
 def _noise_view(renderer, scene, camera, pose, seed=0) -> Frame:

@@ -10,7 +10,7 @@ from engine.artifacts import SEM, SPACE_A, SPACE_B
 from engine.errors import InputError
 from flows.transition.composition import compose_scene, free_floor_side
 from plugins.capture.fusion import FusionCapture
-from plugins.loaders import room_captures as rc
+from plugins.loaders.testing import room_captures as rc
 from plugins.loaders.rgbd import RgbdSource
 
 STRUCTURE = {"kind": "wing_wall", "depth": 0.5, "opening_width": 1.2, "opening_offset": 0.0,

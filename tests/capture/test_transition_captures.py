@@ -1,6 +1,6 @@
 """Every capture loader on both slots of the transition flow, end to end, shrunk: RGB-D folders
 (TUM, ScanNet), nerfstudio with depth, COLMAP with MVS depth maps, a y-up PLY mesh; each pair is
-two known box rooms (plugins.loaders.room_captures) in arbitrary capture worlds."""
+two known box rooms (plugins.loaders.testing.room_captures) in arbitrary capture worlds."""
 
 import numpy as np
 import pytest
@@ -8,7 +8,7 @@ import pytest
 from engine.record import summarize
 from engine.registry import registry
 from engine.runner import run_flow
-from plugins.loaders import room_captures as rc
+from plugins.loaders.testing import room_captures as rc
 
 SMALL = ["anchoring.frames=8", "selection.candidates=2", "export.flythrough_frames=2",
          "quiet=true"]

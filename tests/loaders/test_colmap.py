@@ -8,7 +8,7 @@ import pytest
 
 from engine.errors import InputError
 from engine.registry import registry
-from plugins.loaders.fixtures import write_colmap
+from plugins.loaders.testing.fixtures import write_colmap
 
 
 def load(**cfg):

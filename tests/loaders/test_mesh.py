@@ -7,7 +7,7 @@ import pytest
 
 from engine.errors import InputError
 from engine.registry import registry
-from plugins.loaders.fixtures import write_mesh_scene
+from plugins.loaders.testing.fixtures import write_mesh_scene
 
 
 def load(**cfg):

@@ -10,7 +10,7 @@ from shapely.geometry import Polygon
 from engine.errors import InputError
 from engine.geometry import backproject_equirect, equirect_rays
 from engine.registry import registry
-from plugins.loaders.fixtures import write_structured3d
+from plugins.loaders.testing.fixtures import write_structured3d
 
 
 def load(**cfg):

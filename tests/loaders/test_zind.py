@@ -10,7 +10,7 @@ from shapely.geometry import Polygon
 from engine.errors import InputError
 from engine.geometry import equirect_rays
 from engine.registry import registry
-from plugins.loaders.fixtures import write_zind
+from plugins.loaders.testing.fixtures import write_zind
 
 
 def load(**cfg):

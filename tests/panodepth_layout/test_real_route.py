@@ -12,7 +12,7 @@ from engine.artifacts import DensityMap, Panorama
 from engine.errors import InputError
 from engine.geometry import yaw_pose
 from engine.registry import registry
-from plugins.loaders.fixtures import zind_fixture
+from plugins.loaders.testing.fixtures import zind_fixture
 from plugins.panodepth.by_source import BySourceDepth
 
 

@@ -8,9 +8,9 @@ import pytest
 
 from engine.cli import main
 from plugins.loaders import ZindConfig
-from plugins.loaders.fixtures import write_zind
+from plugins.loaders.testing.fixtures import write_zind
 from plugins.loaders.zind import ZindSource
-from plugins.panodepth.layout_fixtures import write_scene_predictions
+from plugins.panodepth.testing.layout_fixtures import write_scene_predictions
 
 
 def test_the_eval_command_scores_all_panoramas_and_one_per_room(tmp_path, capsys):

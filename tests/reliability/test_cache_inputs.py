@@ -82,7 +82,7 @@ def _keys(overrides):
 
 @pytest.mark.parametrize("fingerprint", ["stat", "content"])
 def test_an_edited_panorama_recomputes_the_loader_and_below_only(tmp_path, fingerprint):
-    from plugins.loaders.fixtures import zind_fixture
+    from plugins.loaders.testing.fixtures import zind_fixture
 
     path = zind_fixture(str(tmp_path))["path"]
     overrides = ["flow=panofloor", "scene_source=zind", f"scene_source.path={path}",
@@ -117,7 +117,7 @@ def _below(overrides, name):
 def test_a_batch_of_zind_folders_keys_on_each_folders_files(tmp_path):
     """`panofloor.homes.overrides=[{path: A}, {path: B}]`: an edit under B changes the batch key."""
     from flows.panofloor import homes_params
-    from plugins.loaders.fixtures import zind_fixture
+    from plugins.loaders.testing.fixtures import zind_fixture
 
     a = zind_fixture(str(tmp_path / "a"))["path"]
     b = zind_fixture(str(tmp_path / "b"))["path"]

@@ -86,7 +86,7 @@ def test_a_restored_zind_panorama_is_read_again(tmp_path, monkeypatch, capsys):
     """The issue's case: one corrupt panorama fails its home (the error names the file); after
     the file is restored at the same path, the rerun reads it instead of the cached failure."""
     from engine.cli import main
-    from plugins.loaders.fixtures import zind_fixture
+    from plugins.loaders.testing.fixtures import zind_fixture
 
     monkeypatch.chdir(tmp_path)
     home = zind_fixture(str(tmp_path))["path"]

@@ -12,7 +12,7 @@ import pytest
 
 from engine.errors import ConfigError, InputError
 from engine.registry import registry
-from plugins.loaders.fixtures import (
+from plugins.loaders.testing.fixtures import (
     write_mesh_scene,
     write_nerfstudio,
     write_structured3d,

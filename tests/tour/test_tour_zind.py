@@ -10,9 +10,9 @@ from shapely.geometry import Point, Polygon
 
 from engine.runner import run_flow
 from plugins.loaders import ZindConfig
-from plugins.loaders.fixtures import write_zind
+from plugins.loaders.testing.fixtures import write_zind
 from plugins.loaders.zind import ZindSource
-from plugins.panodepth.layout_fixtures import write_scene_predictions
+from plugins.panodepth.testing.layout_fixtures import write_scene_predictions
 
 
 def compose(overrides):

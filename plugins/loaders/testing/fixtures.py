@@ -381,8 +381,8 @@ def structured3d_fixture(tmp_dir: str) -> dict:
 
 
 def rgbd_fixture(tmp_dir: str) -> dict:
-    """A Redwood-layout folder of the known box room (plugins.loaders.room_captures), 3 frames."""
-    from plugins.loaders.room_captures import write_room_redwood
+    """A Redwood-layout folder of the known box room (plugins.loaders.testing.room_captures), 3 frames."""
+    from plugins.loaders.testing.room_captures import write_room_redwood
 
     t = write_room_redwood(os.path.join(tmp_dir, "rgbd"), n=3, width=32, height=24, fx=24.0)
     return dict(t["config"])
