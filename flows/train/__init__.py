@@ -3,7 +3,7 @@
     doorway train depth   out=DIR seed=0 steps=1000            # pano_depth/net: depth network
     doorway train walls   out=DIR depth_weights=DIR/net.pt     # pano_depth/net: its wall head
     doorway train semantics out=DIR steps=2000 width=128       # pano_semantics/net: the labeller
-    doorway train density out=DIR ae_from=plugins/density/weights/ldm_v2.pt depth=[oracle,net]
+    doorway train density out=DIR ae_from=plugins/density/weights/ldm_v3.pt depth=[oracle,net]
     doorway train segmenter pano_depth=net out=conf/segmenter/classical_mine.yaml select=[val]
     doorway train depth -m lr=1e-3,2e-3 steps=200              # a sweep: multirun/train/depth/...
     doorway train depth --help                                 # the settings, types and ranges

@@ -1,7 +1,6 @@
 """Density-map denoisers: specs here (light imports only), implementations in submodules."""
 
 import math
-import os
 from dataclasses import dataclass
 from typing import Optional
 
@@ -93,7 +92,5 @@ SPECS = [
                data_files=("weights/ldm_v3.pt",), path_settings=("weights",),
                trainers=(TrainerSpec("density", LdmTrainConfig, "the gated autoencoder, then the "
                                      "latent diffusion, on (noisy, GT) density-map pairs",
-                                     data="density_pairs",
-                                     out=os.path.join(os.path.dirname(os.path.abspath(__file__)),
-                                                      "weights")),)),
+                                     data="density_pairs"),)),
 ]

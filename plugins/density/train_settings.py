@@ -17,8 +17,8 @@ class LdmTrainConfig:
     OUT/ldm.json."""
 
     out: Optional[str] = None
-    """Output folder (ldm.pt, ldm.json); null = plugins/density/weights (in a sweep: each job's
-    folder). Use it as `denoiser=ldm denoiser.weights=OUT/ldm.pt`."""
+    """Output folder (ldm.pt, ldm.json); null = outputs/train/density (in a sweep: each job's
+    folder), never the shipped weights. Use it as `denoiser=ldm denoiser.weights=OUT/ldm.pt`."""
     seed: int = ranged(0, "[0, inf)")
     """Seed of everything random (the data's draws included)."""
     ae_steps: int = ranged(1000, "[0, inf)")

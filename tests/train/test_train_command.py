@@ -159,3 +159,13 @@ def test_panosemantics_imports_nothing_from_panodepth():
             borrowing.add(os.path.basename(path))
     assert borrowing == {p for p in PENDING if os.path.exists(os.path.join(ROOT, "plugins",
                                                                             "panosemantics", p))}
+
+
+def test_no_trainer_writes_into_the_shipped_weights_by_default():
+    """Training without `out` must not overwrite a committed weight file: each plugin trainer's
+    default folder is outputs/train/NAME."""
+    from flows.train import trainers
+
+    for name, t in trainers().items():
+        if t.kind:  # a plugin's trainer (flow trainers write configs named by `out`)
+            assert os.path.normpath(t.out) == os.path.join("outputs", "train", name), (name, t.out)
