@@ -16,7 +16,10 @@ Printed per statistic: A, B, B - A, the 95 % percentile interval of B - A and th
 resamples in which B > A. An interval that excludes 0 is marked; one that contains it means the
 runs do not differ beyond the spread of the scenes. `--json` prints the same as JSON.
 
-    doorway compare outputs/plain outputs/ldm [--resamples 4000] [--seed 0] [--json]
+    doorway compare outputs/plain outputs/ldm [--resamples 4000] [--seed 0] [--json] [--group home]
+
+Only keys of one group are scenes (`--group`, default `home`): a tour run's `path/planner/...`
+and `path/baseline/...` are two planners, not two scenes.
 """
 
 from __future__ import annotations
@@ -53,12 +56,14 @@ class Comparison:
         return self.low > 0 or self.high < 0
 
 
-def per_scene(metrics: dict[str, float]) -> dict[str, dict[str, float]]:
-    """{'<group>/<scene>': {metric: value}} from a run's flat metric keys with three parts."""
+def per_scene(metrics: dict[str, float], group: str | None = None) -> dict[str, dict[str, float]]:
+    """{'<group>/<scene>': {metric: value}} from a run's flat metric keys with three parts (only
+    those of `group` when given)."""
     out: dict[str, dict[str, float]] = {}
     for key, value in metrics.items():
         parts = key.split("/")
-        if len(parts) == 3 and isinstance(value, (int, float)) and np.isfinite(value):
+        if len(parts) == 3 and (group is None or parts[0] == group) \
+                and isinstance(value, (int, float)) and np.isfinite(value):
             out.setdefault(f"{parts[0]}/{parts[1]}", {})[parts[2]] = float(value)
     return out
 
@@ -85,17 +90,24 @@ def _statistic(columns: list[np.ndarray]) -> np.ndarray:
 
 
 def compare(metrics_a: dict[str, float], metrics_b: dict[str, float], *, resamples: int = 4000,
-            seed: int = 0) -> list[Comparison]:
-    """Paired bootstrap of every statistic the two runs share, over the scenes both have."""
-    a, b = per_scene(metrics_a), per_scene(metrics_b)
+            seed: int = 0, group: str = "home") -> list[Comparison]:
+    """Paired bootstrap of every statistic the two runs share, over the scenes of `group` both
+    have (`home`: the panofloor flow's homes)."""
+    a, b = per_scene(metrics_a, group), per_scene(metrics_b, group)
     scenes = sorted(set(a) & set(b))
     if not scenes:
-        raise InputError("the two runs share no per-scene metrics (keys <group>/<scene>/<metric>"
-                         " in metrics.json); compare runs of the same flow over the same scenes")
+        groups = sorted({k.split("/")[0] for k in (*metrics_a, *metrics_b) if k.count("/") == 2})
+        raise InputError(f"the two runs share no per-scene metrics of group '{group}' (keys "
+                         f"{group}/<scene>/<metric> in metrics.json; groups there: "
+                         f"{', '.join(groups) or 'none'}); compare runs of the same flow over the "
+                         "same scenes, or name the group with --group")
     rng = np.random.default_rng(seed)
     draws = rng.integers(0, len(scenes), size=(int(resamples), len(scenes)))
     out = []
     shared = set.intersection(*[set(a[s]) & set(b[s]) for s in scenes])
+    if not shared:
+        raise InputError(f"the {len(scenes)} scenes both runs have share no metric; compare runs "
+                         "of the same flow and settings")
     for stat, names in statistics(shared).items():
         cols_a = [np.array([a[s][n] for s in scenes]) for n in names]
         cols_b = [np.array([b[s][n] for s in scenes]) for n in names]
@@ -131,11 +143,13 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--resamples", type=int, default=4000, help="bootstrap resamples")
     parser.add_argument("--seed", type=int, default=0, help="seed of the resampling")
     parser.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    parser.add_argument("--group", default="home",
+                        help="the scenes: keys GROUP/<scene>/<metric> (default home)")
     opts = parser.parse_args(argv)
     if opts.resamples < 100:
         raise InputError(f"--resamples={opts.resamples}: use at least 100")
     rows = compare(load_metrics(opts.run_a), load_metrics(opts.run_b), resamples=opts.resamples,
-                   seed=opts.seed)
+                   seed=opts.seed, group=opts.group)
     if opts.json:
         print(json.dumps([asdict(r) | {"significant": r.significant} for r in rows], indent=2))
         return 0

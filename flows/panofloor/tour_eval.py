@@ -104,6 +104,20 @@ def path_summary(homes: list[HomePaths], prefix: str) -> Metrics:
     return Metrics(v)
 
 
+def reachable_nodes(graph) -> int:
+    """Nodes a visitor can walk to along the arcs from the lowest node id (the start of a
+    bridged tour)."""
+    import networkx as nx
+
+    if not graph.nodes:
+        return 0
+    g = nx.Graph()
+    g.add_nodes_from(n.node_id for n in graph.nodes)
+    g.add_edges_from((a.source, a.target) for a in graph.arcs)
+    start = min(n.node_id for n in graph.nodes)
+    return len(nx.node_connected_component(g, start))
+
+
 def evaluate_tour(synth: list[Metrics], paths: list[HomePaths], baseline: list[HomePaths]) -> Metrics:
     out = Metrics()
     groups: dict[str, list[float]] = {}
@@ -114,9 +128,12 @@ def evaluate_tour(synth: list[Metrics], paths: list[HomePaths], baseline: list[H
     out.values.update({k: (float(np.sum(v)) if k.endswith("/views") else float(np.mean(v)))
                        for k, v in groups.items()})
     out = out.merged(path_summary(paths, "path/planner")).merged(path_summary(baseline, "path/baseline"))
-    unreachable = [u for h in paths if h.graph is not None for u in h.graph.unreachable]
-    out.values["tour/nodes"] = float(sum(len(h.graph.nodes) for h in paths if h.graph is not None))
-    out.values["tour/unreachable"] = float(len(unreachable))
+    graphs = [h.graph for h in paths if h.graph is not None]
+    out.values["tour/nodes"] = float(sum(len(g.nodes) for g in graphs))
+    out.values["tour/reachable_nodes"] = float(sum(reachable_nodes(g) for g in graphs))
+    # notes: what the graph left out or linked without the floorplan's support (bridges, doors
+    # joining one room, arcs with no clear corridor), one per line of the tour's `unreachable`
+    out.values["tour/unreachable"] = float(sum(len(g.unreachable) for g in graphs))
     for h in paths:
         if h.error:
             out.unavailable[f"tour/{h.name}"] = h.error

@@ -80,3 +80,23 @@ def test_cli_reads_run_directories_and_prints_json(tmp_path, capsys):
     (row,) = json.loads(capsys.readouterr().out)
     assert row["statistic"] == "room_f1" and row["significant"] and row["difference"] > 0.25
     assert per_scene({"home/h0/x": 1.0, "a/b": 2.0, "home/h1/y": float("nan")}) == {"home/h0": {"x": 1.0}}
+
+
+def test_tour_runs_compare_their_homes_not_their_planners():
+    """A tour run also has path/planner/* and path/baseline/* keys (two planners, not scenes):
+    they neither join the homes' pairing nor empty it."""
+    a = _run([0.5, 0.6], [0.5, 0.6])
+    b = _run([0.7, 0.8], [0.7, 0.8])
+    for m, arcs in ((a, 70.0), (b, 72.0)):
+        m.update({"path/planner/arcs": arcs, "path/baseline/arcs": arcs,
+                  "path/planner/length": 3.0, "path/baseline/length": 4.0})
+    rows = {r.statistic: r for r in compare(a, b, resamples=200)}
+    assert set(rows) == {"room_f1"} and rows["room_f1"].scenes == 2
+    (paths,) = [r for r in compare(a, b, resamples=200, group="path") if r.statistic == "arcs"]
+    assert paths.scenes == 2 and paths.difference == pytest.approx(2.0)
+
+
+def test_scenes_that_share_no_metric_are_one_clear_error():
+    a = {"home/h0/room_f1": 0.5, "home/h1/mae": 1.0}
+    with pytest.raises(InputError, match="share no metric"):
+        compare(a, dict(a), resamples=200)

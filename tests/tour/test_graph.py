@@ -72,3 +72,14 @@ def test_a_capture_in_clutter_or_outside_every_room_is_still_a_reachable_node():
     assert "node 2 (c): outside every room of the floorplan" in text
     assert "nodes 1 and 2 (rooms 1 and -1)" in text
     assert {(a.source, a.target) for a in g.arcs} == {(0, 1), (1, 0), (1, 2), (2, 1)}
+
+
+def test_reachable_nodes_counts_what_the_arcs_connect_to_the_start():
+    from engine.artifacts import GraphArc, GraphNode, NavGraph
+    from flows.panofloor.tour_eval import reachable_nodes
+
+    nodes = [GraphNode(i, np.zeros(3), 0) for i in range(4)]
+    arcs = [GraphArc(0, 1, -1), GraphArc(1, 0, -1), GraphArc(2, 3, -1)]
+    assert reachable_nodes(NavGraph(nodes, arcs)) == 2
+    assert reachable_nodes(NavGraph(nodes, arcs + [GraphArc(1, 2, 0)])) == 4
+    assert reachable_nodes(NavGraph([], [])) == 0

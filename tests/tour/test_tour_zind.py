@@ -62,6 +62,6 @@ def test_the_tour_links_one_rooms_panoramas_directly_and_keeps_every_capture(zin
     clutter = [Polygon(c) for c in doc["floorplan"]["clutter"] if len(c) >= 3]
     for n in doc["nodes"]:
         assert not any(p.buffer(0).contains(Point(n["position"][:2])) for p in clutter)
-    assert result["metrics"]["tour/nodes"] == 3
+    assert result["metrics"]["tour/nodes"] == 3 and result["metrics"]["tour/reachable_nodes"] == 3
     # the floorplan from the exact layouts: both rooms
     assert result["metrics"]["floorplan/room_f1"] == pytest.approx(1.0)
