@@ -117,18 +117,21 @@ def check_section(node, schema, path: str) -> None:
             check_section(value, nested, key)
         elif other is not None:
             check_value(key, value, t, None, docs.get(f.name, ""))
-            check_section(value, _named_plugin_config(other[0], node, other[1], cls), key)
+            named = _named_plugin_config(other[0], node, other[1], cls)
+            if named is not None:
+                check_section(value, named, key)
         else:
             check_value(key, value, t, field_range(f), docs.get(f.name, ""))
 
 
-def _named_plugin_config(stage: str, node, name_field: str, cls: type) -> type:
-    """The config dataclass of the `stage` plugin that `node[name_field]` (or its default) names."""
+def _named_plugin_config(stage: str, node, name_field: str, cls: type) -> type | None:
+    """The config dataclass of the `stage` plugin that `node[name_field]` (or its default) names
+    (None when it names none)."""
     from engine.registry import registry
 
     name = node[name_field] if name_field in node else \
         next(f.default for f in dataclasses.fields(cls) if f.name == name_field)
-    return registry().get(stage, str(name)).config
+    return registry().get(stage, str(name)).config if name else None
 
 
 def check_value(key: str, value, t, interval: Interval | None, doc: str = "") -> None:

@@ -3,9 +3,9 @@ submodules. `fusion` turns RGB-D / dense-depth captures into a TSDF mesh and ali
 (mesh files too) to Doorway's world; `as_is` passes a scene that is already in it."""
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional
 
-from engine.ranges import ranged
+from engine.ranges import plugin_settings, ranged
 from engine.registry import PluginSpec
 
 
@@ -52,6 +52,15 @@ class FusionConfig:
     at 2 cm has millions of faces; 0 keeps all."""
     block_count: int = ranged(20000, "[1, inf)")
     """Initial capacity of the TSDF block hash map (it grows when needed)."""
+    depth: str = ""
+    """Monocular depth plugin (stage `depth`, e.g. `depth_anything` with local weights) for a
+    capture whose frames carry no depth (a sparse COLMAP model): each frame's estimate is scaled
+    to the SfM points it sees, then fused. Empty: such a capture is refused with the ways forward."""
+    depth_settings: dict[str, Any] = plugin_settings("depth", "depth")
+    """Its settings (`+capture_a.depth_settings.model=DIR`)."""
+    min_points: int = ranged(30, "[1, inf)")
+    """SfM points a frame must see for its depth estimate's scale fit; frames with fewer are
+    left out."""
     views: int = ranged(32, "[0, inf)")
     """Fused frames (evenly spread) kept with the scene as photographs for the image-based
     renderer (renderer=captured_views: anchors in the captured images' detail, not the TSDF's

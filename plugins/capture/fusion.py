@@ -56,6 +56,34 @@ def move_data(data: SceneData, A: np.ndarray, s: float, scene: Scene | None) -> 
     return dataclasses.replace(data, scene=scene, sequences=seqs, panoramas=panos, points=points)
 
 
+def sfm_scale(estimate: np.ndarray, frame: Frame, points: np.ndarray, min_points: int,
+              agree: float = 0.25) -> float | None:
+    """The factor that puts a depth estimate into the SfM model's units: the median of (SfM
+    point depth / estimated depth) over the points in front of the camera that project onto
+    valid estimate pixels; None when fewer than `min_points` project or fewer than half of them
+    agree with that median within `agree` (an estimate that is not a scaled copy of the scene)."""
+    T = np.linalg.inv(np.asarray(frame.pose, np.float64))
+    p = points @ T[:3, :3].T + T[:3, 3]
+    z = p[:, 2]
+    front = z > 1e-6
+    if front.sum() < min_points:
+        return None
+    K = frame.camera.K
+    u = np.rint(K[0, 0] * p[front, 0] / z[front] + K[0, 2]).astype(np.int64)
+    v = np.rint(K[1, 1] * p[front, 1] / z[front] + K[1, 2]).astype(np.int64)
+    h, w = estimate.shape
+    inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    d = estimate[v[inside], u[inside]]
+    ok = d > 0
+    if ok.sum() < min_points:
+        return None
+    ratio = z[front][inside][ok] / d[ok]
+    scale = float(np.median(ratio))
+    if np.mean(np.abs(ratio / scale - 1.0) <= agree) < 0.5:
+        return None
+    return scale
+
+
 def kept_views(frames: list[Frame], count: int, width: int) -> list[Frame]:
     """`count` frames evenly spread over the sequence, as photographs for image-based rendering:
     colour (area-averaged) and depth (nearest: no mixed depths at edges) at `width` pixels."""
@@ -157,7 +185,7 @@ class FusionCapture(CaptureBuilder):
         aligning = c.align == "always" or (c.align == "auto" and bool(fmt))
         if has_mesh and not aligning:
             return data
-        frames = self._depth_frames(data, where) if not has_mesh else []
+        frames, estimated = self._depth_frames(data, where) if not has_mesh else ([], {})
         poses = [f.pose for q in data.sequences for f in q.frames
                  if f.pose is not None and np.all(np.isfinite(f.pose))]
         metric = not (fmt in SFM_FORMATS or data.meta.get("depth") == "model units")
@@ -186,6 +214,8 @@ class FusionCapture(CaptureBuilder):
             base = Scene(name=data.name, views=kept_views(moved, c.views, c.view_width))
             record["source"] = f"tsdf of {len(moved)} frames"
             record["frames_fused"] = len(moved)
+            if estimated:
+                record["monocular_depth"] = estimated
         mesh = decimate(drop_small_components(mesh, c.min_component_faces), c.max_faces)
         if not len(mesh.faces):
             raise InputError(f"{where}: the fused mesh is empty (depth beyond capture.depth_max="
@@ -199,7 +229,8 @@ class FusionCapture(CaptureBuilder):
         out = move_data(data, A, s, scene)
         return dataclasses.replace(out, meta={**data.meta, "capture": record})
 
-    def _depth_frames(self, data: SceneData, where: str) -> list[Frame]:
+    def _depth_frames(self, data: SceneData, where: str) -> tuple[list[Frame], dict]:
+        """The frames to fuse, and (when their depth was estimated) how: see _monocular_frames."""
         c = self.config
         seqs = data.sequences
         if c.sequence:
@@ -208,6 +239,8 @@ class FusionCapture(CaptureBuilder):
                 raise InputError(f"{where}: no sequence named {c.sequence!r}; have "
                                  f"{[q.name for q in data.sequences]}")
         seq = next((q for q in seqs if any(f.depth is not None for f in q.frames)), None)
+        if seq is None and c.depth and any(q.frames for q in seqs):
+            return self._monocular_frames(data, next(q for q in seqs if q.frames), where)
         if seq is None:
             fmt = data.meta.get("format", "")
             if any(q.frames for q in seqs):
@@ -217,8 +250,8 @@ class FusionCapture(CaptureBuilder):
                     "image_undistorter + patch_match_stereo and point colmap.path at "
                     "dense/sparse so stereo/depth_maps is read; nerfstudio: depth_file_path per "
                     "frame) or estimate it with a monocular depth plugin from local weights "
-                    "whose scale is fitted to the SfM points (depth=depth_anything "
-                    "depth.model=<local folder>)")
+                    "whose scale is fitted to the SfM points (capture_a.depth=depth_anything "
+                    "+capture_a.depth_settings.model=<local folder>, or capture_b...)")
             raise InputError(f"{where}: the scene source gave no mesh and no frames (format "
                              f"{fmt or '?'}); the capture stage needs RGB-D frames or a mesh")
         frames = [f for f in seq.frames if f.depth is not None and f.pose is not None
@@ -229,7 +262,41 @@ class FusionCapture(CaptureBuilder):
             frames = [frames[i] for i in pick]
         if not frames:
             raise InputError(f"{where}: sequence '{seq.name}' has no frame with depth and a pose")
-        return frames
+        return frames, {}
+
+    def _monocular_frames(self, data: SceneData, seq, where: str) -> tuple[list[Frame], dict]:
+        """The sequence's posed frames with depth from the `depth` plugin, each estimate scaled
+        to the capture's SfM points it sees (the median of SfM depth / estimated depth over the
+        points that project into the frame); frames that see fewer than `min_points` points,
+        or whose estimate agrees with too few of them, are left out."""
+        from engine.registry import registry
+
+        c = self.config
+        if data.points is None or not len(data.points.points):
+            raise InputError(f"{where}: capture.depth={c.depth} fits each estimate's scale to the "
+                             "capture's SfM points, and this capture has none; give a COLMAP "
+                             "model with points3D, or dense depth")
+        estimator = registry().build("depth", c.depth, dict(c.depth_settings))
+        points = np.asarray(data.points.points, np.float64)
+        frames = [f for f in seq.frames if f.pose is not None and np.all(np.isfinite(f.pose))]
+        frames = frames[:: c.frame_stride]
+        if c.max_frames > 0 and len(frames) > c.max_frames:
+            pick = np.unique(np.linspace(0, len(frames) - 1, c.max_frames).astype(int))
+            frames = [frames[i] for i in pick]
+        out, dropped = [], 0
+        for f in frames:
+            estimate = np.asarray(estimator.estimate(f), np.float32)
+            scale = sfm_scale(estimate, f, points, c.min_points)
+            if scale is None:
+                dropped += 1
+                continue
+            out.append(dataclasses.replace(f, depth=estimate * np.float32(scale)))
+        if not out:
+            raise InputError(f"{where}: no frame's depth estimate ({c.depth}) could be scaled to "
+                             f"the SfM points (each needs {c.min_points} points it sees, most "
+                             "agreeing within 25 %); check the depth plugin's weights, or lower "
+                             "capture.min_points")
+        return out, {"plugin": c.depth, "frames": len(out), "frames_without_scale": dropped}
 
     def _fuse(self, frames: list[Frame], where: str) -> Mesh:
         from engine.tsdf import extract_mesh, integrate_frame, new_grid
