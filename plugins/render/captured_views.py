@@ -35,17 +35,16 @@ def rank_views(views: list[Frame], pose: np.ndarray, angle_weight: float) -> np.
 
 
 def colour_from_views(frame: Frame, views: list[Frame], order, depth_tol: float,
-                      depth_tol_rel: float) -> tuple[np.ndarray, np.ndarray]:
-    """(image, filled): `frame`'s colours replaced where a view of the pixel's own space sees
-    its surface point; `filled` marks those pixels."""
+                      depth_tol_rel: float) -> np.ndarray:
+    """`frame`'s image with its colours replaced where a view (tried in `order`) of the pixel's
+    own space sees its surface point."""
     h, w = frame.depth.shape
     image = np.array(frame.image, np.float32, copy=True)
-    filled = np.zeros((h, w), bool)
     space = frame.space if frame.space is not None else np.zeros((h, w), np.uint8)
     todo = (frame.depth > 0) & ~(frame.mask if frame.mask is not None else np.zeros((h, w), bool))
     todo &= (space == SPACE_A) | (space == SPACE_B)
     if not todo.any():
-        return image, filled
+        return image
     u, v = pixel_grid(w, h)
     idx = np.flatnonzero(todo)
     rays = pixels_to_rays(frame.camera.K, np.stack([u.reshape(-1)[idx], v.reshape(-1)[idx]], 1))
@@ -82,8 +81,7 @@ def colour_from_views(frame: Frame, views: list[Frame], order, depth_tol: float,
         done[rows] = True
         if done.all():
             break
-    filled.reshape(-1)[idx[done]] = True
-    return out.reshape(h, w, 3), filled
+    return out.reshape(h, w, 3)
 
 
 class CapturedViewsRenderer(Renderer):
@@ -103,7 +101,7 @@ class CapturedViewsRenderer(Renderer):
             return frame
         c = self.config
         order = rank_views(scene.views, frame.pose, c.angle_weight)[: c.nearest]
-        image, _ = colour_from_views(frame, scene.views, order, c.depth_tol, c.depth_tol_rel)
+        image = colour_from_views(frame, scene.views, order, c.depth_tol, c.depth_tol_rel)
         return dataclasses.replace(frame, image=image)
 
     def render_panorama(self, scene: Scene, width: int, pose: np.ndarray) -> Panorama:
