@@ -8,12 +8,12 @@ captured rooms. Whether that works on a user's own capture is measured here with
 own photographs standing in for generated frames (they look like the room, and their poses are
 known). Every K-th frame of the capture's RGB-D sequence (default 4) is held out; the others
 go through the capture stage (`capture`, default `fusion`: TSDF mesh, aligned, with photographs
-kept for image-based rendering). Each held-out photograph j is then localized (`localizer`,
-default `sift_pnp`; a capture is one space, so its A/B balance gate and cap are off) against an anchor rendered
-at the pose of the nearest kept frame (camera distance + 0.5 m per radian of viewing angle), once
-per renderer (default `raycast`: the TSDF's
-colours, and `captured_views`: the kept photographs projected onto the mesh). A second render at
-j's true pose is compared with the photograph itself (PSNR / SSIM where the mesh is hit).
+kept for image-based rendering). Each held-out photograph is then localized (`localizer`,
+default `sift_pnp`; a capture is one space, so its A/B balance gate and cap are off) against an
+anchor rendered at the pose of the nearest kept frame (camera distance + 0.5 m per radian of
+viewing angle), once per renderer (default `raycast`: the TSDF's colours, and
+`captured_views`: the kept photographs projected onto the mesh). A second render at the
+photograph's true pose is compared with the photograph (PSNR / SSIM where the mesh is hit).
 
 It prints, and writes to OUT/anchors.md (OUT default outputs/eval/anchors):
 
