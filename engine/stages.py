@@ -229,6 +229,18 @@ class FloorplanSegmenter(Plugin):
         return self.segment(density)
 
 
+class GraphBuilder(Plugin):
+    """The navigation graph of a home (PanoFloor Sec. 5.1): a node per capture position (in that
+    order, ids 0..N-1) on the floorplan, arcs both ways between the nodes a visitor walks between
+    (GraphArc.door: the floorplan opening passed, -1 for none), and in `unreachable` one line per
+    thing left out or linked without the floorplan's support."""
+
+    stage = "graph_builder"
+
+    @abstractmethod
+    def build(self, floorplan: Floorplan, positions: list[np.ndarray], names: list[str]) -> NavGraph: ...
+
+
 class PathPlanner(Plugin):
     """Camera path from one capture node through a door to another. For an arc through no
     door (inside one room, or a bridge between parts of the tour) the flow hands a waypoint
@@ -301,7 +313,7 @@ STAGES: dict[str, type[Plugin]] = {
         SceneSource, CaptureBuilder, Renderer, Inpainter, DepthEstimator, PanoramaDepthEstimator, PanoramaSemantics,
         VideoGenerator,
         FrameLocalizer, SequencePoseEstimator, Reconstructor, DensityDenoiser, FloorplanSegmenter,
-        PathPlanner, ViewSynthesizer, Upsampler, Exporter, Metric,
+        GraphBuilder, PathPlanner, ViewSynthesizer, Upsampler, Exporter, Metric,
     )
 }
 

@@ -17,6 +17,7 @@ defaults:
   - /metric@metrics.floorplan: floorplan
   - /metric@metrics.depth: depth
   - /renderer: raycast                       # ground-truth renders for the view-synthesis scores
+  - /graph_builder: door_graph                # the navigation graph (graph_builder.room_links, bridges, ...)
   - /path_planner: hermite_annealing
   - /path_planner@path_baseline: straight    # the seed's Fig. 8 baseline, scored alongside
   - /view_synth: forward_warp               # stereo and the view-synthesis scores
@@ -84,9 +85,6 @@ panofloor:
   tour:
     enabled: true          # false: part 1 only
     floorplan: predicted   # graph on the predicted floorplan | reference (ground truth)
-    room_tolerance: 0.3    # metres: a node this close outside a room still belongs to it
-    room_links: 2          # nodes of one room: their spanning tree + each node's N nearest (graph.py)
-    bridges: true          # join parts of the tour no door links by their closest nodes (listed)
     reverse: true          # plan each node pair once; the way back is the same path reversed
     max_homes: 1           # stereo, videos and the view-synthesis scores for the first N homes (null: all)
     stereo:

@@ -23,7 +23,7 @@ import numpy as np
 from engine import geometry
 from engine.artifacts import (
     CameraPath, DensityMap, FileSet, Floorplan, Frame, FrameSequence, InpaintRequest, Localization,
-    SEM, SEMANTIC_CLASSES, Metrics, Panorama, PoseTrack, Scene, SceneData, VideoRequest,
+    SEM, SEMANTIC_CLASSES, Metrics, NavGraph, Panorama, PoseTrack, Scene, SceneData, VideoRequest,
 )
 from engine.registry import PluginSpec, field_docs
 from engine.stages import STAGES
@@ -293,6 +293,32 @@ def check_segmenter(spec, tmp_dir) -> None:
                "openings are 2x2 segments typed door or window")
 
 
+def check_graph_builder(spec, tmp_dir) -> None:
+    p = build(spec, tmp_dir)
+    fp = samples.nav_graph().floorplan  # two rooms joined by a door
+    positions = [np.array([1.5, 1.5, 1.6]), np.array([4.5, 1.5, 1.6]), np.array([4.5, 2.4, 1.6])]
+    names = ["pano0", "pano1", "pano2"]
+    g = p.build(fp, positions, names)
+    expect(isinstance(g, NavGraph), spec, f"expected NavGraph, got {type(g).__name__}")
+    ids = [n.node_id for n in g.nodes]
+    expect(ids == sorted(set(ids)) and set(ids) <= {0, 1, 2}, spec,
+           "node ids are the capture positions' indices, each once, in order")
+    for n in g.nodes:
+        expect(np.allclose(n.position, positions[n.node_id]) and n.panorama == names[n.node_id], spec,
+               "a node keeps its capture position and panorama name")
+    pairs = {(a.source, a.target) for a in g.arcs}
+    for a in g.arcs:
+        expect(a.source in ids and a.target in ids and a.source != a.target, spec,
+               "arcs join two distinct nodes of the graph")
+        expect((a.target, a.source) in pairs, spec, "every arc has its way back")
+        expect(a.door == -1 or 0 <= a.door < len(fp.openings), spec,
+               "GraphArc.door is -1 or an index into the floorplan's openings")
+    expect(all(isinstance(u, str) for u in g.unreachable), spec, "unreachable holds one line each")
+    again = p.build(fp, positions, names)
+    expect([(a.source, a.target, a.door) for a in again.arcs] ==
+           [(a.source, a.target, a.door) for a in g.arcs], spec, "the same input gives the same graph")
+
+
 def check_path_planner(spec, tmp_dir) -> None:
     p = build(spec, tmp_dir)
     g = samples.nav_graph()
@@ -354,7 +380,8 @@ CHECKS: dict[str, Callable[[PluginSpec, str], None]] = {
     "video": check_video,
     "localizer": check_localizer, "pose_estimator": check_pose_estimator,
     "reconstructor": check_reconstructor, "denoiser": check_denoiser, "segmenter": check_segmenter,
-    "path_planner": check_path_planner, "view_synth": check_view_synth, "upsampler": check_upsampler,
+    "graph_builder": check_graph_builder, "path_planner": check_path_planner,
+    "view_synth": check_view_synth, "upsampler": check_upsampler,
     "exporter": check_exporter, "metric": check_metric,
 }
 assert set(CHECKS) == set(STAGES), "every stage needs a contract check"

@@ -101,9 +101,8 @@ def build(cfg) -> Flow:
 def add_tour(flow: Flow, t, scenes, depth, floorplans) -> None:
     """Part 2: door graph, paths, MCOP stereo, transition videos, tour export, evaluation."""
     graph = flow.map("graph", graph_home, over=floorplans, item="home", inputs={"depths": depth},
-                     params={"floorplan": t.get("floorplan", "predicted"),
-                             "room_tolerance": t.get("room_tolerance", 0.3),
-                             "room_links": t.get("room_links", 2), "bridges": t.get("bridges", True)})
+                     plugins={"builder": "graph_builder"},
+                     params={"floorplan": t.get("floorplan", "predicted")})
     planning = {"reverse": t.get("reverse", True)}
     paths = flow.map("paths", plan_home, over=graph, item="home", inputs={"depths": depth},
                      plugins={"planner": "path_planner"}, params=planning)

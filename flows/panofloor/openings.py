@@ -60,7 +60,7 @@ from engine.artifacts import SEM, Floorplan, Opening, SceneData
 from engine.errors import DoorwayError, InputError
 from engine.stages import PanoramaSemantics
 from flows.panofloor.artifacts import HomeDepth, HomeFloorplan, HomeLabels
-from flows.panofloor.graph import room_of
+from engine.floorplans import room_of
 
 REFERENCE_WIDTH = 512  # the panorama width `min_columns` is given for
 CAPTURE_TOLERANCE = 0.3  # metres outside a room a capture still counts as in it (the tour's default)

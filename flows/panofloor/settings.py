@@ -169,12 +169,6 @@ class TourSettings:
     """False: part 1 only."""
     floorplan: str = "predicted"
     """Graph on the predicted floorplan | reference (ground truth)."""
-    room_tolerance: float = ranged(0.3, "[0, inf)")
-    """Metres: a node this close outside a room still belongs to it."""
-    room_links: int = ranged(2, "[0, inf)")
-    """Arcs inside a room: its nodes' spanning tree plus each node's N nearest nodes."""
-    bridges: bool = True
-    """Join parts of the tour no door links by their closest nodes."""
     reverse: bool = True
     """Plan each node pair once; the way back is the same path reversed."""
     max_homes: Optional[int] = ranged(1, "[0, inf)")

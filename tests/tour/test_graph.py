@@ -5,7 +5,7 @@ position is a node."""
 import numpy as np
 
 from engine.artifacts import Floorplan, Opening, Room
-from flows.panofloor.graph import door_graph
+from plugins.graph.door_graph import door_graph
 
 
 def rooms(n):

@@ -123,9 +123,10 @@ def test_an_arc_inside_one_room_goes_round_clutter_on_its_chord_through_a_waypoi
 
 
 def test_the_way_back_is_the_same_path_reversed_and_scored_alike():
-    from flows.panofloor.graph import HomeGraph, door_graph
     from flows.panofloor.artifacts import HomeDepth
+    from flows.panofloor.graph import HomeGraph
     from flows.panofloor.paths import plan_home
+    from plugins.graph.door_graph import door_graph
 
     fp, g = two_rooms()
     graph = door_graph(fp, [n.position for n in g.nodes], ["a", "b"])
