@@ -118,3 +118,18 @@ def test_eval_anchors_prints_one_row_per_renderer(tmp_path, capsys):
     # the photographs' own texture beats the TSDF's voxel-averaged colours at their poses
     assert psnr["`captured_views`"] > psnr["`raycast`"] + 1.0
     assert "12 held-out photographs" in table and table in capsys.readouterr().out
+
+
+def test_a_generated_scene_renders_exactly_as_raycast():
+    """Scenes without photographs (every generated scene) are the base renderer's, bit for bit:
+    the transition suite's figures do not move with the default renderer."""
+    from engine.artifacts import PinholeCamera
+    from engine.geometry import intrinsics
+    from engine.testing import samples
+
+    scene = samples.box_room_scene()
+    camera = PinholeCamera(intrinsics(60.0, 60.0, 31.5, 23.5), 64, 48)
+    pose = look_at(np.array([1.0, 1.0, 1.4]), np.array([2.5, 1.8, 1.2]))
+    a = registry().build("renderer", "captured_views", {}).render(scene, camera, pose)
+    b = registry().build("renderer", "raycast", {}).render(scene, camera, pose)
+    assert scene.views == [] and np.array_equal(a.image, b.image) and np.array_equal(a.depth, b.depth)
