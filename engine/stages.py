@@ -155,7 +155,7 @@ class PanoramaSemantics(Plugin):
 
     def places_doors_for(self, panorama: Panorama) -> bool:
         """Whether this labeller's door labels place doors (not only confirm the segmenter's):
-        the flow then places doors from them as with `panofloor.openings.doors_from_labels`.
+        the flow then places doors from them as with `openings.doors_from_labels`.
         Default: no."""
         return False
 
@@ -227,6 +227,19 @@ class FloorplanSegmenter(Plugin):
         per panorama a Kx2 polygon in world metres (None where it gave none), `cameras` Nx2 world
         xy of the panoramas. Default: the map alone."""
         return self.segment(density)
+
+
+class OpeningsPlacer(Plugin):
+    """Doors and windows of a home's floorplan from its labelled panoramas: `labels` per panorama
+    (HxW SEM codes), each panorama's range as the density map placed it and its pose; returns the
+    floorplan with its openings replaced (rooms unchanged). `place_doors`: the labeller's door
+    labels place doors (PanoramaSemantics.places_doors_for)."""
+
+    stage = "openings"
+
+    @abstractmethod
+    def place(self, floorplan: Floorplan, labels: list[np.ndarray], ranges: list[np.ndarray],
+              poses: list[np.ndarray], place_doors: bool = False) -> Floorplan: ...
 
 
 class GraphBuilder(Plugin):
@@ -313,7 +326,7 @@ STAGES: dict[str, type[Plugin]] = {
         SceneSource, CaptureBuilder, Renderer, Inpainter, DepthEstimator, PanoramaDepthEstimator, PanoramaSemantics,
         VideoGenerator,
         FrameLocalizer, SequencePoseEstimator, Reconstructor, DensityDenoiser, FloorplanSegmenter,
-        GraphBuilder, PathPlanner, ViewSynthesizer, Upsampler, Exporter, Metric,
+        OpeningsPlacer, GraphBuilder, PathPlanner, ViewSynthesizer, Upsampler, Exporter, Metric,
     )
 }
 

@@ -13,6 +13,5 @@ defaults:
   - _self_
 pano_semantics:
   path: ${pano_depth.path}
-panofloor:
-  openings:
-    doors_from_labels: true
+openings:
+  doors_from_labels: true

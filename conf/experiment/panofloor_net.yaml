@@ -14,6 +14,5 @@ pano_depth:
   wall_head: true
   flatten_floor: true
   drop_beyond: 0.2
-panofloor:
-  openings:
-    doors_from_labels: true
+openings:
+  doors_from_labels: true

@@ -13,7 +13,8 @@ defaults:
   - /pano_depth: by_source
   - /denoiser: none        # the classical baseline lowers F1 here (docs/results.md)
   - /segmenter: classical  # with room outlines from the depth stage: rooms from them (segmenter.outlines)
-  - /pano_semantics: by_source  # net: windows and door checks from labelled panoramas (flows/panofloor/openings.py)
+  - /pano_semantics: by_source  # net: windows and door checks from labelled panoramas (the openings stage)
+  - /openings: labelled          # openings from the labels (plugins/openings/labelled.py; openings.doors_from_labels, ...)
   - /metric@metrics.floorplan: floorplan
   - /metric@metrics.depth: depth
   - /renderer: raycast                       # ground-truth renders for the view-synthesis scores
@@ -64,19 +65,6 @@ panofloor:
                             # predicted map's grid (the ceiling of any denoiser; a diagnostic)
     exact_drop_beyond: 0.0  # with source=exact: drop what lies beyond the true walls, as
                             # pano_depth.drop_beyond drops it from `net` depth (0 = keep all)
-  openings:                 # with a pano_semantics labeller (flows/panofloor/openings.py)
-    min_columns: 3          # narrowest window run, in columns of a 512-wide panorama
-    snap_tolerance: 0.5     # metres from a floorplan edge a window run's points may lie
-    min_length: 0.3         # metres, shortest window
-    merge_gap: 0.1          # metres between two panoramas' windows on one edge that still merge
-    door_radius: 0.3        # metres around a door's segment its labelled pixels are counted in
-    door_min_pixels: 10     # door pixels (at a 512-wide panorama) that confirm a door
-    door_keep_connected: true  # keep unconfirmed doors a capture room needs to stay reachable
-    doors_from_labels: false  # also place doors from the labelled door pixels (flows/panofloor/openings.py, 5-7)
-    door_gap: 0.9           # metres: door pixels along an edge closer than this are one door (jamb to jamb)
-    door_min_length: 0.6    # metres, narrowest door placed from labels
-    door_max_length: 2.2    # metres, widest
-    door_merge: 0.6         # metres between midpoints: a labelled door replaces the segmenter's door
   clutter:
     threshold: 0.1          # the seed's 10 % occurrence threshold on the below-horizon map
     wall_margin: 0.15       # metres along room outlines that are wall, not clutter

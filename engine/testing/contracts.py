@@ -293,6 +293,22 @@ def check_segmenter(spec, tmp_dir) -> None:
                "openings are 2x2 segments typed door or window")
 
 
+def check_openings(spec, tmp_dir) -> None:
+    p = build(spec, tmp_dir)
+    fp = samples.nav_graph().floorplan  # two rooms joined by a door
+    pano = samples.panorama(64)
+    labels = [np.zeros(pano.image.shape[:2], np.uint8)]
+    ranges = [np.full(pano.image.shape[:2], 1.5, np.float32)]
+    out = p.place(fp, labels, ranges, [geometry.make_pose(np.eye(3), [1.5, 1.5, 1.6])])
+    expect(isinstance(out, Floorplan), spec, f"expected Floorplan, got {type(out).__name__}")
+    expect(len(out.rooms) == len(fp.rooms) and all(
+        np.allclose(a.polygon, b.polygon) for a, b in zip(out.rooms, fp.rooms, strict=True)), spec,
+        "placing openings keeps the floorplan's rooms")
+    for op in out.openings:
+        expect(op.segment.shape == (2, 2) and op.kind in ("door", "window"), spec,
+               "openings are 2x2 segments typed door or window")
+
+
 def check_graph_builder(spec, tmp_dir) -> None:
     p = build(spec, tmp_dir)
     fp = samples.nav_graph().floorplan  # two rooms joined by a door
@@ -380,7 +396,8 @@ CHECKS: dict[str, Callable[[PluginSpec, str], None]] = {
     "video": check_video,
     "localizer": check_localizer, "pose_estimator": check_pose_estimator,
     "reconstructor": check_reconstructor, "denoiser": check_denoiser, "segmenter": check_segmenter,
-    "graph_builder": check_graph_builder, "path_planner": check_path_planner,
+    "openings": check_openings, "graph_builder": check_graph_builder,
+    "path_planner": check_path_planner,
     "view_synth": check_view_synth, "upsampler": check_upsampler,
     "exporter": check_exporter, "metric": check_metric,
 }

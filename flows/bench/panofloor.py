@@ -106,21 +106,16 @@ def learned_rows(res: BenchResult, panos, density, repeats: int, width: int) -> 
 
 
 def openings_row(res: BenchResult, panos, density, labels, repeats: int) -> None:
-    """The flow's `openings` step (windows placed from the labels, doors checked) on the
-    classical segmentation of the home, with the panofloor preset's settings."""
-    from omegaconf import OmegaConf
-
-    from flows.panofloor.openings import panorama_openings
-    from flows.train.data import panofloor_config
-
-    params = OmegaConf.to_container(panofloor_config("test").panofloor.openings, resolve=True)
+    """The flow's `openings` step (the `labelled` placer: windows placed from the labels, doors
+    checked) on the classical segmentation of the home, with its defaults."""
+    placer = _plugin("openings", "labelled")
     floorplan = _plugin("segmenter", "classical").segment(density)
     ranges, poses = [p.depth for p in panos], [p.pose for p in panos]
-    t = median_time(lambda: panorama_openings(floorplan, labels, ranges, poses, params), repeats)
+    t = median_time(lambda: placer.place(floorplan, labels, ranges, poses), repeats)
     res.add("openings from labelled panoramas per home", t * 1e3, "ms", "", None,
             f"{len(panos)} panoramas, GT range")
-    with_doors = {**params, "doors_from_labels": True}  # as +experiment=panofloor_net runs it
-    t = median_time(lambda: panorama_openings(floorplan, labels, ranges, poses, with_doors), repeats)
+    # doors from the labels too, as +experiment=panofloor_net runs it
+    t = median_time(lambda: placer.place(floorplan, labels, ranges, poses, place_doors=True), repeats)
     res.add("openings per home, doors from the labels too", t * 1e3, "ms", "", None,
             f"{len(panos)} panoramas, GT range")
 

@@ -80,7 +80,7 @@ def build(cfg) -> Flow:
     labels = flow.map("labels", label_home, over=scenes, item="scene", inputs={"depths": depth},
                       plugins={"labeller": "pano_semantics"}, record=record_labels)
     segmented = flow.map("openings", place_openings, over=segmented, item="home",
-                         inputs={"labels": labels, "depths": depth}, params=p.openings)
+                         inputs={"labels": labels, "depths": depth}, plugins={"placer": "openings"})
     clutter = flow.map("clutter", clutter_home, over=density, item="home",
                        inputs={"floorplans": segmented}, params=p.clutter)
     floorplans = flow.map("floorplan", world_floorplan, over=segmented, item="home",

@@ -19,7 +19,7 @@ parameter redrawn with probability 0.3: Gaussian steps of 15 % of its range, tim
 `start=[LOG]` continues an earlier search from its log (its settings count as evaluated);
 `include=[PRESET]` adds a preset's settings to the first draws (a local search around it).
 With a `pano_semantics` labeller among the overrides (`pano_semantics=net`) the flow's
-`openings` step (flows/panofloor/openings.py: windows from the panoramas, doors they confirm)
+`openings` step (the run's `openings` placer: windows from the panoramas, doors they confirm)
 is applied before scoring, so the thresholds are tuned for the floorplan `doorway run` makes.
 Choice: the `select_top` best are run on every `select` entry SPLIT[:SUITE] (held-out homes) and
 the best there is written; with no `select`, the best on the tuning homes. The YAML preset's
@@ -113,19 +113,18 @@ def draw(rng: random.Random, base: dict | None = None, scale: float = 1.0) -> di
 def load_maps(split: str, *, suite: str = "homes", overrides=(), cache_dir: str | None = None):
     """[(density map after the denoiser, GT floorplan, panorama openings or None)] of a split,
     through the flow's steps; the third item holds what the flow's `openings` step uses (the
-    home's labels and depth, `panofloor.openings`) when a `pano_semantics` labeller gives labels.
+    home's labels and depth, the run's `openings` placer) when a `pano_semantics` labeller gives labels.
     Homes that failed a step are left out (named on stderr)."""
-    from omegaconf import OmegaConf
-
     from engine.cache import Cache
     from engine.execute import LocalExecutor, RunState
+    from engine.registry import instantiate
     from engine.runner import build_flow
     from flows.train.data import panofloor_config
 
     cfg = panofloor_config(split, suite=suite, overrides=overrides, cache_dir=cache_dir)
     state = RunState(build_flow(cfg), Cache(cfg.cache_dir, "on"), seed=int(cfg.seed))
     LocalExecutor().run(state, ["denoise", "density", "labels", "depth"])
-    params = OmegaConf.to_container(cfg.panofloor.openings, resolve=True)
+    placer = instantiate(cfg.openings, slot="openings")
     out = []
     for maps, dens, lab, dep in zip(state.value("denoise"), state.value("density"),
                                     state.value("labels"), state.value("depth"), strict=True):
@@ -133,7 +132,7 @@ def load_maps(split: str, *, suite: str = "homes", overrides=(), cache_dir: str 
         if error:
             print(f"warning: home '{maps.name}' left out: {error}", file=sys.stderr)
             continue
-        extra = {"labels": lab, "depth": dep, "params": params} if lab.labels else None
+        extra = {"labels": lab, "depth": dep, "placer": placer} if lab.labels else None
         out.append((maps.density, dens.reference, extra))
     if not out:
         raise ConfigError(f"no usable homes in split '{split}' of suite '{suite}'")
@@ -154,7 +153,7 @@ def evaluate(maps, settings: dict) -> dict:
         floorplan = segmenter.segment(density)
         if extra is not None:  # the flow's `openings` step, as `doorway run` would apply it
             floorplan = labelled_openings(floorplan, extra["labels"], extra["depth"],
-                                          extra["params"])
+                                          extra["placer"])
         preds.append(to_pixels(floorplan, density))
         refs.append(to_pixels(reference, density))
     return {k: float(v) for k, v in metric.compute(preds, refs).values.items()}

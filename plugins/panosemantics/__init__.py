@@ -1,6 +1,6 @@
 """Panorama semantics (doors, windows): specs here (light imports only), implementations in
 submodules. The panofloor flow places the windows they label on the floorplan's walls
-(flows/panofloor/openings.py)."""
+(the `openings` stage, plugins/openings/labelled.py)."""
 
 from dataclasses import dataclass, field
 from typing import Any, Optional

@@ -20,7 +20,7 @@ the depth plugin: `evidence`). Per column of the wall chain:
   `min_window` metres are labelled window over that band.
 
 Everything else is `none`. The flow places the labelled pixels through the predicted range on
-the floorplan's walls (flows/panofloor/openings.py).
+the floorplan's walls (the `openings` stage, plugins/openings/labelled.py).
 """
 
 from __future__ import annotations

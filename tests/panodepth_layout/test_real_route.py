@@ -99,6 +99,7 @@ def test_the_classical_segmenter_takes_rooms_from_outlines_unless_told_not_to():
 
 def test_a_labeller_whose_door_labels_are_doors_has_the_flow_place_them(monkeypatch):
     import flows.panofloor.openings as openings
+    import plugins.openings.labelled as labelled_placer
     from engine.artifacts import Floorplan, Room, SceneData
     from flows.panofloor.artifacts import HomeDepth, HomeFloorplan, HomeLabels
 
@@ -117,15 +118,15 @@ def test_a_labeller_whose_door_labels_are_doors_has_the_flow_place_them(monkeypa
     none = openings.label_home(scene, registry().build("pano_semantics", "none"), [depth], Ctx())
     assert not none.place_doors
     calls = []
-    monkeypatch.setattr(openings, "doors_from_panoramas",
+    monkeypatch.setattr(labelled_placer, "doors_from_panoramas",
                         lambda *a, **k: calls.append(1) or [])
-    from omegaconf import OmegaConf
+    from engine.registry import instantiate
 
-    params = OmegaConf.to_container(compose([]).panofloor.openings)
-    assert params["doors_from_labels"] is False
+    placer = instantiate(compose([]).openings)  # the flow's placer, doors_from_labels off
+    assert placer.config.doors_from_labels is False
     home = HomeFloorplan("home", Floorplan([Room(rect(-2, -2, 2, 2))]))
-    openings.place_openings(home, [labelled], [depth], Ctx(), params)
+    openings.place_openings(home, [labelled], [depth], placer, Ctx())
     assert calls == [1]
-    openings.place_openings(home, [HomeLabels("home", labels=labelled.labels)], [depth], Ctx(),
-                            params)
+    openings.place_openings(home, [HomeLabels("home", labels=labelled.labels)], [depth], placer,
+                            Ctx())
     assert calls == [1]  # a labeller that only confirms doors: no doors from its labels

@@ -72,12 +72,13 @@ def test_evaluate_applies_the_flows_panorama_openings_when_the_maps_carry_labels
 
     density, reference, _ = grid_maps[0]
     home = scene_data(grid_home(cols=3, rows=2), width=512)
-    params = {"min_columns": 3, "snap_tolerance": 0.5, "min_length": 0.3, "merge_gap": 0.1,
-              "door_radius": 0.3, "door_min_pixels": 10, "door_keep_connected": False}
+    from engine.registry import registry
+
+    placer = registry().build("openings", "labelled", {"door_keep_connected": False})
     labels = HomeLabels(home.name, [np.full(p.depth.shape, SEM["wall"], np.uint8)
                                     for p in home.panoramas])
     depth = HomeDepth(home.name, [p.depth for p in home.panoramas], [p.pose for p in home.panoramas])
-    extra = {"labels": labels, "depth": depth, "params": params}
+    extra = {"labels": labels, "depth": depth, "placer": placer}
     plain = tune.evaluate(grid_maps, tune.default_settings())
     labelled = tune.evaluate([(density, reference, extra)], tune.default_settings())
     assert plain["opening_recall"] > 0 and labelled["opening_recall"] == 0

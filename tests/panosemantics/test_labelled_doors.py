@@ -1,4 +1,4 @@
-"""Doors placed from the labelled door pixels (flows/panofloor/openings.py, `doors_from_labels`)."""
+"""Doors placed from the labelled door pixels (plugins/openings/labelled.py, `doors_from_labels`)."""
 
 import numpy as np
 
@@ -6,8 +6,10 @@ from engine import geometry
 from engine.artifacts import SEM, Floorplan, Opening, Room
 from engine.testing import samples
 from flows.panofloor.artifacts import HomeDepth, HomeFloorplan, HomeLabels
-from flows.panofloor.openings import (_joined_sightings, doors_from_panoramas, place_openings,
-                                      replace_doors)
+from flows.panofloor.openings import place_openings
+from plugins.openings import LabelledOpeningsConfig
+from plugins.openings.labelled import (LabelledOpenings, _joined_sightings, doors_from_panoramas,
+                                       replace_doors)
 
 H = 128  # panorama height; width 256
 ROOM = np.array([[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]])  # the sample room, id 0
@@ -82,10 +84,12 @@ def test_the_step_with_doors_from_labels_places_the_door_and_keeps_the_windows()
     pano = samples.panorama(H)
     home = HomeFloorplan("h", Floorplan([Room(ROOM, 0), Room(NEXT, 1)], []))
     depth = HomeDepth("h", ranges=[pano.depth], poses=[pano.pose])
-    out = place_openings(home, [HomeLabels("h", [jamb_labels(-12, 12)])], [depth], _Ctx(), PARAMS)
+    out = place_openings(home, [HomeLabels("h", [jamb_labels(-12, 12)])], [depth],
+                         LabelledOpenings(LabelledOpeningsConfig(**PARAMS)), _Ctx())
     assert [(o.kind, o.rooms) for o in out.floorplan.openings] == [("door", [0, 1])]
-    off = place_openings(home, [HomeLabels("h", [jamb_labels(-12, 12)])], [depth], _Ctx(),
-                         {**PARAMS, "doors_from_labels": False})
+    off = place_openings(home, [HomeLabels("h", [jamb_labels(-12, 12)])], [depth],
+                         LabelledOpenings(LabelledOpeningsConfig(**{**PARAMS, "doors_from_labels": False})),
+                         _Ctx())
     assert off.floorplan.openings == []
 
 

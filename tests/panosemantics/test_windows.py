@@ -1,4 +1,5 @@
-"""Windows from labelled panoramas placed on the floorplan's walls (flows/panofloor/openings.py)."""
+"""Windows from labelled panoramas placed on the floorplan's walls (the `labelled` openings
+placer, plugins/openings/labelled.py, through the flow's step flows/panofloor/openings.py)."""
 
 
 import numpy as np
@@ -7,8 +8,9 @@ from engine import geometry
 from engine.artifacts import SEM, Floorplan, Opening, Room
 from engine.testing import samples
 from flows.panofloor.artifacts import HomeDepth, HomeFloorplan, HomeLabels
-from flows.panofloor.openings import (labelled_openings, place_openings, ring_runs,
-                                      windows_from_panoramas)
+from flows.panofloor.openings import labelled_openings, place_openings
+from plugins.openings import LabelledOpeningsConfig
+from plugins.openings.labelled import LabelledOpenings, ring_runs, windows_from_panoramas
 
 H = 128  # panorama height; width 256
 SQUARE = np.array([[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]])  # the sample room
@@ -84,23 +86,22 @@ def test_the_step_places_windows_keeps_seen_doors_drops_unseen_ones_and_passes_t
     door_px = window_labels((-100, -80), lat_deg=(-40, 10)) == SEM["window"]
     labels[door_px] = SEM["door"]
     depth = HomeDepth("h", ranges=[pano.depth], poses=[pano.pose])
-    params = {"min_columns": 3, "snap_tolerance": 0.5, "min_length": 0.3, "merge_gap": 0.1,
-              "door_radius": 0.3, "door_min_pixels": 10, "door_keep_connected": True}
-    out = place_openings(home, [HomeLabels("h", [labels])], [depth], Ctx(), params)
+    placer = LabelledOpenings(LabelledOpeningsConfig(door_keep_connected=True))
+    out = place_openings(home, [HomeLabels("h", [labels])], [depth], placer, Ctx())
     kinds = [o.kind for o in out.floorplan.openings]
     assert kinds == ["door", "window"] and out.floorplan.openings[0] is seen
     window = out.floorplan.openings[1]
     assert np.allclose(window.segment[:, 0], 2.0) and np.ptp(window.segment[:, 1]) > 0.5
-    assert place_openings(home, [HomeLabels("h")], [depth], Ctx(), params) is home
-    failed = place_openings(home, [HomeLabels("h", error="pano0: no labels")], [depth], Ctx(), params)
+    assert place_openings(home, [HomeLabels("h")], [depth], placer, Ctx()) is home
+    failed = place_openings(home, [HomeLabels("h", error="pano0: no labels")], [depth], placer, Ctx())
     assert failed.error == "pano0: no labels"
-    short = place_openings(home, [HomeLabels("h", [labels] * 2)], [depth], Ctx(), params)
+    short = place_openings(home, [HomeLabels("h", [labels] * 2)], [depth], placer, Ctx())
     assert "2 label maps for 1 depth maps" in short.error
     assert [o.kind for o in home.floorplan.openings] == ["door", "door", "window"]  # not changed in place
 
 
 def test_the_door_check_never_cuts_a_capture_room_off():
-    from flows.panofloor.openings import checked_doors
+    from plugins.openings.labelled import checked_doors
 
     seg = np.array([[0.0, 0.0], [1.0, 0.0]])
     a, b, c, d = (Opening(seg, "door", rooms) for rooms in ([0, 1], [1, 2], [1, 3], [0, 1]))
@@ -120,12 +121,11 @@ def test_pixels_left_out_of_the_map_place_no_window():
     place nothing."""
     pano = samples.panorama(H)
     labels = window_labels((-10, 10))
-    params = {"min_columns": 3, "snap_tolerance": 0.5, "min_length": 0.3, "merge_gap": 0.1,
-              "door_radius": 0.3, "door_min_pixels": 10, "door_keep_connected": False}
+    placer = LabelledOpenings(LabelledOpeningsConfig(door_keep_connected=False))
     floorplan = _home([]).floorplan
     seen = labelled_openings(floorplan, HomeLabels("h", [labels]),
-                             HomeDepth("h", ranges=[pano.depth], poses=[pano.pose]), params)
+                             HomeDepth("h", ranges=[pano.depth], poses=[pano.pose]), placer)
     hidden = labelled_openings(floorplan, HomeLabels("h", [labels]),
                                HomeDepth("h", ranges=[pano.depth], poses=[pano.pose],
-                                         unmapped=[labels == SEM["window"]]), params)
+                                         unmapped=[labels == SEM["window"]]), placer)
     assert [o.kind for o in seen.openings] == ["window"] and hidden.openings == []

@@ -146,9 +146,9 @@ def test_run_flow_checks_too_and_writes_no_run_folder(tmp_path):
 
 
 def test_a_bad_preset_value_in_a_nested_flow_section_names_the_full_key():
-    cfg = compose(["flow=panofloor", "panofloor.openings.door_radius=0"])
-    with pytest.raises(ConfigError, match=r"^panofloor\.openings\.door_radius=0 is out of range "
-                                          r"\(0, inf\) \(metres around"):
+    cfg = compose(["flow=panofloor", "panofloor.clutter.threshold=2"])
+    with pytest.raises(ConfigError, match=r"^panofloor\.clutter\.threshold=2 is out of range "
+                                          r"\[0, 1\] \(occurrence threshold"):
         check_config(cfg)
 
 
