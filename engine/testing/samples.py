@@ -47,6 +47,26 @@ def box_room_scene() -> Scene:
                  floorplan=Floorplan([Room(poly, 0, "room")]))
 
 
+def plaster_room(lo, hi, ceiling: float, boxes=()) -> Scene:
+    """A plain plaster room over the floor-plan rectangle `lo`..`hi` (metres), ceiling at
+    `ceiling`, on a dark floor slab (the floor-wall edge a layout estimator looks for), with
+    optional `boxes` [(lo3, hi3, rgb)]. The box starts below the slab, so no two faces coincide
+    at z = 0."""
+    from engine.scene_ops import box_mesh, compose
+
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    room = Scene(name="room", mesh=box_mesh([*lo, -0.02], [*hi, ceiling], semantic=SEM["wall"],
+                                            material=0),
+                 materials=[Material("plaster", [0.85, 0.82, 0.78])])
+    floor = Scene(name="floor", mesh=box_mesh([*(lo - 0.1), -0.05], [*(hi + 0.1), 0.0],
+                                              semantic=SEM["floor"], material=0),
+                  materials=[Material("plain", [0.35, 0.2, 0.1])])
+    extra = [(Scene(name=f"box{i}", mesh=box_mesh(b_lo, b_hi, material=0),
+                    materials=[Material("plain", list(rgb))]), None)
+             for i, (b_lo, b_hi, rgb) in enumerate(boxes)]
+    return compose([(room, None), (floor, None), *extra])
+
+
 def textured_image(width: int = 64, height: int = 48, seed: int = 0) -> np.ndarray:
     """Blob texture with strong corners (SIFT finds features in it)."""
     import cv2

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from shapely.geometry import Polygon
 
-from engine.artifacts import SEM, Material, Panorama, Scene
+from engine.artifacts import Panorama
 from engine.errors import ConfigError, InputError
 from engine.geometry import equirect_to_lonlat, yaw_pose
 from engine.registry import registry
-from engine.scene_ops import box_mesh, compose
+from engine.testing import samples
 
 LO, HI, CEILING = np.array([-2.0, -1.5]), np.array([2.5, 2.0]), 2.8
 CAMERA = np.array([0.3, 0.2, 1.55])
@@ -30,13 +30,7 @@ def box_distances(lon: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def panorama() -> Panorama:
-    room = Scene(name="room", mesh=box_mesh([*LO, -0.02], [*HI, CEILING], semantic=SEM["wall"],
-                                            material=0),
-                 materials=[Material("plaster", [0.85, 0.82, 0.78])])
-    floor = Scene(name="floor", mesh=box_mesh([*(LO - 0.1), -0.05], [*(HI + 0.1), 0.0],
-                                              semantic=SEM["floor"], material=0),
-                  materials=[Material("plain", [0.35, 0.2, 0.1])])
-    scene = compose([(room, None), (floor, None)])
+    scene = samples.plaster_room(LO, HI, CEILING)
     pano = registry().build("renderer", "raycast").render_panorama(scene, WIDTH,
                                                                    yaw_pose(CAMERA, YAW))
     pano.depth = None  # a photograph: no range

@@ -4,10 +4,10 @@ project's raycast renderer, its exact range perturbed by a smooth error field as
 import numpy as np
 import pytest
 
-from engine.artifacts import SEM, Material, Scene
+from engine.artifacts import Scene
 from engine.geometry import yaw_pose
 from engine.registry import registry
-from engine.scene_ops import box_mesh, compose
+from engine.testing import samples
 from plugins.panodepth.net_layout import row_latitudes, snap_walls
 
 LO, HI, CEILING = np.array([-2.0, -1.5]), np.array([2.5, 2.0]), 2.8
@@ -17,20 +17,7 @@ WIDTH = 512
 
 
 def _scene(with_shelf: bool) -> Scene:
-    # the box starts below the floor slab: no two coincident faces at z = 0
-    room = Scene(name="room", mesh=box_mesh([*LO, -0.02], [*HI, CEILING], semantic=SEM["wall"],
-                                            material=0),
-                 materials=[Material("plaster", [0.85, 0.82, 0.78])])
-    # a dark floor slab: the floor-wall edge that the image refinement looks for
-    floor = Scene(name="floor", mesh=box_mesh([*(LO - 0.1), -0.05], [*(HI + 0.1), 0.0],
-                                              semantic=SEM["floor"], material=0),
-                  materials=[Material("plain", [0.35, 0.2, 0.1])])
-    parts = [(room, None), (floor, None)]
-    if with_shelf:
-        shelf = Scene(name="shelf", mesh=box_mesh(*SHELF, material=0),
-                      materials=[Material("plain", [0.2, 0.4, 0.7])])
-        parts.append((shelf, None))
-    return compose(parts)
+    return samples.plaster_room(LO, HI, CEILING, [(*SHELF, (0.2, 0.4, 0.7))] if with_shelf else ())
 
 
 @pytest.fixture(scope="module")
@@ -138,7 +125,6 @@ def test_camera_height_from_the_prediction_when_no_floor_is_given(rendered):
 def test_plugin_snaps_with_the_pose_and_says_when_the_camera_is_below_the_floor():
     pytest.importorskip("torch")
     from engine.errors import InputError
-    from engine.testing import samples
     from plugins.panodepth.net import fit_settings
 
     pano = samples.panorama(64)
