@@ -281,6 +281,12 @@ def check_denoiser(spec, tmp_dir) -> None:
            "denoising must keep the map's world origin and scale")
 
 
+def _check_openings_typed(spec, fp: Floorplan) -> None:
+    for op in fp.openings:
+        expect(op.segment.shape == (2, 2) and op.kind in ("door", "window"), spec,
+               "openings are 2x2 segments typed door or window")
+
+
 def check_segmenter(spec, tmp_dir) -> None:
     p = build(spec, tmp_dir)
     fp = p.segment(samples.density_map(64))
@@ -288,9 +294,7 @@ def check_segmenter(spec, tmp_dir) -> None:
     for room in fp.rooms:
         expect(room.polygon.ndim == 2 and room.polygon.shape[1] == 2 and len(room.polygon) >= 3, spec,
                "room polygons must be Kx2 with K >= 3 (metres)")
-    for op in fp.openings:
-        expect(op.segment.shape == (2, 2) and op.kind in ("door", "window"), spec,
-               "openings are 2x2 segments typed door or window")
+    _check_openings_typed(spec, fp)
 
 
 def check_openings(spec, tmp_dir) -> None:
@@ -304,9 +308,7 @@ def check_openings(spec, tmp_dir) -> None:
     expect(len(out.rooms) == len(fp.rooms) and all(
         np.allclose(a.polygon, b.polygon) for a, b in zip(out.rooms, fp.rooms, strict=True)), spec,
         "placing openings keeps the floorplan's rooms")
-    for op in out.openings:
-        expect(op.segment.shape == (2, 2) and op.kind in ("door", "window"), spec,
-               "openings are 2x2 segments typed door or window")
+    _check_openings_typed(spec, out)
 
 
 def check_graph_builder(spec, tmp_dir) -> None:
