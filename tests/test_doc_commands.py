@@ -523,3 +523,34 @@ def test_every_command_is_checked():
     assert not unchecked, f"documented commands no test here runs (a new subcommand? add it to " \
                           f"REAL_COMMANDS or give it its own check): {unchecked}"
     assert set(EXECUTED) <= {c.text for c in RUNS}
+
+
+def _python_one_liners() -> list[tuple[str, str]]:
+    """(where, code) of every inline `python -c "..."` of README and docs."""
+    out = []
+    for path in DOCS:
+        with open(os.path.join(ROOT, path)) as f:
+            text = f.read()
+        for tok in MarkdownIt("commonmark").parse(text):
+            for child in (tok.children or []) if tok.type == "inline" else []:
+                m = re.fullmatch(r'python -c "(.*)"', child.content.strip(), re.S)
+                if child.type == "code_inline" and m:
+                    out.append((f"{path}:{tok.map[0] + 1}", m.group(1)))
+    return out
+
+
+ONE_LINERS = _python_one_liners()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("where,code", ONE_LINERS, ids=[w for w, _ in ONE_LINERS])
+def test_documented_python_one_liners_run(where, code, tmp_path):
+    """The docs' `python -c` commands (fixture writers, import checks) run as written, in an
+    empty folder, from the checkout."""
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([ROOT, os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, f"{where}: {proc.stderr[-2000:]}"
