@@ -147,6 +147,27 @@ def project(K: np.ndarray, points_cam: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return np.stack([u, v], axis=-1), z
 
 
+def similarity_pose(A: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """A camera pose T_world_cam moved by a similarity A = [sR | t]: rotation R T_R, centre
+    A(c) (the camera keeps its own axes and unit scale)."""
+    A, T = np.asarray(A, np.float64), np.asarray(T, np.float64)
+    s = float(np.cbrt(np.linalg.det(A[:3, :3])))
+    out = np.eye(4)
+    out[:3, :3] = (A[:3, :3] / s) @ T[:3, :3]
+    out[:3, 3] = A[:3, :3] @ T[:3, 3] + A[:3, 3]
+    return out
+
+
+def viewpoint_order(poses, pose: np.ndarray, angle_weight: float) -> np.ndarray:
+    """Indices of camera `poses`, the closest to a camera at `pose` first: centre distance
+    (metres) plus `angle_weight` x the angle (radians) between the optical axes."""
+    P = np.asarray([np.asarray(p)[:3] for p in poses], np.float64)
+    pose = np.asarray(pose, np.float64)
+    dist = np.linalg.norm(P[:, :, 3] - pose[:3, 3], axis=1)
+    angle = np.arccos(np.clip(P[:, :, 2] @ pose[:3, 2], -1.0, 1.0))
+    return np.argsort(dist + angle_weight * angle, kind="stable")
+
+
 def backproject_depth(K: np.ndarray, depth: np.ndarray, T_world_cam: np.ndarray | None = None):
     """Points (Nx3) and their flat pixel indices for every valid (> 0, finite) z-depth pixel."""
     check_depth(depth, "depth")

@@ -51,15 +51,6 @@ def _settings(rest: list[str], stage: str) -> tuple[str | None, dict]:
     return name, settings
 
 
-def nearest_pose(poses: list[np.ndarray], pose: np.ndarray, angle_weight: float = 0.5) -> int:
-    """Index of the pose closest to `pose`: centre distance (metres) + `angle_weight` x the angle
-    (radians) between the optical axes."""
-    centres = np.array([p[:3, 3] for p in poses])
-    axes = np.array([p[:3, 2] for p in poses])
-    angle = np.arccos(np.clip(axes @ pose[:3, 2], -1.0, 1.0))
-    return int(np.argmin(np.linalg.norm(centres - pose[:3, 3], axis=1) + angle_weight * angle))
-
-
 def split_held_out(data: SceneData, every: int) -> tuple[SceneData, list[Frame]]:
     """(the capture without its held-out frames, the held-out frames). Frame k is held out when
     k % every == every // 2."""
@@ -81,14 +72,14 @@ def split_held_out(data: SceneData, every: int) -> tuple[SceneData, list[Frame]]
 
 
 def to_world(frame: Frame, record: dict) -> Frame:
-    """A capture-frame photograph moved into the aligned world (the capture stage's similarity
-    T_world_capture = [sR | t]: pose rotation R, centre sRc + t, depth x s)."""
+    """A capture-frame photograph moved into the aligned world by the capture stage's similarity
+    T_world_capture (depth scaled with it)."""
+    from engine.geometry import similarity_pose
+
     A = np.asarray(record["T_world_capture"], np.float64)
     s = float(np.cbrt(np.linalg.det(A[:3, :3])))
-    pose = np.eye(4)
-    pose[:3, :3] = (A[:3, :3] / s) @ np.asarray(frame.pose)[:3, :3]
-    pose[:3, 3] = A[:3, :3] @ np.asarray(frame.pose)[:3, 3] + A[:3, 3]
-    return dataclasses.replace(frame, pose=pose, depth=np.asarray(frame.depth, np.float32) * s)
+    return dataclasses.replace(frame, pose=similarity_pose(A, frame.pose),
+                               depth=np.asarray(frame.depth, np.float32) * s)
 
 
 def _resized(frame: Frame, width: int) -> Frame:
@@ -146,6 +137,7 @@ def render_table(rows: list[tuple[str, dict]], title: str) -> str:
 
 def anchors_command(args: list[str]) -> int:
     from engine import scene_ops
+    from engine.geometry import viewpoint_order
     from engine.registry import registry
 
     parser = argparse.ArgumentParser(prog="doorway eval anchors",
@@ -180,7 +172,7 @@ def anchors_command(args: list[str]) -> int:
     kept_frames = next(q for q in built.sequences if q.frames).frames
     held = [_resized(to_world(f, record), opts.width) for f in held]
     kept_poses = [np.asarray(f.pose) for f in kept_frames]
-    anchor_poses = [kept_poses[nearest_pose(kept_poses, np.asarray(f.pose))] for f in held]
+    anchor_poses = [kept_poses[viewpoint_order(kept_poses, f.pose, 0.5)[0]] for f in held]
     psnr, ssim = reg.build("metric", "psnr"), reg.build("metric", "ssim")
     rows = [(name, evaluate(scene, held, anchor_poses, r, localizer, psnr, ssim))
             for name, r in renderers]

@@ -21,20 +21,12 @@ import numpy as np
 
 from engine.artifacts import SEM, Frame, Mesh, PointCloud, Scene, SceneData
 from engine.errors import InputError
+from engine.geometry import project, similarity_pose, transform_points
 from engine.stages import CaptureBuilder
 from plugins.capture import AsIsConfig, FusionConfig
 from plugins.capture import align as al
 
 SFM_FORMATS = {"colmap"}  # depth in the model's units unless the loader says otherwise
-
-
-def similarity_pose(A: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """A camera pose moved by a similarity A = [sR | t]: rotation R T_R, centre A(c)."""
-    s = float(np.cbrt(np.linalg.det(A[:3, :3])))
-    out = np.eye(4)
-    out[:3, :3] = (A[:3, :3] / s) @ np.asarray(T)[:3, :3]
-    out[:3, 3] = A[:3, :3] @ np.asarray(T)[:3, 3] + A[:3, 3]
-    return out
 
 
 def move_frame(f: Frame, A: np.ndarray, s: float) -> Frame:
@@ -62,15 +54,11 @@ def sfm_scale(estimate: np.ndarray, frame: Frame, points: np.ndarray, min_points
     point depth / estimated depth) over the points in front of the camera that project onto
     valid estimate pixels; None when fewer than `min_points` project or fewer than half of them
     agree with that median within `agree` (an estimate that is not a scaled copy of the scene)."""
-    T = np.linalg.inv(np.asarray(frame.pose, np.float64))
-    p = points @ T[:3, :3].T + T[:3, 3]
-    z = p[:, 2]
+    uv, z = project(frame.camera.K, transform_points(np.linalg.inv(frame.pose), points))
     front = z > 1e-6
     if front.sum() < min_points:
         return None
-    K = frame.camera.K
-    u = np.rint(K[0, 0] * p[front, 0] / z[front] + K[0, 2]).astype(np.int64)
-    v = np.rint(K[1, 1] * p[front, 1] / z[front] + K[1, 2]).astype(np.int64)
+    u, v = np.rint(uv[front]).astype(np.int64).T
     h, w = estimate.shape
     inside = (u >= 0) & (u < w) & (v >= 0) & (v < h)
     d = estimate[v[inside], u[inside]]

@@ -19,19 +19,9 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 
 from engine.artifacts import SPACE_A, SPACE_B, Frame, Panorama, PinholeCamera, Scene
-from engine.geometry import pixel_grid, pixels_to_rays
+from engine.geometry import backproject_depth, project, transform_points, viewpoint_order
 from engine.stages import Renderer
 from plugins.render import CapturedViewsConfig
-
-
-def rank_views(views: list[Frame], pose: np.ndarray, angle_weight: float) -> np.ndarray:
-    """Indices of `views`, the closest to a camera at `pose` first: centre distance (metres)
-    plus `angle_weight` x the angle (radians) between the optical axes."""
-    centres = np.array([np.asarray(v.pose)[:3, 3] for v in views])
-    axes = np.array([np.asarray(v.pose)[:3, 2] for v in views])
-    dist = np.linalg.norm(centres - np.asarray(pose)[:3, 3], axis=1)
-    angle = np.arccos(np.clip(axes @ np.asarray(pose)[:3, 2], -1.0, 1.0))
-    return np.argsort(dist + angle_weight * angle, kind="stable")
 
 
 def colour_from_views(frame: Frame, views: list[Frame], order, depth_tol: float,
@@ -45,11 +35,7 @@ def colour_from_views(frame: Frame, views: list[Frame], order, depth_tol: float,
     todo &= (space == SPACE_A) | (space == SPACE_B)
     if not todo.any():
         return image
-    u, v = pixel_grid(w, h)
-    idx = np.flatnonzero(todo)
-    rays = pixels_to_rays(frame.camera.K, np.stack([u.reshape(-1)[idx], v.reshape(-1)[idx]], 1))
-    cam = rays * frame.depth.reshape(-1)[idx, None]
-    world = cam @ np.asarray(frame.pose)[:3, :3].T + np.asarray(frame.pose)[:3, 3]
+    world, idx = backproject_depth(frame.camera.K, np.where(todo, frame.depth, 0.0), frame.pose)
     pix_space = space.reshape(-1)[idx]
     out = image.reshape(-1, 3)
     done = np.zeros(len(idx), bool)
@@ -59,12 +45,8 @@ def colour_from_views(frame: Frame, views: list[Frame], order, depth_tol: float,
         sel = ~done if label is None else (~done & (pix_space == label))
         if not sel.any():
             continue
-        T = np.linalg.inv(np.asarray(view.pose, np.float64))
-        p = world[sel] @ T[:3, :3].T + T[:3, 3]
-        z = p[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            uu = view.camera.K[0, 0] * p[:, 0] / z + view.camera.K[0, 2]
-            vv = view.camera.K[1, 1] * p[:, 1] / z + view.camera.K[1, 2]
+        uv, z = project(view.camera.K, transform_points(np.linalg.inv(view.pose), world[sel]))
+        uu, vv = uv[:, 0], uv[:, 1]
         vh, vw = view.depth.shape
         ok = (z > 1e-3) & (uu >= 0) & (uu <= vw - 1) & (vv >= 0) & (vv <= vh - 1)
         ui = np.clip(np.rint(np.nan_to_num(uu)), 0, vw - 1).astype(np.int64)
@@ -100,7 +82,7 @@ class CapturedViewsRenderer(Renderer):
         if not scene.views:
             return frame
         c = self.config
-        order = rank_views(scene.views, frame.pose, c.angle_weight)[: c.nearest]
+        order = viewpoint_order([v.pose for v in scene.views], frame.pose, c.angle_weight)[: c.nearest]
         image = colour_from_views(frame, scene.views, order, c.depth_tol, c.depth_tol_rel)
         return dataclasses.replace(frame, image=image)
 
