@@ -264,31 +264,51 @@ def check_types_like_defaults(cfg, defaults, keys: list[str]) -> None:
             raise ConfigError(f"{key} expects {kind} (default {old!r}), got {new!r}")
 
 
-def _key_siblings(err: Exception, overrides: list[str]) -> tuple[str, list[str]]:
-    """(the first segment of an unknown key that the config lacks, the keys beside it) for a
-    did-you-mean, from the config composed without that override: for `panofloor.homez.split`,
-    ('homez', the keys of `panofloor`); ('', []) when that cannot be told."""
+def _key_siblings(err: Exception, overrides: list[str]) -> tuple[str, list[str], list[str]]:
+    """(the first segment of an unknown key that the config lacks, the keys beside it, the full
+    keys elsewhere in the config with the same last segment) for a did-you-mean, from the config
+    composed without that override: for `panofloor.homez.split`, ('homez', the keys of
+    `panofloor`, ['panofloor.homes.split']); ('', [], []) when that cannot be told."""
     from hydra import compose, initialize_config_module
     from omegaconf import DictConfig
 
     if "Could not override" not in str(err) and "not in struct" not in str(err):
-        return "", []
+        return "", [], []
     key = str(err).split("'")[1] if "'" in str(err) else ""
     rest = [o for o in overrides if o.split("=", 1)[0].lstrip("+~") != key]
     try:
         with initialize_config_module(config_module=CONFIG_MODULE, version_base="1.3"):
-            node = compose(config_name=CONFIG_NAME, overrides=rest)
-        parts = key.split(".")
+            cfg = compose(config_name=CONFIG_NAME, overrides=rest)
+        parts, node = key.split("."), cfg
         depth = 0
         while depth < len(parts) - 1 and isinstance(node, DictConfig) and parts[depth] in node:
             node, depth = node[parts[depth]], depth + 1
     except Exception:  # noqa: BLE001 - only a hint
-        return "", []
-    return (parts[depth], [str(k) for k in node]) if isinstance(node, DictConfig) else ("", [])
+        return "", [], []
+    if not isinstance(node, DictConfig):
+        return "", [], []
+    return parts[depth], [str(k) for k in node], _keys_named(cfg, parts[-1])
+
+
+def _keys_named(node, leaf: str, prefix: str = "") -> list[str]:
+    """Full keys of `node` (a DictConfig, hydra's own section left out) whose last part is `leaf`."""
+    from omegaconf import DictConfig
+
+    found = []
+    for k in node:
+        full = f"{prefix}{k}"
+        if full == "hydra":
+            continue
+        if str(k) == leaf:
+            found.append(full)
+        child = node._get_node(k)
+        if isinstance(child, DictConfig):
+            found += _keys_named(child, leaf, full + ".")
+    return found
 
 
 def _explain_compose_error(err: Exception, overrides: list[str] = (),
-                           siblings: tuple[str, list[str]] = ("", [])) -> str:
+                           siblings: tuple[str, list[str], list[str]] = ("", [], [])) -> str:
     """One line for Hydra's composition errors, with a did-you-mean for unknown plugins."""
     import re
 
@@ -321,8 +341,10 @@ def _explain_compose_error(err: Exception, overrides: list[str] = (),
                         "transition (the default)")
             return (f"'{key}': flow {flow} has no '{stage}' stage; it belongs to "
                     f"{' and '.join(f'flow={f}' for f in flows)} (add that override)")
-        missing, beside = siblings
+        missing, beside, elsewhere = siblings
         hint = did_you_mean(missing, beside) if beside else ""
+        if not hint and elsewhere:  # e.g. a setting that lives in another section
+            hint = f"; the config has {' and '.join(repr(k) for k in elsewhere[:3])}"
         return (f"unknown config key '{key}'{hint} ({text}); `doorway run --cfg job` shows the keys, "
                 "`doorway plugins show NAME` a plugin's settings")
     return text

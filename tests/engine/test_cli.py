@@ -191,3 +191,15 @@ def test_a_misspelt_config_key_gets_the_closest_neighbouring_key(capsys):
     # a misspelt segment inside the key: the hint is for that segment
     assert main(["run", "flow=panofloor", "panofloor.homez.split=test"]) == 2
     assert "unknown config key 'panofloor.homez.split'; did you mean 'homes'?" in capsys.readouterr().err
+
+
+def test_a_key_in_the_wrong_section_is_pointed_to_where_it_lives(capsys):
+    """A setting given under another section (the stage settings that moved out of
+    `panofloor.openings` and `panofloor.tour`) names the key the config does have."""
+    assert main(["run", "flow=panofloor", "panofloor.openings.doors_from_labels=true"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert ("unknown config key 'panofloor.openings.doors_from_labels'; the config has "
+            "'openings.doors_from_labels'") in err
+    assert main(["run", "flow=panofloor", "panofloor.tour.room_links=3"]) == 2
+    assert "the config has 'graph_builder.room_links'" in capsys.readouterr().err
