@@ -32,18 +32,27 @@ def artifact(cls):
     return cls
 
 
+@artifact
+class ItemFailure:
+    """A batch item that failed: what a flow built with `item_failures=True` (engine.dag.Flow)
+    carries in its place. The map step where it failed records it; every later per-item step of
+    the same batch passes it on without running, so the other items go on and a reduce step (an
+    evaluation, an export) lists it as unavailable. Never served from the cache: a rerun retries
+    the item."""
+
+    name: str  # the item's name (a home, a file), as the batch's own items are named
+    step: str  # the step it failed at
+    error: str  # one line: what is wrong and how to fix it
+
+
 def failure_of(value: Any) -> str:
-    """The one-line reason when `value` stands for an item that failed (an artifact whose `error`
-    field is set, or a SceneData whose `meta["error"]` is), else "". A batch flow carries such a
-    value downstream so the other items go on; the engine never caches it as a result, so a rerun
-    retries the item, and lists it in the run's failures (engine.execute)."""
-    error = getattr(value, "error", None)
-    if isinstance(error, str) and error:
-        return error
-    meta = getattr(value, "meta", None)
-    if isinstance(meta, dict) and isinstance(meta.get("error"), str) and meta["error"]:
-        return meta["error"]
-    return ""
+    """The one-line reason when `value` is a failed item (`ItemFailure`), else ""."""
+    return value.error if isinstance(value, ItemFailure) else ""
+
+
+def succeeded(values: list) -> list:
+    """The items of a batch that did not fail."""
+    return [v for v in values if not isinstance(v, ItemFailure)]
 
 
 def contains_failure(value: Any) -> bool:

@@ -56,6 +56,14 @@ class Step:
     metrics: bool = False  # merge this step's Metrics output into metrics.json
     record: Callable | None = None  # record(recorder, topic, output) after run or cache hit
     key: str = ""
+    batch: str | None = None  # a map: the plain step whose list its `over` chain starts from
+
+    def aligned(self, flow: Flow) -> list[str]:
+        """The inputs of a map that are maps over the same batch: their element i belongs to
+        this step's item i (a per-home list beside the home)."""
+        if self.batch is None:
+            return []
+        return [p for p, s in self.inputs.items() if flow.steps[s].batch == self.batch]
 
     @property
     def is_map(self) -> bool:
@@ -68,9 +76,15 @@ class Step:
 
 
 class Flow:
-    def __init__(self, name: str, cfg: Any = None):
+    """A DAG of steps. With `item_failures`, a map element whose step raises a DoorwayError
+    other than a ConfigError (one item's bad input, not the run's settings) becomes an
+    `engine.artifacts.ItemFailure`; later maps over the same batch pass it on without running,
+    and the run's other items go on (a batch of homes, of files)."""
+
+    def __init__(self, name: str, cfg: Any = None, item_failures: bool = False):
         self.name = name
         self.cfg = cfg
+        self.item_failures = item_failures
         self.steps: dict[str, Step] = {}
 
     # building ------------------------------------------------------------------------------
@@ -138,8 +152,14 @@ class Flow:
             out = list[out]
         self.steps[name] = Step(name, fn, {k: h.step for k, h in inputs.items()}, dict(plugins),
                                 params, out, over.step if over else None, item, cache, metrics,
-                                record)
+                                record, batch=self._batch(over))
         return Handle(name)
+
+    def _batch(self, over: Handle | None) -> str | None:
+        """The plain step whose list a map over `over` belongs to (a map of a map keeps it)."""
+        if over is None:
+            return None
+        return self.steps[over.step].batch or over.step
 
     def _check_edge(self, consumer, pname, expected, producer, produced):
         if not compatible(produced, expected):

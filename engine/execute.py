@@ -19,10 +19,10 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any
 
-from engine.artifacts import Blob, Metrics, contains_failure, failure_of
+from engine.artifacts import Blob, ItemFailure, Metrics, contains_failure, failure_of
 from engine.cache import Cache, digest
 from engine.dag import Flow, Step, StepContext, compute_keys, element_key
-from engine.errors import DoorwayError, StepError
+from engine.errors import ConfigError, DoorwayError, StepError
 from engine.progress import Progress
 from engine.registry import instantiate
 
@@ -202,7 +202,7 @@ class RunState:
                 out = self.cache.get(key)
                 self.reports[step.name].cached_elements += 1
             else:
-                out = self._call(step, {step.item: item}, index)
+                out = self._failed_before(step, item, index) or self._call_isolated(step, item, index)
                 failed = self._taint(step, out, item, index)
                 if step.cache:
                     self.cache.put(key, out, {"step": step.name, "index": index}, failure=failed)
@@ -211,6 +211,33 @@ class RunState:
             raise
         self.progress.advance(step.name)
         return out
+
+    def _failed_before(self, step: Step, item: Any, index: int) -> ItemFailure | None:
+        """In a flow with item failures: the failure this item already is (its item, or its
+        element of an input mapped over the same batch), passed on instead of running."""
+        if not self.flow.item_failures:
+            return None
+        if isinstance(item, ItemFailure):
+            return item
+        for pname in step.aligned(self.flow):
+            element = self.value(step.inputs[pname])[index]
+            if isinstance(element, ItemFailure):
+                return element
+        return None
+
+    def _call_isolated(self, step: Step, item: Any, index: int) -> Any:
+        """Run one element; in a flow with item failures, an item's bad input (a DoorwayError
+        that is not a ConfigError: those concern the whole run) becomes its ItemFailure."""
+        try:
+            return self._call(step, {step.item: item}, index)
+        except ConfigError:
+            raise
+        except DoorwayError as err:
+            if not self.flow.item_failures:
+                raise
+            # named after the batch's own item (a home), whichever step it failed at
+            name = getattr(self.value(step.batch)[index], "name", "") or f"{step.batch}[{index}]"
+            return ItemFailure(str(name), step.name, " ".join(str(err).split()))
 
     def finish_map(self, step: Step, keys: list[str], outputs: list[Any], seconds: float) -> None:
         if contains_failure(outputs):
@@ -241,8 +268,8 @@ class RunState:
             with self._lock:
                 self.tainted.add(step.name)
                 if error and not derived:
-                    self.failures.append({"item": str(getattr(out, "name", "") or index or step.name),
-                                          "step": step.name, "index": index, "error": error})
+                    self.failures.append({"item": out.name, "step": step.name, "index": index,
+                                          "error": error})
         return bool(error or derived)
 
     def item_failures(self) -> list[dict[str, Any]]:
@@ -331,6 +358,8 @@ def _params(params: Any) -> Any:
 
 
 def _check_output(step: Step, out: Any) -> None:
+    if isinstance(out, ItemFailure):
+        return
     expected = step.output_type
     if step.is_map:
         expected = typing.get_args(expected)[0] if typing.get_args(expected) else Any

@@ -207,6 +207,25 @@ class Reconstructor(Plugin):
     def reconstruct(self, frames: list[Frame], base: Scene | None = None) -> Scene: ...
 
 
+class DensityMapper(Plugin):
+    """Top-down point-density maps of one home from its panoramas' range and poses (PanoFloor
+    Sec. 4.2): what the floorplan is read from."""
+
+    stage = "density_map"
+
+    @abstractmethod
+    def maps(self, ranges: list[np.ndarray], poses: list[np.ndarray],
+             name: str = "") -> tuple[DensityMap, DensityMap]:
+        """(full map, below-horizon clutter map) on one shared grid, both in [0, 1]; `ranges`
+        are HxW metres per panorama (0 invalid), `poses` their 4x4 T_world_pano. An empty or
+        degenerate map raises InputError naming the home (`name`)."""
+
+    @abstractmethod
+    def on_grid(self, ranges: list[np.ndarray], poses: list[np.ndarray], grid: DensityMap) -> np.ndarray:
+        """The full map of other ranges (the exact ones: a denoiser's target) counted on
+        `grid`'s pixels (its origin and metres per pixel), same shape, in [0, 1]."""
+
+
 class DensityDenoiser(Plugin):
     stage = "denoiser"
 
@@ -325,7 +344,8 @@ STAGES: dict[str, type[Plugin]] = {
     for cls in (
         SceneSource, CaptureBuilder, Renderer, Inpainter, DepthEstimator, PanoramaDepthEstimator, PanoramaSemantics,
         VideoGenerator,
-        FrameLocalizer, SequencePoseEstimator, Reconstructor, DensityDenoiser, FloorplanSegmenter,
+        FrameLocalizer, SequencePoseEstimator, Reconstructor, DensityMapper, DensityDenoiser,
+        FloorplanSegmenter,
         OpeningsPlacer, GraphBuilder, PathPlanner, ViewSynthesizer, Upsampler, Exporter, Metric,
     )
 }

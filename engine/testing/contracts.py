@@ -25,6 +25,7 @@ from engine.artifacts import (
     CameraPath, DensityMap, FileSet, Floorplan, Frame, FrameSequence, InpaintRequest, Localization,
     SEM, SEMANTIC_CLASSES, Metrics, NavGraph, Panorama, PoseTrack, Scene, SceneData, VideoRequest,
 )
+from engine.errors import InputError
 from engine.registry import PluginSpec, field_docs
 from engine.stages import STAGES
 from engine.testing import samples
@@ -269,6 +270,36 @@ def check_reconstructor(spec, tmp_dir) -> None:
     expect(scene.mesh is not None or scene.tsdf is not None, spec, "reconstruction is empty")
 
 
+def check_density_map(spec, tmp_dir) -> None:
+    p = build(spec, tmp_dir)
+    pano = samples.panorama(64)  # one panorama of a box room
+    ranges, poses = [np.asarray(pano.depth, np.float32)], [np.asarray(pano.pose, float)]
+    maps = p.maps(ranges, poses, name="home")
+    expect(isinstance(maps, tuple) and len(maps) == 2 and all(isinstance(m, DensityMap) for m in maps),
+           spec, "maps() returns (full, below) DensityMaps")
+    full, below = maps
+    expect(full.density.shape == below.density.shape and list(full.origin) == list(below.origin)
+           and list(full.scale) == list(below.scale), spec, "the two maps share one grid")
+    for m in maps:
+        expect(np.isfinite(m.density).all() and m.density.min() >= 0 and m.density.max() <= 1, spec,
+               "density must be in [0, 1]")
+    expect(full.density.max() > 0, spec, "a room's panorama gives a non-empty full map")
+    cam = full.to_pixels(np.asarray(pano.pose)[None, :2, 3])[0]
+    expect(0 <= cam[0] < full.density.shape[1] and 0 <= cam[1] < full.density.shape[0], spec,
+           "the camera lies on the map's grid")
+    again = p.on_grid(ranges, poses, full)
+    expect(isinstance(again, np.ndarray) and again.shape == full.density.shape, spec,
+           "on_grid() counts on the given grid's pixels")
+    expect(np.isfinite(again).all() and again.min() >= 0 and again.max() <= 1, spec,
+           "on_grid() density must be in [0, 1]")
+    try:
+        p.maps([np.zeros_like(ranges[0])], poses, name="empty")
+    except InputError as err:
+        expect("empty" in str(err), spec, "an empty map's error names the home")
+    else:
+        expect(False, spec, "ranges with no valid pixel raise InputError")
+
+
 def check_denoiser(spec, tmp_dir) -> None:
     p = build(spec, tmp_dir)
     dm = samples.density_map(64)
@@ -398,7 +429,7 @@ CHECKS: dict[str, Callable[[PluginSpec, str], None]] = {
     "video": check_video,
     "localizer": check_localizer, "pose_estimator": check_pose_estimator,
     "reconstructor": check_reconstructor, "denoiser": check_denoiser, "segmenter": check_segmenter,
-    "openings": check_openings, "graph_builder": check_graph_builder,
+    "openings": check_openings, "density_map": check_density_map, "graph_builder": check_graph_builder,
     "path_planner": check_path_planner,
     "view_synth": check_view_synth, "upsampler": check_upsampler,
     "exporter": check_exporter, "metric": check_metric,

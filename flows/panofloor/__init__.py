@@ -9,8 +9,9 @@ and on to an explorable tour (part 2, Secs. 5-6).
     -> export_tour (exporter); synth_eval (view_synth, renderer, psnr, ssim) -> evaluate_tour
 
 Every per-home step is a map over the batch of homes, cached element by element, so changing the
-denoiser recomputes neither depth nor density maps. A home whose input is bad carries its one-line
-error downstream and is listed as unavailable in the metrics; the rest of the batch finishes.
+denoiser recomputes neither depth nor density maps. A home whose input is bad fails alone (the
+flow is built with item failures, engine.dag.Flow): it is listed as unavailable in the metrics
+with its one-line reason, and the rest of the batch finishes.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ def build(cfg) -> Flow:
     p = cfg.panofloor
     if p.density.get("source", "predicted") not in ("predicted", "exact"):
         raise ConfigError(f"panofloor.density.source={p.density.source!r}: use predicted or exact")
-    flow = Flow("panofloor", cfg)
+    flow = Flow("panofloor", cfg, item_failures=True)
     homes = flow.step("homes", list_homes, params=homes_params(
         p.homes, cfg.get("scene_source"), cache_settings(cfg.get("cache", "on"))[1]))
     scenes = flow.map("scene", load_home, over=homes, item="home",

@@ -1,8 +1,9 @@
 """What one home carries through the panofloor flow, step by step.
 
 Each per-home step returns its own small artifact (never the upstream arrays again, so the cache
-stays lean) with an `error` field: a home whose input is bad records one line there and the other
-homes of the batch go on; the evaluation lists it as unavailable.
+stays lean). A home whose input is bad becomes an `engine.artifacts.ItemFailure` at the step that
+found it, and later steps pass that on (the flow is built with item failures): the other homes of
+the batch go on and the evaluation lists it as unavailable.
 """
 
 from __future__ import annotations
@@ -34,7 +35,6 @@ class HomeDepth:
     panoramas: list[str] = field(default_factory=list)
     gt_ranges: list[np.ndarray] = field(default_factory=list)
     gt_floorplan: Floorplan | None = None
-    error: str = ""
     unmapped: list = field(default_factory=list)
     """Per panorama, None or HxW bool: pixels the density map and the openings step leave out
     (the plugin's `estimate_for_map`: another room seen through an opening)."""
@@ -59,7 +59,6 @@ class HomeDensity:
     below: DensityMap | None = None
     cameras_px: np.ndarray | None = None  # Nx2 (col, row) of the panorama centres
     reference: Floorplan | None = None  # ground truth (metres), when the source has it
-    error: str = ""
 
 
 @artifact
@@ -68,7 +67,6 @@ class HomeMap:
 
     name: str
     density: DensityMap | None = None
-    error: str = ""
 
 
 @artifact
@@ -78,7 +76,6 @@ class HomeClutter:
     name: str
     mask: np.ndarray | None = None
     polygons: list[np.ndarray] = field(default_factory=list)
-    error: str = ""
 
 
 @artifact
@@ -89,7 +86,6 @@ class HomeFloorplan:
     floorplan: Floorplan | None = None
     density: DensityMap | None = None
     reference: Floorplan | None = None
-    error: str = ""
 
 
 @artifact
@@ -98,6 +94,5 @@ class HomeLabels:
 
     name: str
     labels: list[np.ndarray] = field(default_factory=list)
-    error: str = ""
     place_doors: bool = False
     """The labeller's door labels place doors (engine.stages.PanoramaSemantics.places_doors_for)."""

@@ -109,8 +109,6 @@ def _simple_parts(geom) -> list[Polygon]:
 def clutter_home(home: HomeDensity, floorplans: list[HomeFloorplan], params: dict, ctx) -> HomeClutter:
     """Step: the clutter of one home, given its segmented floorplan (same index in the batch)."""
     seg = floorplans[ctx.index]
-    if home.error or seg.error:
-        return HomeClutter(home.name, error=home.error or seg.error)
     mask = clutter_mask(home.below, seg.floorplan, float(params.get("threshold", 0.1)),
                         float(params.get("wall_margin", 0.15)), float(params.get("min_area", 0.1)))
     radius = float(params.get("capture_radius", 0.3))

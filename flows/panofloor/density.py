@@ -39,7 +39,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from engine.artifacts import DensityMap
+from engine.artifacts import DensityMap, succeeded
 from engine.errors import InputError
 from flows.panofloor.voxels import MAX_BITMAP_CELLS, blocks, voxel_indices, unique_keys
 
@@ -236,20 +236,15 @@ def build_density(home, params: dict):
     """Step: the full and below-horizon maps of one home (HomeDepth -> HomeDensity)."""
     from flows.panofloor.artifacts import HomeDensity
 
-    if home.error:
-        return HomeDensity(home.name, error=home.error)
     grid = {"size": int(params.get("size", 256)), "min_range": float(params.get("min_range", 0.5)),
             "xy_step": float(params.get("xy_step", 0.01)), "z_step": float(params.get("z_step", 0.1)),
             "pad": float(params.get("pad", 0.1)), "floor_band": float(params.get("floor_band", 0.1))}
-    try:
-        full, below = density_maps(home.mapped_ranges(), home.poses, name=home.name, **grid)
-    except InputError as err:
-        return HomeDensity(home.name, error=str(err))
+    full, below = density_maps(home.mapped_ranges(), home.poses, name=home.name, **grid)
     if params.get("source", "predicted") == "exact":
         if not home.gt_ranges or home.gt_floorplan is None:
-            return HomeDensity(home.name, error=f"{home.name}: panofloor.density.source=exact needs "
-                               "the ground-truth range and floorplan, which this home does not "
-                               "have; use source=predicted")
+            raise InputError(f"{home.name}: panofloor.density.source=exact needs the ground-truth "
+                             "range and floorplan, which this home does not have; use "
+                             "source=predicted")
         full = exact_map(home, full, grid, float(params.get("exact_drop_beyond", 0.0)))
     cams = np.array([T[:2, 3] for T in home.poses]) if home.poses else np.zeros((0, 2))
     return HomeDensity(home.name, full, below, full.to_pixels(cams), reference=home.gt_floorplan)
@@ -271,7 +266,7 @@ def density_image(density: np.ndarray) -> np.ndarray:
 
 
 def record_densities(recorder, topic: str, homes) -> None:
-    for h in homes:
+    for h in succeeded(homes):
         if h.density is not None:
             recorder.log_image(f"{topic}/{h.name}/density", density_image(h.density.density))
             recorder.log_image(f"{topic}/{h.name}/below", density_image(h.below.density))
@@ -279,18 +274,12 @@ def record_densities(recorder, topic: str, homes) -> None:
 
 def denoise_home(home, denoiser):
     """Step: the denoiser plugin on one home's full map (HomeDensity -> HomeMap)."""
-    from engine.errors import DoorwayError
     from flows.panofloor.artifacts import HomeMap
 
-    if home.error:
-        return HomeMap(home.name, error=home.error)
-    try:
-        return HomeMap(home.name, denoiser.denoise(home.density))
-    except DoorwayError as err:
-        return HomeMap(home.name, error=str(err))
+    return HomeMap(home.name, denoiser.denoise(home.density))
 
 
 def record_maps(recorder, topic: str, homes) -> None:
-    for h in homes:
+    for h in succeeded(homes):
         if h.density is not None:
             recorder.log_image(f"{topic}/{h.name}", density_image(h.density.density))

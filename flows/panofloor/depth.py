@@ -5,30 +5,25 @@ from __future__ import annotations
 import numpy as np
 
 from engine.artifacts import SceneData
-from engine.errors import DoorwayError, InputError
+from engine.errors import InputError
 from engine.stages import PanoramaDepthEstimator
 from flows.panofloor.artifacts import HomeDepth
 
 
 def predict_depth(scene: SceneData, estimator: PanoramaDepthEstimator) -> HomeDepth:
     name = scene.meta.get("home", scene.name)
-    if scene.meta.get("error"):
-        return HomeDepth(name, error=scene.meta["error"])
     ranges, gts, unmapped, outlines = [], [], [], []
-    try:
-        estimates = estimator.estimate_home(list(scene.panoramas))
-        for i, (pano, (pred, leave_out, outline)) in enumerate(zip(scene.panoramas, estimates, strict=True)):
-            pred = np.asarray(pred, np.float32)
-            if pred.shape != pano.image.shape[:2]:
-                raise InputError(f"{pano.name or i}: depth plugin returned {pred.shape}, "
-                                 f"expected {pano.image.shape[:2]}")
-            ranges.append(pred)
-            unmapped.append(None if leave_out is None else np.asarray(leave_out, bool))
-            outlines.append(None if outline is None else world_outline(outline, pano.pose))
-            if pano.depth is not None:
-                gts.append(np.asarray(pano.depth, np.float32))
-    except DoorwayError as err:
-        return HomeDepth(name, error=str(err))
+    estimates = estimator.estimate_home(list(scene.panoramas))
+    for i, (pano, (pred, leave_out, outline)) in enumerate(zip(scene.panoramas, estimates, strict=True)):
+        pred = np.asarray(pred, np.float32)
+        if pred.shape != pano.image.shape[:2]:
+            raise InputError(f"{pano.name or i}: depth plugin returned {pred.shape}, "
+                             f"expected {pano.image.shape[:2]}")
+        ranges.append(pred)
+        unmapped.append(None if leave_out is None else np.asarray(leave_out, bool))
+        outlines.append(None if outline is None else world_outline(outline, pano.pose))
+        if pano.depth is not None:
+            gts.append(np.asarray(pano.depth, np.float32))
     return HomeDepth(name, ranges=ranges, poses=[np.asarray(p.pose, float) for p in scene.panoramas],
                      panoramas=[p.name or f"{name}/panorama{i}" for i, p in enumerate(scene.panoramas)],
                      gt_ranges=gts if len(gts) == len(ranges) else [],

@@ -15,7 +15,7 @@ import dataclasses
 
 import numpy as np
 
-from engine.artifacts import DensityMap, Floorplan, Metrics
+from engine.artifacts import DensityMap, Floorplan, Metrics, failure_of, succeeded
 from engine.stages import Metric
 from flows.panofloor.artifacts import HomeDepth, HomeFloorplan
 
@@ -52,8 +52,6 @@ def wall_error(prediction: Floorplan, reference: Floorplan, step: float = 0.05) 
 
 def depth_scores(home: HomeDepth, metric: Metric) -> Metrics:
     """Step: the depth metric per panorama of one home, averaged over its panoramas."""
-    if home.error:
-        return Metrics(unavailable={"depth": home.error})
     if not home.gt_ranges:
         return Metrics(unavailable={"depth": "the scene source gives no ground-truth depth"})
     per = [metric.compute(p, g) for p, g in zip(home.ranges, home.gt_ranges, strict=True)]
@@ -64,18 +62,29 @@ def depth_scores(home: HomeDepth, metric: Metric) -> Metrics:
 def evaluate(floorplans: list[HomeFloorplan], depths: list[Metrics], floorplan_metric: Metric) -> Metrics:
     """Flow metrics: floorplan P/R/F1 over the homes with ground truth (precision and recall
     averaged over homes, then F1), mean depth metrics, and one line per failed home."""
-    values, unavailable = {}, {}
-    preds, refs, walls = [], [], []
-    for h in floorplans:
-        if h.error:
-            unavailable[f"home/{h.name}"] = h.error
-            continue
+    unavailable = {f"home/{h.name}": failure_of(h) for h in floorplans if failure_of(h)}
+    scored = []
+    for h in succeeded(floorplans):
         if h.reference is None or not h.reference.rooms:
             unavailable[f"home/{h.name}/floorplan"] = "no ground-truth floorplan"
-            continue
-        pred, ref = to_pixels(h.floorplan, h.density), to_pixels(h.reference, h.density)
-        preds.append(pred)
-        refs.append(ref)
+        else:
+            scored.append(h)
+    out = Metrics({}, unavailable)
+    out = out.merged(floorplan_scores(scored, floorplan_metric)) if scored else \
+        out.merged(Metrics(unavailable={"floorplan": "no home with a prediction and a ground-truth floorplan"}))
+    out = out.merged(depth_means(depths))
+    out.values["homes"] = float(len(floorplans))
+    out.values["homes_failed"] = float(len(floorplans) - len(succeeded(floorplans)))
+    return out
+
+
+def floorplan_scores(homes: list[HomeFloorplan], floorplan_metric: Metric) -> Metrics:
+    """Per home P / R / F1 and wall error, and the batch's `floorplan/*` scores, each on the
+    home's density-map grid."""
+    values, unavailable, walls = {}, {}, []
+    preds = [to_pixels(h.floorplan, h.density) for h in homes]
+    refs = [to_pixels(h.reference, h.density) for h in homes]
+    for h, pred, ref in zip(homes, preds, refs, strict=True):
         per_home = floorplan_metric.compute(pred, ref)
         err = wall_error(h.floorplan, h.reference)
         if err is not None:
@@ -86,28 +95,26 @@ def evaluate(floorplans: list[HomeFloorplan], depths: list[Metrics], floorplan_m
             for k in (f"{m}_precision", f"{m}_recall", f"{m}_f1"):
                 if k in per_home.values:
                     values[f"home/{h.name}/{k}"] = per_home.values[k]
-    if preds:
-        agg = floorplan_metric.compute(preds, refs)
-        values.update({f"floorplan/{k}": v for k, v in agg.values.items()})
-        unavailable.update({f"floorplan/{k}": v for k, v in agg.unavailable.items()})
-        for kind in ("door", "window"):
-            pairs = [(of_kind(p, kind), of_kind(r, kind)) for p, r in zip(preds, refs, strict=True)
-                     if any(o.kind == kind for o in r.openings)]
-            if pairs:
-                one = floorplan_metric.compute([p for p, _ in pairs], [r for _, r in pairs])
-                values.update({f"floorplan/{kind}_{k.split('_', 1)[1]}": v for k, v in one.values.items()
-                               if k.startswith("opening_")})
-        if walls:
-            values["floorplan/wall_error_m"] = float(np.mean(walls))
-    else:
-        unavailable["floorplan"] = "no home with a prediction and a ground-truth floorplan"
-    ok = [m for m in depths if m.values]
-    for k in sorted(set().union(*[m.values for m in ok])) if ok else []:
-        values[f"depth/{k}"] = float(np.mean([m.values[k] for m in ok if k in m.values]))
-    if not ok:
-        unavailable["depth"] = next(iter(depths[0].unavailable.values()), "no depth") if depths else "no homes"
-    values["homes"] = float(len(floorplans))
-    values["homes_failed"] = float(sum(1 for h in floorplans if h.error))
+    agg = floorplan_metric.compute(preds, refs)
+    values.update({f"floorplan/{k}": v for k, v in agg.values.items()})
+    unavailable.update({f"floorplan/{k}": v for k, v in agg.unavailable.items()})
+    for kind in ("door", "window"):
+        pairs = [(of_kind(p, kind), of_kind(r, kind)) for p, r in zip(preds, refs, strict=True)
+                 if any(o.kind == kind for o in r.openings)]
+        if pairs:
+            one = floorplan_metric.compute([p for p, _ in pairs], [r for _, r in pairs])
+            values.update({f"floorplan/{kind}_{k.split('_', 1)[1]}": v for k, v in one.values.items()
+                           if k.startswith("opening_")})
+    if walls:
+        values["floorplan/wall_error_m"] = float(np.mean(walls))
     return Metrics(values, unavailable)
 
 
+def depth_means(depths: list[Metrics]) -> Metrics:
+    """The depth metrics averaged over the homes that have them."""
+    ok = [m for m in succeeded(depths) if m.values]
+    if not ok:
+        reasons = [r for m in succeeded(depths) for r in m.unavailable.values()]
+        return Metrics(unavailable={"depth": reasons[0] if reasons else "no home has depth"})
+    keys = sorted(set().union(*[m.values for m in ok]))
+    return Metrics({f"depth/{k}": float(np.mean([m.values[k] for m in ok if k in m.values])) for k in keys})

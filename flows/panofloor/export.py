@@ -10,7 +10,7 @@ import re
 import cv2
 import numpy as np
 
-from engine.artifacts import FileSet, Floorplan
+from engine.artifacts import FileSet, Floorplan, failure_of
 from flows.panofloor.artifacts import HomeClutter, HomeDensity, HomeFloorplan, HomeMap
 from flows.panofloor.density import density_image
 
@@ -73,14 +73,15 @@ def export(floorplans: list[HomeFloorplan], densities: list[HomeDensity], denois
 
     for fp, dens, den, clut in zip(floorplans, densities, denoised, clutter, strict=True):
         base = safe_name(fp.name)
-        if dens.density is not None:
+        # the maps a home got before it failed are still written, beside its reason
+        if not failure_of(dens):
             cv2.imwrite(out(f"{base}_density.png"), density_image(dens.density.density))
             cv2.imwrite(out(f"{base}_below.png"), density_image(dens.below.density))
-        if den.density is not None:
+        if not failure_of(den):
             cv2.imwrite(out(f"{base}_denoised.png"), density_image(den.density.density))
-        if fp.error:
+        if failure_of(fp):
             with open(out(f"{base}_error.txt"), "w") as f:
-                f.write(fp.error + "\n")
+                f.write(failure_of(fp) + "\n")
             continue
         with open(out(f"{base}_floorplan.json"), "w") as f:
             json.dump(floorplan_json(fp), f, indent=1)

@@ -11,7 +11,7 @@ import dataclasses
 
 import numpy as np
 
-from engine.errors import DoorwayError
+from engine.artifacts import succeeded
 from engine.stages import FloorplanSegmenter
 from flows.panofloor.artifacts import HomeClutter, HomeDensity, HomeDepth, HomeFloorplan, HomeMap
 
@@ -20,32 +20,23 @@ def segment_home(home: HomeMap, segmenter: FloorplanSegmenter, depths: list[Home
                  ctx) -> HomeFloorplan:
     """The segmenter on the map; with the room outlines the depth stage gave (a layout
     estimator), through `segment_outlines`."""
-    if home.error:
-        return HomeFloorplan(home.name, error=home.error)
     depth = depths[ctx.index]
-    try:
-        if depth.outlines:
-            cams = np.array([T[:2, 3] for T in depth.poses], np.float64)
-            floorplan = segmenter.segment_outlines(home.density, depth.outlines, cams)
-        else:
-            floorplan = segmenter.segment(home.density)
-    except DoorwayError as err:
-        return HomeFloorplan(home.name, error=str(err))
+    if depth.outlines:
+        cams = np.array([T[:2, 3] for T in depth.poses], np.float64)
+        floorplan = segmenter.segment_outlines(home.density, depth.outlines, cams)
+    else:
+        floorplan = segmenter.segment(home.density)
     return HomeFloorplan(home.name, floorplan, home.density)
 
 
 def world_floorplan(home: HomeFloorplan, clutter: list[HomeClutter], densities: list[HomeDensity],
                     ctx) -> HomeFloorplan:
-    dens = densities[ctx.index]
-    if home.error:
-        return dataclasses.replace(home, reference=dens.reference)
-    clut = clutter[ctx.index]
-    floorplan = dataclasses.replace(home.floorplan, clutter=list(clut.polygons))
-    return HomeFloorplan(home.name, floorplan, home.density, dens.reference)
+    floorplan = dataclasses.replace(home.floorplan, clutter=list(clutter[ctx.index].polygons))
+    return HomeFloorplan(home.name, floorplan, home.density, densities[ctx.index].reference)
 
 
 def record_floorplans(recorder, topic: str, homes) -> None:
-    for h in homes:
+    for h in succeeded(homes):
         if h.floorplan is not None:
             recorder.log_floorplan(f"{topic}/{h.name}", h.floorplan)
         if h.reference is not None:

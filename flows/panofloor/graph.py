@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from engine.artifacts import NavGraph, artifact
+from engine.errors import InputError
 from engine.stages import GraphBuilder
 from flows.panofloor.artifacts import HomeDepth, HomeFloorplan
 
@@ -15,7 +16,6 @@ from flows.panofloor.artifacts import HomeDepth, HomeFloorplan
 class HomeGraph:
     name: str
     graph: NavGraph | None = None
-    error: str = ""
 
 
 def graph_home(home: HomeFloorplan, depths: list[HomeDepth], builder: GraphBuilder, params: dict,
@@ -23,11 +23,9 @@ def graph_home(home: HomeFloorplan, depths: list[HomeDepth], builder: GraphBuild
     """Step: the navigation graph of one home, on the predicted floorplan or (`floorplan:
     reference`) the ground truth."""
     depth = depths[ctx.index]
-    if home.error or depth.error:
-        return HomeGraph(home.name, error=home.error or depth.error)
     which = params.get("floorplan", "predicted")
     floorplan = home.reference if which == "reference" else home.floorplan
     if floorplan is None:
-        return HomeGraph(home.name, error=f"home '{home.name}': no {which} floorplan for the tour")
+        raise InputError(f"home '{home.name}': no {which} floorplan for the tour")
     positions = [np.asarray(T, float)[:3, 3] for T in depth.poses]
     return HomeGraph(home.name, builder.build(floorplan, positions, list(depth.panoramas)))

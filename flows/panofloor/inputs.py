@@ -3,7 +3,8 @@
 A batch is a list of `HomeSpec`s: scene-source config overrides per home (`panofloor.homes.seeds`
 with `key`, or explicit `overrides`). Each home is loaded by a fresh instance of the configured
 source with its overrides, so any scene source (synthetic homes, ZInD, Structured3D) batches the
-same way. A home whose capture is unusable keeps its one-line reason in `meta["error"]`.
+same way. A home whose capture is unusable raises an InputError: the flow is built with item
+failures (engine.dag.Flow), so that home alone fails with its one-line reason.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 from shapely.geometry import Point, Polygon
 
 from engine.artifacts import Floorplan, SceneData
-from engine.errors import ConfigError, DoorwayError, InputError
+from engine.errors import ConfigError, InputError
 from engine.stages import SceneSource
 from flows.panofloor.artifacts import HomeSpec
 
@@ -63,22 +64,17 @@ def configured(config, overrides: dict):
 
 
 def load_home(home: HomeSpec, source: SceneSource, params: dict) -> SceneData:
-    try:
-        if home.overrides:
-            try:
-                config = configured(source.config, home.overrides)
-            except TypeError as err:
-                raise ConfigError(f"home '{home.name}': scene source {type(source).__name__} "
-                                  f"has no setting {sorted(home.overrides)} ({err})") from err
-            source = type(source)(config)
-        data = source.load()
-        if params.get("per_room"):
-            data = per_room(data, int(params["per_room"]))
-        check_capture(data, home.name, float(params.get("inside_tolerance", 0.3)))
-    except ConfigError:
-        raise  # a wrong key is the whole batch's problem, not one home's
-    except DoorwayError as err:
-        return SceneData(home.name, meta={"error": str(err)})
+    if home.overrides:
+        try:
+            config = configured(source.config, home.overrides)
+        except TypeError as err:  # a wrong key is the whole batch's problem, not one home's
+            raise ConfigError(f"home '{home.name}': scene source {type(source).__name__} "
+                              f"has no setting {sorted(home.overrides)} ({err})") from err
+        source = type(source)(config)
+    data = source.load()
+    if params.get("per_room"):
+        data = per_room(data, int(params["per_room"]))
+    check_capture(data, home.name, float(params.get("inside_tolerance", 0.3)))
     data.meta = {**data.meta, "home": home.name}
     return data
 

@@ -9,8 +9,8 @@ import dataclasses
 
 import numpy as np
 
-from engine.artifacts import SEM, Floorplan, SceneData
-from engine.errors import DoorwayError, InputError
+from engine.artifacts import SEM, Floorplan, SceneData, succeeded
+from engine.errors import InputError
 from engine.stages import OpeningsPlacer, PanoramaSemantics
 from flows.panofloor.artifacts import HomeDepth, HomeFloorplan, HomeLabels
 
@@ -18,24 +18,18 @@ def label_home(scene: SceneData, labeller: PanoramaSemantics, depths: list[HomeD
                ctx) -> HomeLabels:
     """The labeller on every panorama, with its predicted range (`labels_with_range`)."""
     name = scene.meta.get("home", scene.name)
-    if scene.meta.get("error"):
-        return HomeLabels(name, error=scene.meta["error"])
-    depth = depths[ctx.index]
-    ranges = depth.mapped_ranges() if not depth.error else []
+    ranges = depths[ctx.index].mapped_ranges()
     out = []
-    try:
-        for i, pano in enumerate(scene.panoramas):
-            labels = labeller.labels_with_range(pano, ranges[i]) if i < len(ranges) else \
-                labeller.labels(pano)
-            if labels is None:
-                return HomeLabels(name)
-            labels = np.asarray(labels)
-            if labels.shape != pano.image.shape[:2]:
-                raise InputError(f"{pano.name or i}: pano_semantics plugin returned labels of "
-                                 f"shape {labels.shape}, expected {pano.image.shape[:2]}")
-            out.append(labels.astype(np.uint8))
-    except DoorwayError as err:
-        return HomeLabels(name, error=str(err))
+    for i, pano in enumerate(scene.panoramas):
+        labels = labeller.labels_with_range(pano, ranges[i]) if i < len(ranges) else \
+            labeller.labels(pano)
+        if labels is None:
+            return HomeLabels(name)
+        labels = np.asarray(labels)
+        if labels.shape != pano.image.shape[:2]:
+            raise InputError(f"{pano.name or i}: pano_semantics plugin returned labels of "
+                             f"shape {labels.shape}, expected {pano.image.shape[:2]}")
+        out.append(labels.astype(np.uint8))
     place = bool(scene.panoramas) and labeller.places_doors_for(scene.panoramas[0])
     return HomeLabels(name, labels=out, place_doors=place)
 
@@ -45,7 +39,7 @@ LABEL_COLOURS = {"door": (0.95, 0.55, 0.1), "window": (0.2, 0.5, 1.0), "floor": 
 
 def record_labels(recorder, topic: str, homes) -> None:
     """Each panorama's door / window / floor labels as a colour image (the rest black)."""
-    for h in homes:
+    for h in succeeded(homes):
         for i, labels in enumerate(h.labels):
             image = np.zeros(labels.shape + (3,), np.float32)
             for name, colour in LABEL_COLOURS.items():
@@ -56,13 +50,10 @@ def record_labels(recorder, topic: str, homes) -> None:
 def place_openings(home: HomeFloorplan, labels: list[HomeLabels], depths: list[HomeDepth],
                    placer: OpeningsPlacer, ctx) -> HomeFloorplan:
     lab, dep = labels[ctx.index], depths[ctx.index]
-    if home.error or not lab.labels and not lab.error:
+    if not lab.labels:
         return home
-    if lab.error:
-        return dataclasses.replace(home, error=lab.error)
     if len(lab.labels) != len(dep.ranges):
-        return dataclasses.replace(home, error=f"{home.name}: {len(lab.labels)} label maps for "
-                                               f"{len(dep.ranges)} depth maps")
+        raise InputError(f"{home.name}: {len(lab.labels)} label maps for {len(dep.ranges)} depth maps")
     return dataclasses.replace(home, floorplan=labelled_openings(home.floorplan, lab, dep, placer))
 
 

@@ -32,7 +32,7 @@ from shapely.geometry import Point, Polygon
 from shapely.ops import unary_union
 
 from engine.artifacts import CameraPath, Floorplan, GraphNode, NavGraph, Opening, artifact
-from engine.errors import DoorwayError
+
 from engine.stages import PathPlanner
 from flows.panofloor.artifacts import HomeDepth
 from flows.panofloor.graph import HomeGraph
@@ -48,7 +48,6 @@ class HomePaths:
     name: str
     graph: NavGraph | None = None
     paths: list[CameraPath] = field(default_factory=list)
-    error: str = ""
 
 
 def waypoint(a: GraphNode, b: GraphNode, floorplan: Floorplan) -> Opening:
@@ -95,32 +94,27 @@ def reversed_path(path: CameraPath) -> CameraPath:
 def plan_home(home: HomeGraph, depths: list[HomeDepth], planner: PathPlanner, ctx,
               params: dict | None = None) -> HomePaths:
     depth = depths[ctx.index]
-    if home.error:
-        return HomePaths(home.name, error=home.error)
     graph = home.graph
     nodes = {n.node_id: n for n in graph.nodes}
     arcs, paths = [], []
     planned: dict[tuple[int, int], CameraPath] = {}
     notes = list(graph.unreachable)
     reverse = bool((params or {}).get("reverse", True))
-    try:
-        for arc in graph.arcs:
-            s, t = arc.source, arc.target
-            if reverse and (t, s) in planned:
-                path = reversed_path(planned[(t, s)])
-            else:
-                context = {"source_depth": depth.ranges[s], "source_pose": depth.poses[s],
-                           "target_depth": depth.ranges[t], "target_pose": depth.poses[t]}
-                via = graph.floorplan.openings[arc.door] if arc.door >= 0 else \
-                    waypoint(nodes[s], nodes[t], graph.floorplan)
-                path = planner.plan(nodes[s], nodes[t], via, graph.floorplan, context)
-                planned[(s, t)] = path
-            paths.append(path)
-            arcs.append(dataclasses.replace(arc, path=np.stack([T[:3, 3] for T in path.poses])))
-            if path.cost.get("no_corridor"):
-                notes.append(corridor_note(arc, path.cost))
-    except DoorwayError as err:
-        return HomePaths(home.name, error=str(err))
+    for arc in graph.arcs:
+        s, t = arc.source, arc.target
+        if reverse and (t, s) in planned:
+            path = reversed_path(planned[(t, s)])
+        else:
+            context = {"source_depth": depth.ranges[s], "source_pose": depth.poses[s],
+                       "target_depth": depth.ranges[t], "target_pose": depth.poses[t]}
+            via = graph.floorplan.openings[arc.door] if arc.door >= 0 else \
+                waypoint(nodes[s], nodes[t], graph.floorplan)
+            path = planner.plan(nodes[s], nodes[t], via, graph.floorplan, context)
+            planned[(s, t)] = path
+        paths.append(path)
+        arcs.append(dataclasses.replace(arc, path=np.stack([T[:3, 3] for T in path.poses])))
+        if path.cost.get("no_corridor"):
+            notes.append(corridor_note(arc, path.cost))
     return HomePaths(home.name, dataclasses.replace(graph, arcs=arcs, unreachable=notes), paths)
 
 

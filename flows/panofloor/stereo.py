@@ -44,7 +44,6 @@ class HomeStereo:
     name: str
     stereo: list[np.ndarray] = field(default_factory=list)
     mono: list[np.ndarray] = field(default_factory=list)
-    error: str = ""
     skipped: str = ""
 
 
@@ -148,25 +147,20 @@ def stereo_home(scene: SceneData, depths: list[HomeDepth], synth: ViewSynthesize
                 ctx) -> HomeStereo:
     depth = depths[ctx.index]
     name = depth.name
-    if depth.error:
-        return HomeStereo(name, error=depth.error)
     limit = params.get("max_homes")
     if limit is not None and ctx.index >= int(limit):
         return HomeStereo(name, skipped=f"tour media limited to the first {limit} homes (tour.max_homes)")
     stereo, mono = [], []
     width, mono_width = params.get("width"), params.get("mono_width")
-    try:
-        for i in range(len(depth.ranges)):
-            src = node_panorama(scene, depth, i, width)
-            photo = scene.panoramas[i].image
-            if mono_width and int(mono_width) < photo.shape[1]:
-                photo = cv2.resize(np.asarray(photo, np.float32), (int(mono_width), int(mono_width) // 2),
-                                   interpolation=cv2.INTER_AREA)
-            mono.append(jpeg(world_aligned(photo, src.pose), params.get("quality", 90)))
-            left, right = mcop_pair(src, synth, float(params.get("head_radius", 0.10)),
-                                    float(params.get("ipd", 0.065)), float(params.get("slice_deg", 56.0)),
-                                    float(params.get("blend_deg", 6.0)))
-            stereo.append(jpeg(np.concatenate([left, right], axis=0), params.get("quality", 90)))
-    except DoorwayError as err:
-        return HomeStereo(name, error=str(err))
+    for i in range(len(depth.ranges)):
+        src = node_panorama(scene, depth, i, width)
+        photo = scene.panoramas[i].image
+        if mono_width and int(mono_width) < photo.shape[1]:
+            photo = cv2.resize(np.asarray(photo, np.float32), (int(mono_width), int(mono_width) // 2),
+                               interpolation=cv2.INTER_AREA)
+        mono.append(jpeg(world_aligned(photo, src.pose), params.get("quality", 90)))
+        left, right = mcop_pair(src, synth, float(params.get("head_radius", 0.10)),
+                                float(params.get("ipd", 0.065)), float(params.get("slice_deg", 56.0)),
+                                float(params.get("blend_deg", 6.0)))
+        stereo.append(jpeg(np.concatenate([left, right], axis=0), params.get("quality", 90)))
     return HomeStereo(name, stereo, mono)

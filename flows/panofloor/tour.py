@@ -10,7 +10,7 @@ import shutil
 
 import numpy as np
 
-from engine.artifacts import FileSet
+from engine.artifacts import FileSet, failure_of
 from engine.stages import Exporter
 from flows.panofloor.export import safe_name
 from flows.panofloor.paths import HomePaths
@@ -25,15 +25,20 @@ def _write(path: str, data: np.ndarray) -> str:
     return path
 
 
+def left_out(paths, stereo, videos) -> str:
+    """Why a home has no tour: its failure, or `tour.max_homes`; "" when it has one."""
+    failed = [failure_of(x) for x in (paths, stereo, videos) if failure_of(x)]
+    return failed[0] if failed else stereo.skipped or videos.skipped
+
+
 def export_tour(paths: list[HomePaths], stereo: list[HomeStereo], videos: list[HomeVideos],
                 exporter: Exporter, ctx) -> FileSet:
     os.makedirs(ctx.out_dir, exist_ok=True)
-    ready = [i for i, (p, s, v) in enumerate(zip(paths, stereo, videos, strict=True))
-             if not (p.error or s.error or v.error or s.skipped or v.skipped)]
+    ready = [i for i, home in enumerate(zip(paths, stereo, videos, strict=True)) if not left_out(*home)]
     files, skipped = [], []
     for i, (p, s, v) in enumerate(zip(paths, stereo, videos, strict=True)):
         if i not in ready:
-            skipped.append(f"{p.name}: {p.error or s.error or v.error or s.skipped or v.skipped}")
+            skipped.append(f"{p.name}: {left_out(p, s, v)}")
             continue
         home_dir = ctx.out_dir if len(ready) == 1 else os.path.join(ctx.out_dir, safe_name(p.name))
         staging = os.path.join(home_dir, "_media")

@@ -18,7 +18,7 @@ import numpy as np
 from shapely.geometry import Point, Polygon
 from shapely.ops import unary_union
 
-from engine.artifacts import Metrics, Panorama, SceneData
+from engine.artifacts import Metrics, Panorama, SceneData, failure_of, succeeded
 from engine.stages import Metric, Renderer, ViewSynthesizer
 from flows.panofloor.artifacts import HomeDepth
 from flows.panofloor.paths import HomePaths
@@ -45,8 +45,6 @@ def synth_scores(scene: SceneData, depths: list[HomeDepth], synth: ViewSynthesiz
                  renderer: Renderer, psnr: Metric, ssim: Metric, params: dict, ctx) -> Metrics:
     depth = depths[ctx.index]
     name = depth.name
-    if depth.error:
-        return Metrics(unavailable={f"synth/{name}": depth.error})
     limit = params.get("max_homes")
     if limit is not None and ctx.index >= int(limit):
         return Metrics()
@@ -89,7 +87,7 @@ PATH_KEYS = ("disocclusion", "length", "clutter_hits", "wall_hits", "crosses_wal
 
 
 def path_summary(homes: list[HomePaths], prefix: str) -> Metrics:
-    per = [p.cost for h in homes if not h.error for p in h.paths]
+    per = [p.cost for h in succeeded(homes) for p in h.paths]
     if not per:
         return Metrics(unavailable={prefix: "no arc was planned"})
     v = {f"{prefix}/arcs": float(len(per))}
@@ -122,19 +120,22 @@ def evaluate_tour(synth: list[Metrics], paths: list[HomePaths], baseline: list[H
     out = Metrics()
     groups: dict[str, list[float]] = {}
     for m in synth:
+        if failure_of(m):
+            out.unavailable[f"synth/{m.name}"] = failure_of(m)
+            continue
         out = Metrics(out.values, {**out.unavailable, **m.unavailable})
         for k, val in m.values.items():
             groups.setdefault(k, []).append(val)
     out.values.update({k: (float(np.sum(v)) if k.endswith("/views") else float(np.mean(v)))
                        for k, v in groups.items()})
     out = out.merged(path_summary(paths, "path/planner")).merged(path_summary(baseline, "path/baseline"))
-    graphs = [h.graph for h in paths if h.graph is not None]
+    graphs = [h.graph for h in succeeded(paths) if h.graph is not None]
     out.values["tour/nodes"] = float(sum(len(g.nodes) for g in graphs))
     out.values["tour/reachable_nodes"] = float(sum(reachable_nodes(g) for g in graphs))
     # notes: what the graph left out or linked without the floorplan's support (bridges, doors
     # joining one room, arcs with no clear corridor), one per line of the tour's `unreachable`
     out.values["tour/unreachable"] = float(sum(len(g.unreachable) for g in graphs))
     for h in paths:
-        if h.error:
-            out.unavailable[f"tour/{h.name}"] = h.error
+        if failure_of(h):
+            out.unavailable[f"tour/{h.name}"] = failure_of(h)
     return out

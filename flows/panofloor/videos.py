@@ -23,7 +23,7 @@ import av
 import numpy as np
 
 from engine.artifacts import CameraPath, Panorama, SceneData, artifact
-from engine.errors import ConfigError, DoorwayError
+from engine.errors import ConfigError
 from engine.stages import Upsampler, ViewSynthesizer
 from flows.panofloor.artifacts import HomeDepth
 from flows.panofloor.paths import HomePaths
@@ -40,7 +40,6 @@ class HomeVideos:
     videos: list[np.ndarray] = field(default_factory=list)
     durations: list[float] = field(default_factory=list)
     frames: list[int] = field(default_factory=list)
-    error: str = ""
     skipped: str = ""
 
 
@@ -109,8 +108,6 @@ def upsampled(frames, upsampler: Upsampler, width: int):
 
 def videos_home(home: HomePaths, scenes: list[SceneData], depths: list[HomeDepth], synth: ViewSynthesizer,
                 upsampler: Upsampler, params: dict, ctx) -> HomeVideos:
-    if home.error:
-        return HomeVideos(home.name, error=home.error)
     limit = params.get("max_homes")
     if limit is not None and ctx.index >= int(limit):
         return HomeVideos(home.name, skipped=f"tour media limited to the first {limit} homes (tour.max_homes)")
@@ -125,22 +122,19 @@ def videos_home(home: HomePaths, scenes: list[SceneData], depths: list[HomeDepth
     videos, durations, counts = [None] * n, [0.0] * n, [0] * n
     index = {(a.source, a.target): i for i, a in enumerate(arcs)}
     crf = int(params.get("crf", 23))
-    try:
-        for i, (arc, path) in enumerate(zip(arcs, home.paths, strict=True)):
-            if videos[i] is not None:
+    for i, (arc, path) in enumerate(zip(arcs, home.paths, strict=True)):
+        if videos[i] is not None:
+            continue
+        j = index.get((arc.target, arc.source))
+        twin = j if j is not None and videos[j] is None and is_reverse(arc.path, arcs[j].path) else None
+        a = node_panorama(scene, depth, arc.source, synth_width)
+        b = node_panorama(scene, depth, arc.target, synth_width)
+        positions, fracs = frame_positions(path, fps, speed)
+        frames = [(np.clip(blended_frame(a, b, pos, float(frac), synth), 0, 1) * 255 + 0.5).astype(np.uint8)
+                  for pos, frac in zip(positions, fracs, strict=True)]
+        for k, order in ((i, frames), (twin, frames[::-1])):
+            if k is None:
                 continue
-            j = index.get((arc.target, arc.source))
-            twin = j if j is not None and videos[j] is None and is_reverse(arc.path, arcs[j].path) else None
-            a = node_panorama(scene, depth, arc.source, synth_width)
-            b = node_panorama(scene, depth, arc.target, synth_width)
-            positions, fracs = frame_positions(path, fps, speed)
-            frames = [(np.clip(blended_frame(a, b, pos, float(frac), synth), 0, 1) * 255 + 0.5).astype(np.uint8)
-                      for pos, frac in zip(positions, fracs, strict=True)]
-            for k, order in ((i, frames), (twin, frames[::-1])):
-                if k is None:
-                    continue
-                videos[k] = encode_mp4(upsampled(order, upsampler, width), fps, crf)
-                durations[k], counts[k] = len(frames) / fps, len(frames)
-    except DoorwayError as err:
-        return HomeVideos(home.name, error=str(err))
+            videos[k] = encode_mp4(upsampled(order, upsampler, width), fps, crf)
+            durations[k], counts[k] = len(frames) / fps, len(frames)
     return HomeVideos(home.name, videos, durations, counts)

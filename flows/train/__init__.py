@@ -170,39 +170,7 @@ def parse(trainer: Trainer, argv: list[str]) -> Request:
             req.show = argv[i] if i < len(argv) else "job"
             i += 1
         elif tok.startswith("--"):
-            name, has_value, value = tok[2:].partition("=")
-            key = ALIASES.get(name.replace("-", "_"), name.replace("-", "_"))
-            if key not in fields:
-                raise ConfigError(f"doorway train {trainer.name}: no setting '{tok}'"
-                                  f"{did_you_mean(key, list(fields))}; `doorway train "
-                                  f"{trainer.name} --help` lists them")
-            kind = _kind(trainer.schema, key)
-            if key == "overrides":
-                values = [value] if has_value else argv[i:i + 1]
-                i += 0 if has_value else 1
-                if not values:
-                    raise ConfigError(f"doorway train {trainer.name}: {tok} needs an override")
-                req.data += values
-            elif kind == "bool":
-                req.settings.append(f"{key}={value.lower() if has_value else 'true'}")
-            elif kind == "list":
-                values = [value] if has_value else []
-                while not has_value and i < len(argv) and not argv[i].startswith("-") \
-                        and "=" not in argv[i]:
-                    values.append(argv[i])
-                    i += 1
-                items = [v for x in values for v in x.split(",") if v != ""]
-                previous = [s for s in req.settings if s.startswith(f"{key}=[")]
-                if previous:  # repeated: --select val --select dev
-                    req.settings.remove(previous[0])
-                    items = _unlist(previous[0]) + items
-                req.settings.append(f"{key}=[{','.join(_quote(v) for v in items)}]")
-            else:
-                if not has_value:
-                    if i >= len(argv):
-                        raise ConfigError(f"doorway train {trainer.name}: {tok} needs a value")
-                    value, i = argv[i], i + 1
-                req.settings.append(f"{key}={_quote(value)}")
+            i = _long_option(trainer, fields, req, tok, argv, i)
         elif "=" in tok:
             root = tok.split("=", 1)[0].lstrip("+~").split(".")[0]
             (req.settings if root in fields or root == "hydra" else req.data).append(tok)
@@ -213,6 +181,45 @@ def parse(trainer: Trainer, argv: list[str]) -> Request:
         raise ConfigError(f"doorway train {trainer.name}: give the data's overrides either bare "
                           f"({' '.join(req.data)}) or as overrides=[...], not both")
     return req
+
+
+def _long_option(trainer: Trainer, fields, req: Request, tok: str, argv: list[str], i: int) -> int:
+    """`--name value` / `--name=value` / a bool flag / a list (`--select a b`, repeatable) into
+    `req`; returns the index of the next token."""
+    name, has_value, value = tok[2:].partition("=")
+    key = ALIASES.get(name.replace("-", "_"), name.replace("-", "_"))
+    if key not in fields:
+        raise ConfigError(f"doorway train {trainer.name}: no setting '{tok}'"
+                          f"{did_you_mean(key, list(fields))}; `doorway train "
+                          f"{trainer.name} --help` lists them")
+    kind = _kind(trainer.schema, key)
+    if key == "overrides":
+        values = [value] if has_value else argv[i:i + 1]
+        if not values:
+            raise ConfigError(f"doorway train {trainer.name}: {tok} needs an override")
+        req.data += values
+        return i + (0 if has_value else 1)
+    if kind == "bool":
+        req.settings.append(f"{key}={value.lower() if has_value else 'true'}")
+        return i
+    if kind == "list":
+        values = [value] if has_value else []
+        while not has_value and i < len(argv) and not argv[i].startswith("-") and "=" not in argv[i]:
+            values.append(argv[i])
+            i += 1
+        items = [v for x in values for v in x.split(",") if v != ""]
+        previous = [s for s in req.settings if s.startswith(f"{key}=[")]
+        if previous:  # repeated: --select val --select dev
+            req.settings.remove(previous[0])
+            items = _unlist(previous[0]) + items
+        req.settings.append(f"{key}=[{','.join(_quote(v) for v in items)}]")
+        return i
+    if not has_value:
+        if i >= len(argv):
+            raise ConfigError(f"doorway train {trainer.name}: {tok} needs a value")
+        value, i = argv[i], i + 1
+    req.settings.append(f"{key}={_quote(value)}")
+    return i
 
 
 def _kind(schema: type, key: str) -> str:

@@ -24,7 +24,7 @@ from typing import Optional
 
 import numpy as np
 
-from engine.artifacts import Floorplan, Panorama, SceneData
+from engine.artifacts import Floorplan, Panorama, SceneData, failure_of
 from engine.errors import ConfigError
 from engine.ranges import ranged
 from engine.stages import HomesTrainData
@@ -173,8 +173,8 @@ def load_split(split: str, *, suite: str = "homes", limit: int | None = None,
     scenes = _run_elements(state, step, items, workers)
     homes = []
     for data in scenes:
-        if data.meta.get("error"):
-            print(f"warning: home '{data.name}' left out: {data.meta['error']}", file=sys.stderr)
+        if failure_of(data):
+            print(f"warning: home '{data.name}' left out: {failure_of(data)}", file=sys.stderr)
             continue
         homes.append(as_train_home(data))
         if not quiet:

@@ -26,7 +26,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from engine.artifacts import SceneData
+from engine.artifacts import ItemFailure, SceneData, failure_of, succeeded
 from engine.errors import ConfigError, DoorwayError
 from engine.ranges import ranged
 from engine.stages import DensityPairs, DensityPairsTrainData, TrainReport
@@ -124,7 +124,7 @@ def _seed_scenes(opts, seeds: list[int], out_dir: str | None = None):
     if state.reports["scene"].status == "failed":
         raise DoorwayError(f"train density: loading homes {seeds} failed: "
                            f"{state.reports['scene'].error}")
-    return [s for s in state.value("scene") if not s.meta.get("error")], cfg
+    return succeeded(state.value("scene")), cfg
 
 
 def oracle_settings(rng: np.random.Generator, default: bool) -> dict:
@@ -310,7 +310,7 @@ def diagnose(opts: DensitySettings, cfg, data: PairsData, out_given: bool) -> Tr
         segmenter, metric = state.plugin("segmenter"), state.plugin("metrics.floorplan")
         rows: dict[str, list] = {k: [] for k in rows_doc}
         for home, dep in zip(state.value("density"), state.value("depth"), strict=True):
-            if home.error or not dep.gt_ranges:
+            if failure_of(home) or not dep.gt_ranges:
                 continue
             d_in = home.density.density.astype(np.float32)
             d_gt = gt_on_grid(dep.gt_ranges, dep.poses, home.density, params)
@@ -320,7 +320,7 @@ def diagnose(opts: DensitySettings, cfg, data: PairsData, out_given: bool) -> Tr
                 try:
                     rows[k].append(HomeFloorplan(home.name, segmenter.segment(grid), grid, home.reference))
                 except DoorwayError as err:
-                    rows[k].append(HomeFloorplan(home.name, error=str(err)))
+                    rows[k].append(ItemFailure(home.name, "segment", str(err)))
         for k, homes in rows.items():
             v = evaluate(homes, [], metric).values
             f1 = [v.get(f"floorplan/{n}_f1", float("nan")) for n in ("room", "corner", "angle", "opening")]

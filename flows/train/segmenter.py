@@ -39,6 +39,7 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from typing import Optional
 
+from engine.artifacts import failure_of
 from engine.errors import ConfigError
 from engine.ranges import ranged
 from engine.stages import TrainData, TrainReport
@@ -128,7 +129,8 @@ def load_maps(split: str, *, suite: str = "homes", overrides=(), cache_dir: str 
     out = []
     for maps, dens, lab, dep in zip(state.value("denoise"), state.value("density"),
                                     state.value("labels"), state.value("depth"), strict=True):
-        error = maps.error or lab.error or ("" if dens.reference is not None else "no GT floorplan")
+        failed = [failure_of(x) for x in (maps, lab) if failure_of(x)]
+        error = failed[0] if failed else "" if dens.reference is not None else "no GT floorplan"
         if error:
             print(f"warning: home '{maps.name}' left out: {error}", file=sys.stderr)
             continue

@@ -68,7 +68,43 @@ def door_graph(floorplan: Floorplan, positions: list[np.ndarray], names: list[st
                room_tolerance: float = 0.3, room_links: int = 2, bridges: bool = True) -> NavGraph:
     notes: list[str] = []
     labels = {int(r.room_id): r.label for r in floorplan.rooms}
-    nodes: list[GraphNode] = []
+    nodes = capture_nodes(floorplan, positions, names, room_tolerance, notes)
+    by_room: dict[int, list[GraphNode]] = {}
+    for n in nodes:
+        if n.room_id >= 0:
+            by_room.setdefault(n.room_id, []).append(n)
+    pairs = door_pairs(floorplan, by_room, labels, notes)
+    for members in by_room.values():
+        for key in room_arcs(members, room_links):
+            pairs.setdefault(key, NO_DOOR)
+    for rid, label in labels.items():
+        if rid not in by_room:
+            notes.append(f"room {rid} ({label}): no capture node in it")
+    g = nx.Graph()
+    g.add_nodes_from(n.node_id for n in nodes)
+    g.add_edges_from(pairs)
+    keep = {n.node_id for n in nodes}
+    if bridges:
+        for s, t, d in group_bridges(g, {n.node_id: n for n in nodes}):
+            pairs[(min(s, t), max(s, t))] = NO_DOOR
+            rs, rt = nodes[s].room_id, nodes[t].room_id
+            notes.append(f"nodes {s} and {t} (rooms {rs} and {rt}): no door of the floorplan joins "
+                         f"their parts of the tour; linked directly ({d:.2f} m apart)")
+    else:
+        keep = start_group(g, nodes, labels, notes)
+    arcs = []
+    for (s, t), k in sorted(pairs.items()):
+        if s in keep and t in keep:
+            arcs += [GraphArc(s, t, k), GraphArc(t, s, k)]
+    arcs.sort(key=lambda a: (a.source, a.target))
+    return NavGraph([n for n in nodes if n.node_id in keep], arcs, floorplan, notes)
+
+
+def capture_nodes(floorplan: Floorplan, positions: list[np.ndarray], names: list[str],
+                  room_tolerance: float, notes: list[str]) -> list[GraphNode]:
+    """One node per capture position, in the room containing it (or the nearest within
+    `room_tolerance`); one outside every room keeps room -1 and a note."""
+    nodes = []
     for i, (pos, name) in enumerate(zip(positions, names, strict=True)):
         pos = np.asarray(pos, float).reshape(3)
         room = room_of(floorplan, pos[:2], room_tolerance)
@@ -77,11 +113,15 @@ def door_graph(floorplan: Floorplan, positions: list[np.ndarray], names: list[st
             notes.append(f"node {i} ({name}): outside every room of the floorplan "
                          f"({room_distance(floorplan, pos[:2]):.2f} m from the nearest); kept, in no room")
         nodes.append(GraphNode(i, pos, room, name))
-    by_room: dict[int, list[GraphNode]] = {}
-    for n in nodes:
-        if n.room_id >= 0:
-            by_room.setdefault(n.room_id, []).append(n)
-    best: dict[tuple[int, int], tuple[float, int]] = {}  # unordered node pair -> (detour, door)
+    return nodes
+
+
+def door_pairs(floorplan: Floorplan, by_room: dict[int, list[GraphNode]], labels: dict[int, str],
+               notes: list[str]) -> dict[tuple[int, int], int]:
+    """Unordered node pair -> door index: for each door between two distinct rooms, the pair
+    (one node in each room) with the shortest detour through it; between two nodes, the door
+    with the shortest detour. A door that does not join two rooms gets a note."""
+    best: dict[tuple[int, int], tuple[float, int]] = {}  # node pair -> (detour, door)
     for k, door in enumerate(floorplan.openings):
         if door.kind != "door":
             continue
@@ -100,37 +140,21 @@ def door_graph(floorplan: Floorplan, positions: list[np.ndarray], names: list[st
         key = (min(s, t), max(s, t))
         if key not in best or detour < best[key][0]:
             best[key] = (detour, k)
-    pairs = {key: k for key, (_, k) in best.items()}
-    for members in by_room.values():
-        for key in room_arcs(members, room_links):
-            pairs.setdefault(key, NO_DOOR)
-    for rid, label in labels.items():
-        if rid not in by_room:
-            notes.append(f"room {rid} ({label}): no capture node in it")
-    g = nx.Graph()
-    g.add_nodes_from(n.node_id for n in nodes)
-    g.add_edges_from(pairs)
-    keep = {n.node_id for n in nodes}
-    if bridges:
-        for s, t, d in group_bridges(g, {n.node_id: n for n in nodes}):
-            pairs[(min(s, t), max(s, t))] = NO_DOOR
-            rs, rt = nodes[s].room_id, nodes[t].room_id
-            notes.append(f"nodes {s} and {t} (rooms {rs} and {rt}): no door of the floorplan joins "
-                         f"their parts of the tour; linked directly ({d:.2f} m apart)")
-    else:
-        groups = sorted(nx.connected_components(g), key=lambda c: (-len(c), min(c))) if nodes else []
-        keep = groups[0] if groups else set()
-        start = min(keep) if keep else -1
-        for n in nodes:
-            if n.node_id not in keep:
-                notes.append(f"room {n.room_id} ({labels.get(n.room_id, '?')}), node {n.node_id}: "
-                             f"not reachable from the start node {start} through any door")
-    arcs = []
-    for (s, t), k in sorted(pairs.items()):
-        if s in keep and t in keep:
-            arcs += [GraphArc(s, t, k), GraphArc(t, s, k)]
-    arcs.sort(key=lambda a: (a.source, a.target))
-    return NavGraph([n for n in nodes if n.node_id in keep], arcs, floorplan, notes)
+    return {key: k for key, (_, k) in best.items()}
+
+
+def start_group(g: nx.Graph, nodes: list[GraphNode], labels: dict[int, str],
+                notes: list[str]) -> set[int]:
+    """Without bridges: the largest connected group (ties: the lowest id), with a note for
+    every node left out."""
+    groups = sorted(nx.connected_components(g), key=lambda c: (-len(c), min(c))) if nodes else []
+    keep = groups[0] if groups else set()
+    start = min(keep) if keep else -1
+    for n in nodes:
+        if n.node_id not in keep:
+            notes.append(f"room {n.room_id} ({labels.get(n.room_id, '?')}), node {n.node_id}: "
+                         f"not reachable from the start node {start} through any door")
+    return keep
 
 
 def group_bridges(g: nx.Graph, nodes: dict[int, GraphNode]) -> list[tuple[int, int, float]]:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from engine.artifacts import Floorplan, Room
-from engine.errors import ConfigError
+from engine.errors import ConfigError, InputError
 from engine.testing import samples
 from flows.panofloor.artifacts import HomeDepth
 from flows.panofloor.density import build_density
@@ -30,7 +30,6 @@ def home(**kw) -> HomeDepth:
 def test_exact_source_is_the_exact_range_map_on_the_predicted_grid():
     predicted = build_density(home(), PARAMS)
     exact = build_density(home(), {**PARAMS, "source": "exact"})
-    assert not predicted.error and not exact.error
     d = exact.density
     assert d.origin == predicted.density.origin and d.scale == predicted.density.scale
     h = home()
@@ -49,9 +48,10 @@ def test_exact_source_is_the_exact_range_map_on_the_predicted_grid():
 
 
 def test_exact_source_without_ground_truth_is_one_line_naming_the_home():
-    out = build_density(home(gt_ranges=[]), {**PARAMS, "source": "exact"})
-    assert "panofloor.density.source=exact" in out.error and "h:" in out.error
-    assert "\n" not in out.error and out.density is None
+    with pytest.raises(InputError) as err:  # that home fails, the batch goes on
+        build_density(home(gt_ranges=[]), {**PARAMS, "source": "exact"})
+    message = str(err.value)
+    assert "panofloor.density.source=exact" in message and "h:" in message and "\n" not in message
 
 
 def test_unknown_source_is_one_config_line_when_the_flow_is_built():

@@ -3,9 +3,11 @@ placer, plugins/openings/labelled.py, through the flow's step flows/panofloor/op
 
 
 import numpy as np
+import pytest
 
 from engine import geometry
 from engine.artifacts import SEM, Floorplan, Opening, Room
+from engine.errors import InputError
 from engine.testing import samples
 from flows.panofloor.artifacts import HomeDepth, HomeFloorplan, HomeLabels
 from flows.panofloor.openings import labelled_openings, place_openings
@@ -93,10 +95,8 @@ def test_the_step_places_windows_keeps_seen_doors_drops_unseen_ones_and_passes_t
     window = out.floorplan.openings[1]
     assert np.allclose(window.segment[:, 0], 2.0) and np.ptp(window.segment[:, 1]) > 0.5
     assert place_openings(home, [HomeLabels("h")], [depth], placer, Ctx()) is home
-    failed = place_openings(home, [HomeLabels("h", error="pano0: no labels")], [depth], placer, Ctx())
-    assert failed.error == "pano0: no labels"
-    short = place_openings(home, [HomeLabels("h", [labels] * 2)], [depth], placer, Ctx())
-    assert "2 label maps for 1 depth maps" in short.error
+    with pytest.raises(InputError, match="2 label maps for 1 depth maps"):  # that home fails
+        place_openings(home, [HomeLabels("h", [labels] * 2)], [depth], placer, Ctx())
     assert [o.kind for o in home.floorplan.openings] == ["door", "door", "window"]  # not changed in place
 
 

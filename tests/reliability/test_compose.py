@@ -16,6 +16,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from engine.cli import validate_overrides
+from engine.errors import InputError
 from engine.registry import config_node, instantiate, registry
 from flows.panofloor import homes_params
 from flows.panofloor.inputs import configured, list_homes, load_home
@@ -101,12 +102,12 @@ def test_every_source_is_panofloors_source_with_one_home(name, fixture_paths):
     spec = registry().get("scene_source", name)
     if spec.test_overrides:  # small captures (the contract suite's sizes) keep the load cheap
         source = type(source)(configured(source.config, dict(spec.test_overrides)))
-    data = load_home(homes[0], source, OmegaConf.to_container(cfg.panofloor.input))
-    assert data.name  # loaded (a wrong setting would have raised ConfigError for the batch)
-    if data.meta.get("error"):  # a capture without panoramas (COLMAP, mesh) is that home's reason
-        assert "panorama" in data.meta["error"]
+    try:  # a wrong setting would raise ConfigError, the whole batch's problem
+        data = load_home(homes[0], source, OmegaConf.to_container(cfg.panofloor.input))
+    except InputError as err:  # a capture without panoramas (COLMAP, mesh) fails that home alone
+        assert "panorama" in str(err)
     else:
-        assert data.panoramas
+        assert data.name and data.panoramas
 
 
 def test_default_flows_keep_their_built_in_scenes():

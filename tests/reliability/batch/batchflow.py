@@ -1,13 +1,14 @@
-"""A batch flow for the reliability tests: a list of item files -> load each (a failed item is
-carried on, as panofloor's homes are) -> a summary. Importable as `batchflow` with this folder on
+"""A batch flow for the reliability tests: a list of item files -> load each (an item that
+raises an InputError fails alone, as panofloor's homes do) -> a summary. Importable as `batchflow` with this folder on
 sys.path; its preset is batchconf/flow/batch.yaml."""
 
 from __future__ import annotations
 
 import time
 
-from engine.artifacts import Metrics, artifact
+from engine.artifacts import ItemFailure, Metrics, artifact, succeeded
 from engine.dag import Flow
+from engine.errors import InputError
 
 
 @artifact
@@ -15,7 +16,6 @@ class BatchItem:
     name: str
     path: str = ""
     text: str = ""
-    error: str = ""
 
 
 def list_items(params: dict) -> list[BatchItem]:
@@ -28,24 +28,24 @@ def load_item(item: BatchItem, params: dict) -> BatchItem:
         with open(item.path) as f:
             text = f.read()
     except OSError as err:
-        return BatchItem(item.name, item.path, error=f"{item.path}: {err.strerror}")
+        raise InputError(f"{item.path}: {err.strerror}") from err
     if text.startswith("corrupt"):
-        return BatchItem(item.name, item.path, error=f"{item.path} is not a readable item")
+        raise InputError(f"{item.path} is not a readable item")
     return BatchItem(item.name, item.path, text=text)
 
 
 def upper(item: BatchItem) -> BatchItem:
-    return item if item.error else BatchItem(item.name, item.path, text=item.text.upper())
+    return BatchItem(item.name, item.path, text=item.text.upper())
 
 
 def summary(items: list[BatchItem]) -> Metrics:
-    ok = [i for i in items if not i.error]
+    ok = succeeded(items)
     return Metrics({"items_ok": float(len(ok)), "chars": float(sum(len(i.text) for i in ok))},
-                   unavailable={f"item/{i.name}": i.error for i in items if i.error})
+                   unavailable={f"item/{i.name}": i.error for i in items if isinstance(i, ItemFailure)})
 
 
 def build(cfg) -> Flow:
-    flow = Flow("batch", cfg)
+    flow = Flow("batch", cfg, item_failures=True)
     items = flow.step("items", list_items, params=cfg.batch)
     loaded = flow.map("load", load_item, over=items, item="item", params=cfg.batch)
     shouted = flow.map("upper", upper, over=loaded, item="item")
