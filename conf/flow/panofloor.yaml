@@ -11,6 +11,7 @@ defaults:
   # "Real photographs"), whose room outlines the segmenter then uses. Logged per home; name a
   # plugin (pano_depth=net) or set pano_depth.photos=... to choose otherwise.
   - /pano_depth: by_source
+  - /density_map: roomformer  # the point-density map (density_map.size, min_range, xy_step, ...)
   - /denoiser: none        # the classical baseline lowers F1 here (docs/results.md)
   - /segmenter: classical  # with room outlines from the depth stage: rooms from them (segmenter.outlines)
   - /pano_semantics: by_source  # net: windows and door checks from labelled panoramas (the openings stage)
@@ -54,13 +55,7 @@ panofloor:
   input:
     inside_tolerance: 0.3   # metres: a camera farther than this outside every GT room is an error
     per_room: null          # keep the first N panoramas of each room (primary first); null: all
-  density:
-    size: 256
-    min_range: 0.5
-    xy_step: 0.01
-    z_step: 0.1
-    pad: 0.1
-    floor_band: 0.1         # metres above the floor bin left out of the clutter map
+  density:                  # the map's grid and voxels: density_map.size, min_range, ...
     source: predicted       # predicted | exact: the full map from the ground-truth range, on the
                             # predicted map's grid (the ceiling of any denoiser; a diagnostic)
     exact_drop_beyond: 0.0  # with source=exact: drop what lies beyond the true walls, as

@@ -31,8 +31,6 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     parser.add_argument("--seed", type=int, default=3050, help="synthetic home seed")
     parser.add_argument("--repeats", type=int, default=5)
     opts = parser.parse_args(args)
-    from flows.panofloor.density import density_maps
-
     rooms, width = (3, 512) if quick else (6, 1024)
     repeats = 2 if quick else opts.repeats
     source = _plugin("scene_source", "synthetic", seed=opts.seed, kind="home", rooms=rooms,
@@ -43,14 +41,15 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
     res = BenchResult("panofloor")
     note = f"{len(panos)} panoramas {width}x{width // 2}, home seed {opts.seed}"
     # the target row: 0.1 s a call, so a median of 15 (on a noisy machine 5 calls spread 70-110 ms)
-    t = median_time(lambda: density_maps(ranges, poses), max(repeats, 15))
+    mapper = _plugin("density_map", "roomformer")
+    t = median_time(lambda: mapper.maps(ranges, poses), max(repeats, 15))
     res.add(f"density map (full + below-horizon) from {len(panos)} panoramas", t * 1e3, "ms",
             "<= 100 ms" if len(panos) == 6 and width == 1024 else "", t <= 0.1 if not quick else None,
             note)
     oracle = _plugin("pano_depth", "oracle")
     t = median_time(lambda: oracle.estimate(panos[0]), repeats)
     res.add("oracle depth per panorama", t * 1e3, "ms", "", None, f"{width}x{width // 2}")
-    full, _ = density_maps([oracle.estimate(p) for p in panos], poses)
+    full, _ = mapper.maps([oracle.estimate(p) for p in panos], poses)
     denoiser = _plugin("denoiser", "classical")
     t = median_time(lambda: denoiser.denoise(full), repeats)
     res.add("classical denoiser", t * 1e3, "ms", "", None, "256x256")

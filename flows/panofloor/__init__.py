@@ -1,7 +1,7 @@
 """The panofloor flow (seed 002): from co-registered panoramas to a floorplan (part 1, Sec. 4)
 and on to an explorable tour (part 2, Secs. 5-6).
 
-    homes -> scene (scene_source) -> depth (pano_depth) -> density -> denoise (denoiser)
+    homes -> scene (scene_source) -> depth (pano_depth) -> density (density_map) -> denoise (denoiser)
           -> segment (segmenter) -> openings (labels, depth) -> clutter -> floorplan
           (world-scaled) -> evaluate, export;  scene -> labels (pano_semantics)
     floorplan -> graph (doors) -> paths (path_planner), paths_baseline (path_baseline)
@@ -73,7 +73,7 @@ def build(cfg) -> Flow:
     depth = flow.map("depth", predict_depth, over=scenes, item="scene",
                      plugins={"estimator": "pano_depth"})
     density = flow.map("density", build_density, over=depth, item="home", params=p.density,
-                       record=record_densities)
+                       plugins={"mapper": "density_map"}, record=record_densities)
     denoised = flow.map("denoise", denoise_home, over=density, item="home",
                         plugins={"denoiser": "denoiser"}, record=record_maps)
     segmented = flow.map("segment", segment_home, over=denoised, item="home",

@@ -1,19 +1,17 @@
-"""Density maps from the exact range: what a perfect depth, and so a perfect denoiser, would give.
+"""The exact range as the maps of a perfect depth see it: what a perfect denoiser would give.
 
 `doorway train density` takes its GT maps from here, and the panofloor flow's density step uses
 them for `panofloor.density.source: exact`, the denoiser ablation's ceiling (docs/panofloor.md,
-"Density map"). Both count the exact range on the predicted map's
-grid (same bounds and metres per pixel, so only the values differ, as with a denoiser) and can
-drop what lies beyond the true walls, as `pano_depth.drop_beyond` drops it from `net` depth.
+"Density map"). Both count the exact range on the predicted map's grid (`DensityMapper.on_grid`:
+same bounds and metres per pixel, so only the values differ, as with a denoiser) and can drop
+what lies beyond the true walls, as `pano_depth.drop_beyond` drops it from `net` depth.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from engine.artifacts import DensityMap
 from engine.geometry import equirect_to_lonlat
-from flows.panofloor.voxels import unique_voxels, voxel_indices
 
 
 def column_distances(polygon: np.ndarray, pose: np.ndarray, width: int) -> np.ndarray:
@@ -70,25 +68,3 @@ def beyond_walls_dropped(floorplan, ranges, poses, drop_beyond: float) -> list[n
                 (rng_map * np.cos(lat) > (1.0 + drop_beyond) * wall[None])
         out.append(np.where(far, 0.0, rng_map).astype(np.float32))
     return out
-
-
-def gt_on_grid(ranges, poses, grid: DensityMap, params: dict) -> np.ndarray:
-    """Density of the exact range counted on another map's grid (same preprocessing: 10 mm / 100
-    mm voxels, one count per voxel, pixel = round((p - min)/(max - min) * size)); points outside
-    the grid are dropped rather than piled on its border."""
-    size = grid.density.shape[0]
-    steps = (params["xy_step"], params["xy_step"], params["z_step"])
-    per = [voxel_indices(r, p, params["min_range"], steps)[0] for r, p in zip(ranges, poses, strict=True)]
-    cols = [np.concatenate([c[i] for c in per]).astype(np.int64) for i in range(3)]
-    out = np.zeros((size, size), np.float32)
-    if len(cols[0]) == 0:
-        return out
-    vox = unique_voxels(cols)
-    xy = vox[:, :2] * params["xy_step"]
-    lo = np.asarray(grid.origin, float)
-    span = np.asarray(grid.scale, float) * size
-    px = np.rint((xy - lo) / span * size).astype(np.int64)
-    keep = ((px >= 0) & (px < size)).all(1)
-    counts = np.bincount(px[keep, 1] * size + px[keep, 0], minlength=size * size)
-    counts = counts.reshape(size, size).astype(np.float32)
-    return counts / max(float(counts.max()), 1.0)

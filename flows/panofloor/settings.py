@@ -45,20 +45,9 @@ class InputSettings:
 
 @dataclass
 class DensitySettings:
-    """`panofloor.density`: the point-density map the floorplan is read from."""
+    """`panofloor.density`: which range the full map counts (the map itself: the `density_map`
+    stage, `density_map.size`, ...)."""
 
-    size: int = ranged(256, "[1, inf)")
-    """Map side in pixels."""
-    min_range: float = ranged(0.5, "[0, inf)")
-    """Metres: depth nearer than this to the camera is left out."""
-    xy_step: float = ranged(0.01, "(0, inf)")
-    """Metres, horizontal voxel size of the point cloud."""
-    z_step: float = ranged(0.1, "(0, inf)")
-    """Metres, vertical voxel size of the point cloud."""
-    pad: float = ranged(0.1, "[0, inf)")
-    """Fraction of the home's extent added around it in the map."""
-    floor_band: float = ranged(0.1, "[0, inf)")
-    """Metres above the floor bin left out of the clutter map."""
     source: str = "predicted"
     """predicted | exact (the full map from the ground-truth range, on the predicted map's grid)."""
     exact_drop_beyond: float = ranged(0.0, "[0, inf)")

@@ -29,10 +29,9 @@ import numpy as np
 from engine.artifacts import ItemFailure, SceneData, failure_of, succeeded
 from engine.errors import ConfigError, DoorwayError
 from engine.ranges import ranged
-from engine.stages import DensityPairs, DensityPairsTrainData, TrainReport
-from flows.panofloor.exact import beyond_walls_dropped, gt_on_grid
-
-DENSITY_KEYS = ("size", "min_range", "xy_step", "z_step", "pad", "floor_band")
+from engine.registry import instantiate
+from engine.stages import DensityMapper, DensityPairs, DensityPairsTrainData, TrainReport
+from flows.panofloor.exact import beyond_walls_dropped
 
 
 @dataclasses.dataclass
@@ -102,8 +101,7 @@ def load_scenes(opts, split: str, seeds: list[int], out_dir: str | None = None) 
         cfg = data.panofloor_config(split, suite=opts.suite, overrides=opts.overrides)
         scenes = [h.data for h in data.load_split(split, suite=opts.suite, limit=opts.limit or None,
                                                   overrides=opts.overrides)]
-    density = {k: v for k, v in OmegaConf.to_container(cfg.panofloor.density).items()
-               if k in DENSITY_KEYS}
+    density = OmegaConf.to_container(cfg.density_map, resolve=True)  # the flow's density_map plugin
     density["size"] = int(opts.map_size)
     return scenes, density
 
@@ -169,7 +167,7 @@ def map_ranges(estimator, panorama) -> np.ndarray:
     return pred if leave_out is None else np.where(leave_out, 0.0, pred).astype(np.float32)
 
 
-def make_pairs(scenes: list[SceneData], params: dict, variants: int, depth_names: list[str],
+def make_pairs(scenes: list[SceneData], mapper: DensityMapper, variants: int, depth_names: list[str],
                rng: np.random.Generator, net_views: int = 0, renderer=None,
                overrides: Sequence[str] = (),
                target_drop_beyond: float = 0.0) -> tuple[np.ndarray, np.ndarray, list[dict]]:
@@ -178,7 +176,6 @@ def make_pairs(scenes: list[SceneData], params: dict, variants: int, depth_names
     as the flow configures them with `overrides`, the captured panoramas and `net_views` sets of
     panoramas rendered at random poses (needs `renderer`)."""
     from engine.registry import registry
-    from flows.panofloor.density import density_maps
 
     noisy, gt, info = [], [], []
     built = {name: flow_estimator(name, overrides) for name in depth_names if name != "oracle"}
@@ -203,13 +200,13 @@ def make_pairs(scenes: list[SceneData], params: dict, variants: int, depth_names
                 poses = [np.asarray(p.pose, float) for p in panos]
                 try:
                     pred = [map_ranges(est, p) for p in panos]
-                    full, _ = density_maps(pred, poses, name=scene.name, **params)
+                    full, _ = mapper.maps(pred, poses, name=scene.name)
                 except DoorwayError as err:
                     print(f"  skip {scene.name} ({name} {v}): {err}", file=sys.stderr)
                     continue
                 noisy.append(full.density.astype(np.float32))
-                gt.append(gt_on_grid(beyond_walls_dropped(scene.floorplan, ranges, poses, target_drop_beyond),
-                                     poses, full, params))
+                gt.append(mapper.on_grid(beyond_walls_dropped(scene.floorplan, ranges, poses,
+                                                              target_drop_beyond), poses, full))
                 info.append({"home": scene.meta.get("home", scene.name), "depth": name, **settings})
     if not noisy:
         raise ConfigError("train density: no usable (noisy, GT) pairs; check the homes' depth")
@@ -248,20 +245,23 @@ class PairsData(DensityPairsTrainData):
                     return DensityPairs(f["noisy"], f["gt"], meta["info"], f["vnoisy"], f["vgt"],
                                         meta["vinfo"], meta["params"])
         train_scenes, params = load_scenes(opts, opts.train_split, opts.train_seeds, self.out_dir)
+        from omegaconf import OmegaConf
+
+        mapper = instantiate(OmegaConf.create(params), slot="density_map")
         log(f"train homes: {len(train_scenes)}")
         renderer = None
         if opts.net_views > 0 and any(d != "oracle" for d in depth_names):
             from engine.registry import registry
 
             renderer = registry().build("renderer", "raycast")
-        noisy, gt, info = make_pairs(train_scenes, params, opts.variants, depth_names, rng,
+        noisy, gt, info = make_pairs(train_scenes, mapper, opts.variants, depth_names, rng,
                                      net_views=opts.net_views, renderer=renderer,
                                      overrides=opts.overrides,
                                      target_drop_beyond=opts.target_drop_beyond)
         log(f"train pairs: {len(noisy)} of {noisy.shape[-1]}x{noisy.shape[-1]}")
         if opts.val_seeds or not opts.train_seeds:
             val_scenes, _ = load_scenes(opts, opts.val_split, opts.val_seeds, self.out_dir)
-            vnoisy, vgt, vinfo = make_pairs(val_scenes, params, 1, depth_names, rng,
+            vnoisy, vgt, vinfo = make_pairs(val_scenes, mapper, 1, depth_names, rng,
                                             overrides=opts.overrides,
                                             target_drop_beyond=opts.target_drop_beyond)
         else:
@@ -306,14 +306,14 @@ def diagnose(opts: DensitySettings, cfg, data: PairsData, out_given: bool) -> Tr
         flow = build_flow(pcfg)
         state = RunState(flow, Cache(pcfg.cache_dir, "on"), None, data.out_dir, seed=int(pcfg.seed))
         LocalExecutor(workers=1).run(state, ["density", "depth"])
-        params = {k: v for k, v in pcfg.panofloor.density.items() if k in DENSITY_KEYS}
+        mapper = state.plugin("density_map")
         segmenter, metric = state.plugin("segmenter"), state.plugin("metrics.floorplan")
         rows: dict[str, list] = {k: [] for k in rows_doc}
         for home, dep in zip(state.value("density"), state.value("depth"), strict=True):
             if failure_of(home) or not dep.gt_ranges:
                 continue
             d_in = home.density.density.astype(np.float32)
-            d_gt = gt_on_grid(dep.gt_ranges, dep.poses, home.density, params)
+            d_gt = mapper.on_grid(dep.gt_ranges, dep.poses, home.density)
             maps = denoiser.diagnosis_maps(d_in, d_gt, cfg.val_steps, cfg.seed)
             for k, m in maps.items():
                 grid = dataclasses.replace(home.density, density=m.astype(np.float32))

@@ -9,6 +9,8 @@ torch = pytest.importorskip("torch")
 
 from engine.artifacts import DensityMap  # noqa: E402
 from engine.registry import PluginSpec, registry  # noqa: E402
+from plugins.densitymap import RoomformerDensityConfig  # noqa: E402
+from plugins.densitymap.roomformer import RoomformerDensity  # noqa: E402
 
 GRID = PluginSpec("testgrid_ldm", "scene_source", None, "synthhome.GridHomeSource",
                   "closed-form grid homes (density_ldm tests)")
@@ -55,8 +57,8 @@ def test_gt_counts_on_the_noisy_grid_match_the_flow_density_for_exact_depth():
     """With the exact range the noisy map is the GT map: gt_on_grid must reproduce the flow's map."""
     from synthhome import grid_home, scene_data
 
-    from flows.panofloor.density import density_maps
-    from flows.panofloor.exact import gt_on_grid
+    from plugins.densitymap.roomformer import density_maps
+    from plugins.densitymap.roomformer import gt_on_grid
 
     scene = scene_data(grid_home(cols=2, rows=1), width=128)
     ranges = [p.depth for p in scene.panoramas]
@@ -120,9 +122,8 @@ def test_net_views_add_maps_from_moved_cameras_with_their_own_gt():
         home = grid_home(cols=2, rows=1, window=0.0, clutter=False)
         scene = scene_data(home, width=64)
         scene.scene = home  # random_panoramas needs a scene; the caster renderer ignores it
-        params = {"size": 64, "min_range": 0.5, "xy_step": 0.01, "z_step": 0.1, "pad": 0.1,
-                  "floor_band": 0.1}
-        noisy, gt, info = make_pairs([scene], params, 1, [spec.name], np.random.default_rng(0),
+        mapper = RoomformerDensity(RoomformerDensityConfig(size=64))
+        noisy, gt, info = make_pairs([scene], mapper, 1, [spec.name], np.random.default_rng(0),
                                      net_views=2, renderer=CastRenderer(home))
     finally:
         registry().remove("pano_depth", spec.name)
@@ -146,10 +147,9 @@ def test_pairs_use_the_flows_plugin_settings_and_leave_out_what_the_plugin_leave
     registry().add(spec)
     try:
         scene = scene_data(grid_home(cols=2, rows=1, window=0.0, clutter=False), width=64)
-        params = {"size": 64, "min_range": 0.5, "xy_step": 0.01, "z_step": 0.1, "pad": 0.1,
-                  "floor_band": 0.1}
-        whole, gt, _ = make_pairs([scene], params, 1, [spec.name], np.random.default_rng(0))
-        upper, gt2, _ = make_pairs([scene], params, 1, [spec.name], np.random.default_rng(0),
+        mapper = RoomformerDensity(RoomformerDensityConfig(size=64))
+        whole, gt, _ = make_pairs([scene], mapper, 1, [spec.name], np.random.default_rng(0))
+        upper, gt2, _ = make_pairs([scene], mapper, 1, [spec.name], np.random.default_rng(0),
                                    overrides=["pano_depth.rows=12"])
     finally:
         registry().remove("pano_depth", spec.name)

@@ -5,10 +5,13 @@ import pytest
 
 from engine import geometry
 from engine.errors import InputError
-from flows.panofloor import density as D
-from flows.panofloor.voxels import voxelize
+from flows.panofloor.density import build_density
+from plugins.densitymap import RoomformerDensityConfig
+from plugins.densitymap import roomformer as D
+from plugins.densitymap.voxels import voxelize
 from synthhome import Home, Wall, cast, grid_home
 
+MAPPER = D.RoomformerDensity(RoomformerDensityConfig())
 BOX = Home(rooms=[np.array([[0.0, 0.0], [6.0, 0.0], [6.0, 4.0], [0.0, 4.0]])],
            walls=[Wall(np.array(a, float), np.array(b, float)) for a, b in
                   [((0, 0), (6, 0)), ((6, 0), (6, 4)), ((6, 4), (0, 4)), ((0, 4), (0, 0))]],
@@ -124,11 +127,11 @@ def test_the_density_step_leaves_out_the_pixels_the_depth_plugin_names(box_pano)
     h, w = rng.shape
     unmapped = np.zeros(rng.shape, bool)
     unmapped[: h // 2, : w // 4] = True  # a quarter turn of wall above the horizon
-    plain = D.build_density(HomeDepth("box", ranges=[rng], poses=[pose]), {})
-    masked = D.build_density(HomeDepth("box", ranges=[rng], poses=[pose], unmapped=[unmapped]), {})
+    plain = build_density(HomeDepth("box", ranges=[rng], poses=[pose]), MAPPER, {})
+    masked = build_density(HomeDepth("box", ranges=[rng], poses=[pose], unmapped=[unmapped]), MAPPER, {})
     expected, _ = D.density_maps([np.where(unmapped, 0.0, rng).astype(np.float32)], [pose], name="box")
     np.testing.assert_array_equal(masked.density.density, expected.density)
     assert not np.array_equal(masked.density.density, plain.density.density)
     # a plugin that names nothing: the same map as before
-    none = D.build_density(HomeDepth("box", ranges=[rng], poses=[pose], unmapped=[None]), {})
+    none = build_density(HomeDepth("box", ranges=[rng], poses=[pose], unmapped=[None]), MAPPER, {})
     np.testing.assert_array_equal(none.density.density, plain.density.density)

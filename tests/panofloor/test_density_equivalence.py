@@ -7,10 +7,10 @@ import pytest
 from engine import geometry
 from engine.artifacts import DensityMap
 from engine.errors import InputError
-from flows.panofloor import density as D
+from plugins.densitymap import roomformer as D
 from synthhome import cast, grid_home
 
-# ---- frozen copy of flows/panofloor/density.py (density_maps and helpers) before the speed work ----
+# ---- frozen copy of plugins/densitymap/roomformer.py (density_maps and helpers) before the speed work ----
 # (the oracle of the test below; not used anywhere else)
 
 def _voxel_indices(range_map: np.ndarray, pose: np.ndarray, min_range: float,

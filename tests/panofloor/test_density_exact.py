@@ -1,4 +1,4 @@
-"""Density maps pinned exactly: `flows.panofloor.density.density_maps` against a plain reference
+"""Density maps pinned exactly: `plugins.densitymap.roomformer.density_maps` against a plain reference
 (float64 points, np.unique voxels, np.add.at counts) on box rooms whose range is closed-form, plus
 the invariances its blockwise, threaded passes must keep (panorama order, block size, horizon)."""
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from engine import geometry
-from flows.panofloor import density as D
-from flows.panofloor import voxels as V
+from plugins.densitymap import roomformer as D
+from plugins.densitymap import voxels as V
 
 ROOM_LO, ROOM_HI = np.array([0.0, 0.0, 0.0]), np.array([6.0, 4.0, 2.5])
 

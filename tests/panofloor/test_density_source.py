@@ -10,10 +10,13 @@ from engine.errors import ConfigError, InputError
 from engine.testing import samples
 from flows.panofloor.artifacts import HomeDepth
 from flows.panofloor.density import build_density
-from flows.panofloor.exact import beyond_walls_dropped, gt_on_grid
+from flows.panofloor.exact import beyond_walls_dropped
+from plugins.densitymap import RoomformerDensityConfig
+from plugins.densitymap.roomformer import RoomformerDensity, gt_on_grid
 
 PARAMS = {"size": 64, "min_range": 0.5, "xy_step": 0.01, "z_step": 0.1, "pad": 0.1,
           "floor_band": 0.1}
+MAPPER = RoomformerDensity(RoomformerDensityConfig(**PARAMS))
 ROOM = np.array([[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]])
 
 
@@ -28,8 +31,8 @@ def home(**kw) -> HomeDepth:
 
 
 def test_exact_source_is_the_exact_range_map_on_the_predicted_grid():
-    predicted = build_density(home(), PARAMS)
-    exact = build_density(home(), {**PARAMS, "source": "exact"})
+    predicted = build_density(home(), MAPPER, {})
+    exact = build_density(home(), MAPPER, {"source": "exact"})
     d = exact.density
     assert d.origin == predicted.density.origin and d.scale == predicted.density.scale
     h = home()
@@ -39,8 +42,7 @@ def test_exact_source_is_the_exact_range_map_on_the_predicted_grid():
     np.testing.assert_array_equal(exact.below.density, predicted.below.density)  # clutter: predicted
     # dropping what lies beyond the true walls: a room that ends at x = 1 loses the far points
     near = Floorplan([Room(ROOM * [0.75, 1.0] - [0.5, 0.0], 0)])
-    cut = build_density(home(gt_floorplan=near), {**PARAMS, "source": "exact",
-                                                  "exact_drop_beyond": 0.2})
+    cut = build_density(home(gt_floorplan=near), MAPPER, {"source": "exact", "exact_drop_beyond": 0.2})
     ranges = beyond_walls_dropped(near, h.gt_ranges, h.poses, 0.2)
     np.testing.assert_array_equal(cut.density.density, gt_on_grid(ranges, h.poses,
                                                                   predicted.density, PARAMS))
@@ -49,7 +51,7 @@ def test_exact_source_is_the_exact_range_map_on_the_predicted_grid():
 
 def test_exact_source_without_ground_truth_is_one_line_naming_the_home():
     with pytest.raises(InputError) as err:  # that home fails, the batch goes on
-        build_density(home(gt_ranges=[]), {**PARAMS, "source": "exact"})
+        build_density(home(gt_ranges=[]), MAPPER, {"source": "exact"})
     message = str(err.value)
     assert "panofloor.density.source=exact" in message and "h:" in message and "\n" not in message
 

@@ -19,7 +19,7 @@ def test_the_eval_command_scores_all_panoramas_and_one_per_room(tmp_path, capsys
                                     str(tmp_path / "pred"), width=128)
     out = tmp_path / "eval"
     code = main(["eval", "floorplan", info["path"], "--route", "horizonnet", f"pano_depth.path={preds}",
-                 "panofloor.density.size=128", f"cache_dir={tmp_path / 'cache'}", "--out", str(out)])
+                 "density_map.size=128", f"cache_dir={tmp_path / 'cache'}", "--out", str(out)])
     assert code == 0
     text = capsys.readouterr().out
     assert "| panoramas | Room F1 | Corner F1 | Angle F1 | Door F1 | Window F1 | wall error (m) |" in text

@@ -105,7 +105,7 @@ def test_segmenter_preset_classical_net_still_segments_a_clean_map():
     """`segmenter=classical_net` (its settings: the preset test below) still segments a clean
     map."""
     from engine.registry import instantiate
-    from flows.panofloor.density import density_maps
+    from plugins.densitymap.roomformer import density_maps
     from flows.panofloor.evaluation import to_pixels
     from synthhome import grid_home, scene_data
 

@@ -6,7 +6,7 @@ import pytest
 from engine.artifacts import DensityMap, Panorama
 from engine.errors import InputError
 from engine.registry import registry
-from flows.panofloor.density import density_maps
+from plugins.densitymap.roomformer import density_maps
 from flows.panofloor.evaluation import to_pixels
 from synthhome import grid_home, scene_data
 

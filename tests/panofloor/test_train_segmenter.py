@@ -6,7 +6,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from engine.errors import ConfigError
-from flows.panofloor.density import density_maps
+from plugins.densitymap.roomformer import density_maps
 from flows.train import main as train
 from flows.train import segmenter as tune
 from flows.panofloor.artifacts import HomeDepth, HomeLabels

@@ -41,7 +41,7 @@ def test_the_tour_links_one_rooms_panoramas_directly_and_keeps_every_capture(zin
         "scene_source=zind", f"scene_source.path={info['path']}", "panofloor.homes.seeds=[]",
         "panofloor.homes.set=null", "pano_depth=layout_json", f"pano_depth.path={preds}",
         "pano_semantics=layout_json", f"pano_semantics.path={preds}",
-        "openings.doors_from_labels=true", "panofloor.density.size=128",
+        "openings.doors_from_labels=true", "density_map.size=128",
         "panofloor.tour.video.width=128", "panofloor.tour.video.speed=6",
         "panofloor.tour.stereo.slice_deg=120", "path_planner.maxfun=40",
         "path_planner.disocclusion_views=1", f"cache_dir={tmp_path / 'cache'}", "quiet=true"])

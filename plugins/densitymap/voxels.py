@@ -1,5 +1,5 @@
 """Panorama pixels to world voxels: the back-projection and deduplication shared by the
-density maps (flows/panofloor/density.py) and the exact-range maps (flows/panofloor/exact.py).
+density maps and the maps counted on a given grid (plugins/densitymap/roomformer.py).
 Points are snapped to `xy_step` in x/y and `z_step` in z and kept once per voxel (the
 RoomFormer/HEAT preprocessing); the loops run in float32 in a fixed order because the voxels
 depend on its rounding."""
