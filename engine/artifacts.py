@@ -297,6 +297,19 @@ class CameraPath:
 
 
 @artifact
+class AnchoringProgress:
+    """Where one region's Progressive Anchoring stands after a video's passes: what an
+    anchoring policy decides the next step from (engine.stages.AnchoringPolicy)."""
+
+    iteration: int  # videos' passes run so far, this one included
+    frames: int  # frames of this video, both anchors' own images included
+    last_forward: int  # index of the forward passes' last localized frame (0: none)
+    last_backward: int  # index of the backward passes' last localized frame (frames - 1: none)
+    remaining: int  # frames left between them without a pose
+    gap_m: float  # metres between the two passes' last anchors
+
+
+@artifact
 class Localization:
     """A frame localized against an anchor, with the evidence the quality gates judge."""
 

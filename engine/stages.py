@@ -17,6 +17,7 @@ from typing import ClassVar
 import numpy as np
 
 from engine.artifacts import (
+    AnchoringProgress,
     CameraPath,
     DensityMap,
     FileSet,
@@ -189,6 +190,27 @@ class FrameLocalizer(Plugin):
         on `source` over to `anchor` instead of computing it again. Default: nothing."""
 
 
+class AnchoringPolicy(Plugin):
+    """The decisions of Progressive Anchoring (TranSpace Sec. 5.2): the passes over each
+    generated video and the step after them. The flow generates, localizes and blends; a pass
+    stops at its first frame that fails the localizer's gates."""
+
+    stage = "anchoring_policy"
+
+    @abstractmethod
+    def passes(self, frames: int) -> list[tuple[list[int], str]]:
+        """The passes over one video of `frames` frames (0 and frames - 1 are the keyframes'
+        own images): (frame indices in the order they are localized, "forward" from the front
+        anchor | "backward" from the rear one). Each index in at most one pass; the passes of
+        one video run concurrently."""
+
+    @abstractmethod
+    def next_step(self, progress: AnchoringProgress) -> str:
+        """After a video's passes: "done"; "close" (localize the middle frame against both
+        anchors, then the two last segments); or "densify" (a new video between the last
+        anchors, until the flow's `anchoring.max_iterations`)."""
+
+
 class SequencePoseEstimator(Plugin):
     """Estimates poses for a whole sequence whose first and last frames are known keyframes."""
 
@@ -344,7 +366,7 @@ STAGES: dict[str, type[Plugin]] = {
     for cls in (
         SceneSource, CaptureBuilder, Renderer, Inpainter, DepthEstimator, PanoramaDepthEstimator, PanoramaSemantics,
         VideoGenerator,
-        FrameLocalizer, SequencePoseEstimator, Reconstructor, DensityMapper, DensityDenoiser,
+        FrameLocalizer, AnchoringPolicy, SequencePoseEstimator, Reconstructor, DensityMapper, DensityDenoiser,
         FloorplanSegmenter,
         OpeningsPlacer, GraphBuilder, PathPlanner, ViewSynthesizer, Upsampler, Exporter, Metric,
     )

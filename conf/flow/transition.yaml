@@ -10,6 +10,7 @@ defaults:
   - /depth: oracle
   - /video: blueprint
   - /localizer: sift_pnp
+  - /anchoring_policy: bidirectional        # the passes and what follows them (meet_distance, closing)
   - /reconstructor: tsdf
   - /metric@metrics.psnr: psnr
   - /metric@metrics.ssim: ssim
@@ -72,7 +73,6 @@ anchoring:
   iterative: true      # false: one video, no re-generation (Table 2 "w/o Iterative Gen.")
   blending: true       # false: anchors are raw generated frames (Table 2 "w/o Vol. Blending")
   max_iterations: 4
-  meet_distance: 0.6   # metres between the passes' last anchors to start the closing iteration
   heldout_every: 4     # every 4th frame of the first video is held out for evaluation
   levels: 5
   seed: 0

@@ -22,7 +22,7 @@ import numpy as np
 
 from engine import geometry
 from engine.artifacts import (
-    CameraPath, DensityMap, FileSet, Floorplan, Frame, FrameSequence, InpaintRequest, Localization,
+    AnchoringProgress, CameraPath, DensityMap, FileSet, Floorplan, Frame, FrameSequence, InpaintRequest, Localization,
     SEM, SEMANTIC_CLASSES, Metrics, NavGraph, Panorama, PoseTrack, Scene, SceneData, VideoRequest,
 )
 from engine.errors import InputError
@@ -270,6 +270,30 @@ def check_reconstructor(spec, tmp_dir) -> None:
     expect(scene.mesh is not None or scene.tsdf is not None, spec, "reconstruction is empty")
 
 
+def check_anchoring_policy(spec, tmp_dir) -> None:
+    p = build(spec, tmp_dir)
+    for frames in (2, 3, 16, 17):
+        passes = p.passes(frames)
+        expect(isinstance(passes, list) and passes, spec, "passes() returns a non-empty list")
+        seen: list[int] = []
+        for order, direction in passes:
+            order = list(order)
+            expect(direction in ("forward", "backward"), spec, "a pass is forward or backward")
+            expect(all(0 < i < frames for i in order), spec,
+                   "a pass localizes generated frames 1..frames-1 (0 is the front keyframe's own)")
+            step = 1 if direction == "forward" else -1
+            expect(all(b - a == step for a, b in zip(order, order[1:], strict=False)), spec,
+                   "a forward pass walks up one frame at a time, a backward pass down")
+            seen += order
+        expect(len(seen) == len(set(seen)), spec, "each frame in at most one pass")
+    last = 15
+    done = AnchoringProgress(1, 16, last - 1, last, 0, 0.1)
+    expect(p.next_step(done) == "done", spec, "nothing left between the passes: done")
+    for gap in (0.0, 0.3, 5.0):
+        step = p.next_step(AnchoringProgress(1, 16, 3, 12, 8, gap))
+        expect(step in ("done", "close", "densify"), spec, "next_step() is done, close or densify")
+
+
 def check_density_map(spec, tmp_dir) -> None:
     p = build(spec, tmp_dir)
     pano = samples.panorama(64)  # one panorama of a box room
@@ -429,7 +453,8 @@ CHECKS: dict[str, Callable[[PluginSpec, str], None]] = {
     "video": check_video,
     "localizer": check_localizer, "pose_estimator": check_pose_estimator,
     "reconstructor": check_reconstructor, "denoiser": check_denoiser, "segmenter": check_segmenter,
-    "openings": check_openings, "density_map": check_density_map, "graph_builder": check_graph_builder,
+    "openings": check_openings, "density_map": check_density_map,
+    "anchoring_policy": check_anchoring_policy, "graph_builder": check_graph_builder,
     "path_planner": check_path_planner,
     "view_synth": check_view_synth, "upsampler": check_upsampler,
     "exporter": check_exporter, "metric": check_metric,

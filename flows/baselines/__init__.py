@@ -1,4 +1,4 @@
-"""The `baselines` flow (issue 5): pose-estimation methods compared on the same inputs.
+"""The `baselines` flow: pose-estimation methods compared on the same inputs.
 
     scene_a, scene_b -> ... -> regions          (the transition flow's steps: shared cache)
     -> video[LEFT, RIGHT]                        (ONE generated video per region)
@@ -7,7 +7,7 @@
     -> evaluate[LEFT, RIGHT] -> summary
 
 `baselines.method` picks the method: `anchoring` (Progressive Anchoring, the transition flow's
-loop), `forward_only` (the same loop with `anchoring.forward_only=true`), or the name of a
+loop), `forward_only` (the same loop with `anchoring_policy=forward_only`), or the name of a
 `pose_estimator` slot under `estimators` (colmap, sift_chain, prescribed; a third-party plugin
 joins with `/pose_estimator@estimators.NAME: NAME` in the defaults). `baselines.pair` (a suite pair
 name or index) selects a pair of the built-in 12-pair suite, as the transition suite runner does,
@@ -64,6 +64,16 @@ def apply_ablation(cfg) -> None:
             cfg.anchoring[key] = value
 
 
+def use_policy(cfg, name: str) -> None:
+    """Fill the `anchoring_policy` slot with plugin `name` at its defaults (in place)."""
+    from omegaconf import OmegaConf, open_dict
+
+    from engine.registry import config_node, registry
+
+    with open_dict(cfg):
+        cfg.anchoring_policy = OmegaConf.structured(config_node(registry().get("anchoring_policy", name)))
+
+
 def _structure(name: str):
     import os
 
@@ -92,12 +102,14 @@ def build(cfg) -> Flow:
     common = {"method": method, "timeout_s": float(B.get("timeout_s", 0) or 0),
               "end_gap_for": list(B.get("end_gap_for", []))}
     if method in ANCHORING_METHODS:
-        params = {**OmegaConf.to_container(cfg.anchoring, resolve=True), **common,
-                  "forward_only": method == "forward_only"}
+        if method == "forward_only":
+            use_policy(cfg, "forward_only")
+        params = {**OmegaConf.to_container(cfg.anchoring, resolve=True), **common}
         results = flow.map("method", run_anchoring, over=videos, item="video",
                            inputs={"composite": upd},
                            plugins={"generator": "video", "localizer": "localizer", "depth": "depth",
-                                    "renderer": "renderer"}, params=params)
+                                    "renderer": "renderer", "policy": "anchoring_policy"},
+                           params=params)
     else:
         estimators = cfg.get("estimators") or {}
         if method not in estimators:

@@ -1,7 +1,7 @@
 """One step per method kind, all returning a `MethodResult` for one region.
 
 - `run_anchoring`: Progressive Anchoring (`anchoring`), or its front-keyframe-only variant
-  (`forward_only`: `anchoring.forward_only=true`, one forward pass, no backward pass, no closing);
+  (`forward_only`: `anchoring_policy=forward_only`, one forward pass, no backward pass, no closing);
   it generates its own videos (the first is the shared one: same request, same frames).
 - `run_estimator`: any `pose_estimator` plugin on the shared raw frames (colmap, sift_chain,
   prescribed, or a learned one). Its poses are turned into an `AnchoringResult` (anchors = raw
@@ -19,7 +19,7 @@ import numpy as np
 
 from engine.artifacts import SPACE_T, Frame, FrameSequence, Localization, artifact
 from engine.errors import InputError
-from engine.stages import (DepthEstimator, FrameLocalizer, Renderer, SequencePoseEstimator,
+from engine.stages import (AnchoringPolicy, DepthEstimator, FrameLocalizer, Renderer, SequencePoseEstimator,
                            VideoGenerator)
 from flows.transition.alignment import align_depth
 from flows.transition.anchoring import (AnchoringResult, HeldOutFrame, LocalizedFrame, RegionVideo,
@@ -90,16 +90,17 @@ def _guard(method, region, timeout_s, fn) -> MethodResult:
 
 def run_anchoring(video: RegionVideo, composite: Composite, generator: VideoGenerator,
                   localizer: FrameLocalizer, depth: DepthEstimator, renderer: Renderer,
-                  params: dict) -> MethodResult:
+                  policy: AnchoringPolicy, params: dict) -> MethodResult:
     """Step: (forward-only) Progressive Anchoring of one region."""
     P = dict(params)
     method = str(P.pop("method"))
     timeout_s = float(P.pop("timeout_s", 0) or 0)
-    forward_only = bool(P.get("forward_only", False))
+    # a policy without a backward pass never anchors at the rear keyframe: its pose is estimated
+    forward_only = not any(d == "backward" for _, d in policy.passes(int(P["frames"])))
     P.pop("end_gap_for", None)
 
     def go():
-        res = anchor_region(video.task, composite, generator, localizer, depth, renderer, P,
+        res = anchor_region(video.task, composite, generator, localizer, depth, renderer, policy, P,
                             videos=[video])
         # poses of every frame the loop handled (its later videos' frames too), keyframes first,
         # then one unregistered entry per frame it left without a pose

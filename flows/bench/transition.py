@@ -198,14 +198,17 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
 
 def _measure(cfg, comp, tasks, renderer, depth, video, localizer, params, *, quick: bool,
              blas_threads: int, library_default: int) -> BenchResult:
+    from omegaconf import OmegaConf
     from threadpoolctl import threadpool_limits
 
+    from engine.registry import instantiate
     from flows.transition.anchoring import _Loop, anchor_region
 
     w, h = int(cfg.keyframes.width), int(cfg.keyframes.height)
     out = BenchResult("transition")
     task = tasks[0]
-    loop = _Loop(task, comp, video, localizer, depth, renderer, params, None)
+    policy = instantiate(OmegaConf.select(cfg, "anchoring_policy"), slot="anchoring_policy")
+    loop = _Loop(task, comp, video, localizer, depth, renderer, policy, params, None)
     n = int(params["frames"])
     t0 = time.perf_counter()
     frames, gt = loop.generate(task.front.blended, task.rear.blended, n)
@@ -270,9 +273,9 @@ def _measure(cfg, comp, tasks, renderer, depth, video, localizer, params, *, qui
     def both_passes(**settings):
         """(frames/s, CPU seconds of this process per frame, images extracted per frame)."""
         lz = fresh(localizer, **settings)
-        lp = _Loop(task, comp, video, lz, depth, renderer, params, None)
+        lp = _Loop(task, comp, video, lz, depth, renderer, policy, params, None)
         c0, t0 = _cpu_seconds(), time.perf_counter()
-        lp.bidirectional(frames, gt, front, rear, 0)
+        lp.policy_passes(frames, gt, front, rear, 0)
         wall, cpu = time.perf_counter() - t0, _cpu_seconds() - c0
         got = extractions(lz)
         return lp.attempted / wall, cpu / lp.attempted, (float("nan") if got is None else got / lp.attempted)
@@ -313,7 +316,7 @@ def _measure(cfg, comp, tasks, renderer, depth, video, localizer, params, *, qui
             "OpenBLAS threads spin")
     for t in tasks[: 1 if quick else len(tasks)]:
         t0 = time.perf_counter()
-        res = anchor_region(t, comp, video, fresh(localizer), depth, renderer, params)
+        res = anchor_region(t, comp, video, fresh(localizer), depth, renderer, policy, params)
         out.add(f"anchoring loop, sub-region {t.region}", time.perf_counter() - t0, "s",
                 note=f"{len(res.localized)} frames localized, {res.videos} video(s)")
     return out

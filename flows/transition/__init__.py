@@ -76,7 +76,7 @@ def build(cfg) -> Flow:
     anch = flow.map("anchoring", anchor_region, over=tasks, item="task",
                     inputs={"composite": upd, "videos": videos},
                     plugins={"video": "video", "localizer": "localizer", "depth": "depth",
-                             "renderer": "renderer"},
+                             "renderer": "renderer", "policy": "anchoring_policy"},
                     params=cfg.anchoring, record=record_anchoring)
     evals = flow.map("evaluate", evaluate_region, over=anch, item="result",
                      inputs={"composite": upd, "base": bsel, "videos": videos},

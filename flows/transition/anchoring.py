@@ -1,23 +1,21 @@
 """Progressive Anchoring (TranSpace section 5.2) for one LEFT / RIGHT sub-region.
 
-Bidirectional passes localize the generated frames against an evolving anchor: forward from the
-front keyframe to the middle, backward from the rear keyframe to the middle. A frame that fails
-the localizer's gates ends its pass; a frame that passes is volumetrically blended at its
-estimated pose and becomes the next anchor. When the passes do not meet, the last localized
-frames become new keyframes and a new video is generated over the reduced gap (iterative
-densification). When they are within `meet_distance` with frames left between them, the closing
-iteration localizes the middle frame against both anchors (keeping the better), then generates
-and localizes the two final segments.
+Passes localize the generated frames against an evolving anchor; which frames each pass takes,
+in which order, and what follows them is the `anchoring_policy` stage's (default
+`bidirectional`: forward from the front keyframe to the middle, backward from the rear keyframe
+to the middle; plugins/anchoring/policies.py). A frame that fails the localizer's gates ends its
+pass; a frame that passes is volumetrically blended at its estimated pose and becomes the next
+anchor. After a video's passes the policy decides: done; densify (the last localized frames
+become new keyframes and a new video is generated over the reduced gap, up to
+`max_iterations` videos); or close (the middle frame is localized against both anchors, the
+better kept, then the two final segments are generated and localized).
 
 Ground-truth poses of generated frames are split off as soon as a video arrives; the loop only
 ever sees images (and, through the depth slot, the oracle's depth).
 
-`forward_only: true` (a hook for the baselines flow's `forward_only` method; absent = false) runs
-one forward pass over every frame instead of the two passes, and never the closing iteration.
-
-The forward and backward passes of one video are independent until they meet, so they run on two
-threads (`concurrent_passes`, absent = true); each pass keeps its own decisions and anchors, merged
-in the sequential order (forward, then backward), so the result does not depend on the setting."""
+The passes of one video are independent until they meet, so they run on threads
+(`concurrent_passes`, absent = true); each pass keeps its own decisions and anchors, merged in the
+policy's order, so the result does not depend on the setting."""
 
 from __future__ import annotations
 
@@ -27,9 +25,11 @@ from dataclasses import field
 
 import numpy as np
 
-from engine.artifacts import SPACE_T, Frame, FrameSequence, Localization, VideoRequest, artifact
+from engine.artifacts import (
+    SPACE_T, AnchoringProgress, Frame, FrameSequence, Localization, VideoRequest, artifact,
+)
 from engine.errors import InputError
-from engine.stages import DepthEstimator, FrameLocalizer, Renderer, VideoGenerator
+from engine.stages import AnchoringPolicy, DepthEstimator, FrameLocalizer, Renderer, VideoGenerator
 from flows.transition.alignment import align_depth
 from flows.transition.blending import volumetric_blend
 from flows.transition.composition import Composite
@@ -107,9 +107,10 @@ def pair_keyframes(selected: list[SelectedKeyframe], views: list[KeyframeView],
 class _Loop:
     """State of one region's anchoring (kept out of the step function for readability)."""
 
-    def __init__(self, task, composite, video, localizer, depth, renderer, params, ctx):
+    def __init__(self, task, composite, video, localizer, depth, renderer, policy, params, ctx):
         self.task, self.composite, self.params, self.ctx = task, composite, params, ctx
         self.video, self.localizer, self.depth, self.renderer = video, localizer, depth, renderer
+        self.policy = policy
         self.localized: list[LocalizedFrame] = []
         self.decisions: list[dict] = []
         self.videos = 0
@@ -202,19 +203,26 @@ class _Loop:
             self.localized.extend(localized)
         return [(anchor, last) for anchor, last, _, _ in outs]
 
-    def bidirectional(self, frames, gt, fwd, bwd, video):
-        n = len(frames) - 1
-        if self.params.get("forward_only", False):
-            # baseline hook (flows/baselines): one forward pass over every frame, the last one
-            # (the rear keyframe's image) included, so its estimated pose gives the End-Gap
-            [(fwd, lf)] = self.run_passes(frames, gt, [(range(1, n + 1), fwd, "forward")], video)
-            lf = 0 if lf is None else lf
-            return fwd, bwd, lf, (n + 1 if lf == n else n)
-        mid = n // 2
-        (fwd, lf), (bwd, lb) = self.run_passes(frames, gt, [(range(1, mid + 1), fwd, "forward"),
-                                                            (range(n - 1, mid, -1), bwd, "backward")],
-                                               video)
-        return fwd, bwd, (0 if lf is None else lf), (n if lb is None else lb)
+    def policy_passes(self, frames, gt, fwd, bwd, video):
+        """The policy's passes over one video. Returns the last forward and backward anchors and
+        the indices of the last frames they localized (0 / the last index: none). Without a
+        backward pass the rear end counts as reached when the forward pass localized the last
+        frame (the rear keyframe's image, whose estimated pose then gives the End-Gap)."""
+        last = len(frames) - 1
+        plan = self.policy.passes(len(frames))
+        passes = [(order, fwd if d == "forward" else bwd, d) for order, d in plan]
+        out = self.run_passes(frames, gt, passes, video)
+        lf, lb = 0, last
+        for (_, d), (anchor, index) in zip(plan, out, strict=True):
+            if index is None:
+                continue
+            if d == "forward":
+                fwd, lf = anchor, max(lf, index)
+            else:
+                bwd, lb = anchor, min(lb, index)
+        if not any(d == "backward" for _, d in plan) and lf == last:
+            lb = last + 1
+        return fwd, bwd, lf, lb
 
     def dual(self, frame, gt, fwd, bwd, video, index):
         """Closing: localize the middle frame against both anchors, keep the better passing one."""
@@ -243,12 +251,13 @@ class RegionVideo:
 
 def anchor_region(task: RegionKeyframes, composite: Composite, video: VideoGenerator,
                   localizer: FrameLocalizer, depth: DepthEstimator, renderer: Renderer,
-                  params: dict, ctx=None, videos: list[RegionVideo] | None = None) -> AnchoringResult:
+                  policy: AnchoringPolicy, params: dict, ctx=None,
+                  videos: list[RegionVideo] | None = None) -> AnchoringResult:
     """Step (mapped over LEFT / RIGHT): the whole Progressive Anchoring loop of one region.
     `videos`: first videos already generated (flows.transition.first_video); the region's one,
     if there, is used instead of generating it again (the same request, so the same frames)."""
     P = params
-    loop = _Loop(task, composite, video, localizer, depth, renderer, P, ctx)
+    loop = _Loop(task, composite, video, localizer, depth, renderer, policy, P, ctx)
     fwd, bwd = task.front.blended, task.rear.blended
     n = int(P["frames"])
     given = next((v for v in videos or [] if v.region == task.region), None)
@@ -267,13 +276,14 @@ def anchor_region(task: RegionKeyframes, composite: Composite, video: VideoGener
     while True:
         iterations += 1
         video_id = loop.videos - 1
-        fwd, bwd, lf, lb = loop.bidirectional(frames, gt, fwd, bwd, video_id)
+        fwd, bwd, lf, lb = loop.policy_passes(frames, gt, fwd, bwd, video_id)
         remaining = max(0, lb - lf - 1)
         gap = float(np.linalg.norm(fwd.pose[:3, 3] - bwd.pose[:3, 3]))
-        if remaining == 0:
-            met = True
+        step = policy.next_step(AnchoringProgress(iterations, len(frames), lf, lb, remaining, gap))
+        if step == "done" or remaining == 0:
+            met = remaining == 0
             break
-        if gap <= float(P["meet_distance"]) and not P.get("forward_only", False):
+        if step == "close":
             met = True
             m = (lf + lb) // 2
             mid = loop.dual(frames[m], gt[m], fwd, bwd, video_id, m)
@@ -283,7 +293,7 @@ def anchor_region(task: RegionKeyframes, composite: Composite, video: VideoGener
                 for a, b, k in ((fwd, mid, m - lf + 1), (mid, bwd, lb - m + 1)):
                     if k > 2:
                         seg, seg_gt = loop.generate(a, b, k)
-                        _, _, sf, sb = loop.bidirectional(seg, seg_gt, a, b, loop.videos - 1)
+                        _, _, sf, sb = loop.policy_passes(seg, seg_gt, a, b, loop.videos - 1)
                         remaining += max(0, sb - sf - 1)
                 break
         if iterations >= max_iter:

@@ -19,7 +19,7 @@ from flows.transition.composition import Composite
 def generate_video(task: RegionKeyframes, composite: Composite, video: VideoGenerator,
                    params: dict) -> RegionVideo:
     """Step (mapped over regions): the first video of the anchoring loop, generated once."""
-    loop = _Loop(task, composite, video, None, None, None, params, None)
+    loop = _Loop(task, composite, video, None, None, None, None, params, None)
     start, end = task.front.blended, task.rear.blended
     n = int(params["frames"])
     frames, gt = loop.generate(start, end, n)

@@ -166,7 +166,8 @@ class BaseSettings:
 
 @dataclass
 class AnchoringSettings:
-    """`anchoring`: Progressive Anchoring (generate, localize, blend, re-generate)."""
+    """`anchoring`: Progressive Anchoring (generate, localize, blend, re-generate); its passes
+    and what follows them are the `anchoring_policy` stage's (`anchoring_policy.meet_distance`)."""
 
     frames: int = ranged(16, "[2, inf)")
     """Frames of the first video per region (both ends included)."""
@@ -176,8 +177,6 @@ class AnchoringSettings:
     """Blend anchors into the frames (false: anchors are the raw generated frames)."""
     max_iterations: int = ranged(4, "[1, inf)")
     """Videos generated per region at most."""
-    meet_distance: float = ranged(0.6, "[0, inf)")
-    """Metres between the two passes' last anchors that starts the closing iteration."""
     heldout_every: int = ranged(4, "[0, inf)")
     """Every n-th frame of the first video is held out for evaluation (0: none)."""
     levels: int = ranged(5, "[1, inf)")

@@ -13,7 +13,7 @@ from flows.transition.selection import select_keyframe
 
 SELECTION = {"candidates": 2, "max_mae": 0.25, "choose": {}, "levels": 5, "seed": 0}
 ANCHORING = {"frames": 12, "iterative": True, "blending": True, "max_iterations": 3,
-             "meet_distance": 0.6, "heldout_every": 4, "levels": 5, "seed": 0}
+             "heldout_every": 4, "levels": 5, "seed": 0}
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,8 @@ def test_anchoring_meets_in_the_middle_on_a_consistent_video(region_task, compos
     video = make_plugin("video", "blueprint", jitter_m=0.0, jitter_deg=0.0, drift_m=0.0, drift_deg=0.0,
                         lighting_shift=0.0, blob_rate=0.0, broken_rate=0.0)
     res = anchor_region(region_task, composite, video, make_plugin("localizer", "sift_pnp"),
-                        make_plugin("depth", "oracle"), renderer, ANCHORING)
+                        make_plugin("depth", "oracle"), renderer, make_plugin("anchoring_policy", "bidirectional"),
+                        ANCHORING)
     assert res.met and res.unlocalized == 0
     directions = {lf.direction for lf in res.localized}
     assert {"forward", "backward"} <= directions  # both passes contributed
@@ -49,13 +50,14 @@ def test_concurrent_passes_record_what_sequential_passes_record(region_task, com
     from flows.transition.anchoring import _Loop
 
     video, depth = make_plugin("video", "blueprint"), make_plugin("depth", "oracle")
-    frames, gt = _Loop(region_task, composite, video, None, depth, renderer, ANCHORING, None).generate(
+    frames, gt = _Loop(region_task, composite, video, None, depth, renderer, None, ANCHORING, None).generate(
         region_task.front.blended, region_task.rear.blended, 8)
     records = []
     for concurrent in (False, True):
         loop = _Loop(region_task, composite, video, make_plugin("localizer", "sift_pnp"), depth, renderer,
+                     make_plugin("anchoring_policy", "bidirectional"),
                      {**ANCHORING, "concurrent_passes": concurrent}, None)
-        ends = loop.bidirectional(frames, gt, region_task.front.blended, region_task.rear.blended, 0)
+        ends = loop.policy_passes(frames, gt, region_task.front.blended, region_task.rear.blended, 0)
         records.append((ends[2:], loop.decisions, [(lf.index, lf.direction, lf.anchor.pose) for lf in loop.localized]))
     (ends_s, dec_s, loc_s), (ends_c, dec_c, loc_c) = records
     assert ends_s == ends_c and dec_s == dec_c and len(dec_s) >= 2
@@ -72,13 +74,14 @@ def test_the_loop_extracts_one_image_per_generated_frame(region_task, composite,
     from flows.transition.anchoring import _Loop
 
     video, depth = make_plugin("video", "blueprint"), make_plugin("depth", "oracle")
-    frames, gt = _Loop(region_task, composite, video, None, depth, renderer, ANCHORING, None).generate(
+    frames, gt = _Loop(region_task, composite, video, None, depth, renderer, None, ANCHORING, None).generate(
         region_task.front.blended, region_task.rear.blended, 10)
     counts = {}
     for carry in (True, False):
         loc = make_plugin("localizer", "sift_pnp", carry_features=carry)
-        loop = _Loop(region_task, composite, video, loc, depth, renderer, ANCHORING, None)
-        loop.bidirectional(frames, gt, region_task.front.blended, region_task.rear.blended, 0)
+        loop = _Loop(region_task, composite, video, loc, depth, renderer,
+                     make_plugin("anchoring_policy", "bidirectional"), ANCHORING, None)
+        loop.policy_passes(frames, gt, region_task.front.blended, region_task.rear.blended, 0)
         assert len(loop.localized) >= 4
         keyframes = {region_task.front.blended.name, region_task.rear.blended.name}
         used = len({d["anchor"] for d in loop.decisions} - keyframes)  # blended anchors localized against
@@ -104,7 +107,8 @@ class NoiseVideo(VideoGenerator):
 def test_a_video_that_never_localizes_ends_with_a_clear_error(region_task, composite, renderer, make_plugin):
     with pytest.raises(InputError, match="no generated frame of region LEFT localized"):
         anchor_region(region_task, composite, NoiseVideo(), make_plugin("localizer", "sift_pnp"),
-                      make_plugin("depth", "oracle"), renderer, {**ANCHORING, "max_iterations": 2})
+                      make_plugin("depth", "oracle"), renderer, make_plugin("anchoring_policy", "bidirectional"),
+                      {**ANCHORING, "max_iterations": 2})
 
 
 class EmptyInpainter(Inpainter):
