@@ -406,9 +406,7 @@ def cmd_plugins(args: list[str]) -> int:
             raise ConfigError("usage: doorway plugins show NAME (or STAGE/NAME)")
         specs = reg.find(args[1])
         if not specs:
-            names = [s.name for s in reg.all()]
-            raise UnknownPluginError(f"no plugin named '{args[1]}'{did_you_mean(args[1], names)}; "
-                                     "`doorway plugins` lists them")
+            return _show_section(console, args[1], [s.name for s in reg.all()])
         for spec in specs:
             console.print(f"[bold]{spec.stage}/{spec.name}[/]  ({spec.package})  {spec.description}")
             console.print(f"target: {spec.target_path}")
@@ -437,6 +435,28 @@ def cmd_plugins(args: list[str]) -> int:
     for failure in reg.failures:
         console.print(f"[red]failed to load[/] {failure.entry_point} from package "
                       f"'{failure.package}': {failure.reason}")
+    return 0
+
+
+def _show_section(console, name: str, plugin_names: list[str]) -> int:
+    """`doorway plugins show SECTION`: a flow's own settings section (`anchoring`,
+    `panofloor.tour.stereo`), for a name no plugin has."""
+    from rich.markup import escape
+
+    from engine.config_check import preset_sections, section_schema
+
+    found = section_schema(name)
+    if not found:
+        sections = sorted({s for secs in preset_sections().values() for s in secs})
+        raise UnknownPluginError(f"no plugin or flow section named '{name}'"
+                                 f"{did_you_mean(name, plugin_names + sections)}; `doorway plugins` "
+                                 f"lists the plugins; flow sections: {', '.join(sections)}")
+    for schema, flows in found.items():
+        doc = " ".join(inspect.cleandoc(schema.__doc__ or "").split())
+        where = "every run" if flows == ["run"] else f"flow {', '.join(flows)}"
+        console.print(f"[bold]{name}[/]  (settings of {where})  {escape(doc)}")
+        console.print(settings_table(schema))
+        console.print(f"set it with: doorway run {name}.FIELD=VALUE")
     return 0
 
 

@@ -61,6 +61,42 @@ def flow_sections(cfg) -> dict:
     return dict(sections)
 
 
+def preset_sections() -> dict[str, dict]:
+    """{flow name: its {section: schema}} for every flow preset in the `conf` package
+    (conf/flow/NAME.yaml naming `flow.settings`), with the run settings every flow shares."""
+    import glob
+    import os
+
+    import yaml
+
+    from engine import settings
+
+    import conf
+
+    out = {"run": dict(settings.SECTIONS)}
+    for path in sorted(glob.glob(os.path.join(os.path.dirname(conf.__file__), "flow", "*.yaml"))):
+        with open(path) as f:
+            doc = yaml.safe_load(f) or {}
+        flow = doc.get("flow") or {}
+        if isinstance(flow, dict) and flow.get("settings"):
+            out[str(flow.get("name") or os.path.basename(path)[:-5])] = flow_sections({"flow": flow})
+    return out
+
+
+def section_schema(name: str) -> dict[type, list[str]]:
+    """{settings dataclass: the flows whose presets have it} for a dotted section (`anchoring`,
+    `panofloor.tour.stereo`); a ByKey section gives each dataclass it can pick."""
+    head, *rest = name.split(".")
+    found: dict[type, list[str]] = {}
+    for flow, sections in preset_sections().items():
+        for schema in schema_classes(sections[head]) if head in sections else []:
+            for part in rest:
+                schema = _nested_dataclass(_hints(schema).get(part)) if schema else None
+            if schema is not None:
+                found.setdefault(schema, []).append(flow)
+    return found
+
+
 def schema_classes(schema) -> list[type]:
     """The dataclasses a section schema can be (a dataclass, or a ByKey's options)."""
     if _is_schema(schema):

@@ -109,6 +109,19 @@ def test_plugins_list_and_show(capsys):
     assert "did you mean 'mean_fill_test'" in capsys.readouterr().err
 
 
+def test_plugins_show_describes_a_flows_own_settings_sections(capsys):
+    """A name no plugin has: the flow section of that dotted name, with types and ranges."""
+    assert main(["plugins", "show", "panofloor.tour.stereo"]) == 0
+    out = capsys.readouterr().out
+    assert "settings of flow panofloor" in out and "ipd" in out and "(0, inf)" in out
+    assert main(["plugins", "show", "anchoring"]) == 0
+    out = capsys.readouterr().out
+    assert "baselines, transition" in out and "max_iterations" in out and "[1, inf)" in out
+    assert main(["plugins", "show", "panofloor.tour.sterep"]) == 2
+    err = capsys.readouterr().err
+    assert "no plugin or flow section named 'panofloor.tour.sterep'" in err and "anchoring" in err
+
+
 def test_inspect(tmp_path, capsys):
     assert run(tmp_path) == 0
     capsys.readouterr()
