@@ -56,6 +56,7 @@ class RunState:
         self.reports: dict[str, StepReport] = {s: StepReport() for s in flow.steps}
         self._plugins: dict[str, Any] = {}
         self.tainted: set[str] = set()  # steps whose output holds or derives from a failed item
+        self.tainted_elements: set[tuple[str, int]] = set()  # (map step, index) of those elements
         self.failures: list[dict[str, Any]] = []  # failed items: {item, step, index, error}
         self._lock = threading.RLock()
         self._step_locks = {s: threading.Lock() for s in flow.steps}
@@ -254,19 +255,33 @@ class RunState:
         self._record(step, outputs)
         self.progress.done(step.name, seconds)
 
-    def _inputs_failed(self, step: Step) -> bool:
-        """Whether an input of `step` holds or derives from a failed item."""
-        return any(up in self.tainted or contains_failure(self.values.get(up))
-                   for up in step.inputs.values())
+    def _inputs_failed(self, step: Step, index: int | None = None) -> bool:
+        """Whether an input of `step` holds or derives from a failed item. For element `index`
+        of a flow with item failures, an input mapped over the same batch counts by its own
+        element i only: a healthy item beside a failed one is cached as usual."""
+        aligned = set(step.aligned(self.flow)) if index is not None and self.flow.item_failures else set()
+        for pname, up in step.inputs.items():
+            if pname not in aligned:
+                if up in self.tainted or contains_failure(self.values.get(up)):
+                    return True
+                continue
+            values = self.values.get(up)
+            element = values[index] if isinstance(values, list) and index < len(values) else None
+            if (up, index) in self.tainted_elements or failure_of(element):
+                return True
+        return False
 
     def _taint(self, step: Step, out: Any, item: Any = None, index: int | None = None) -> bool:
         """Whether `out` must not be served from the cache: it is a failed item, or it was
         computed from one (its item or an input). A failure that starts here is listed."""
         error = failure_of(out)
-        derived = bool(failure_of(item)) or self._inputs_failed(step)
+        derived = bool(failure_of(item)) or self._inputs_failed(step, index) or \
+            (index is not None and (step.over, index) in self.tainted_elements)
         if error or derived:
             with self._lock:
                 self.tainted.add(step.name)
+                if index is not None:
+                    self.tainted_elements.add((step.name, index))
                 if error and not derived:
                     self.failures.append({"item": out.name, "step": step.name, "index": index,
                                           "error": error})

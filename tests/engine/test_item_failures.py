@@ -90,7 +90,10 @@ def test_a_failed_item_is_retried_and_the_others_come_from_the_cache(tmp_path):
     BAD.clear()
     CALLS.clear()
     state = run(build(["a", "bb"]), tmp_path)
-    assert ("load", "bb") in CALLS and ("load", "a") not in CALLS
+    assert ("load", "bb") in CALLS and ("double", "bb") in CALLS
+    # "a" came through beside the failure: its elements were cached, `double`'s too (its
+    # `loaded` input held the failure, but at bb's index, not a's)
+    assert ("load", "a") not in CALLS and ("double", "a") not in CALLS
     assert state.metrics().values["total"] == 2 * (1 + 2) and not state.item_failures()
 
 
