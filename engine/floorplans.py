@@ -1,5 +1,6 @@
 """Point queries on a Floorplan (rooms as polygons in world metres): which room holds a point,
-how far a point lies from every room. Shared by the flows and the graph-builder plugins."""
+how far a point lies from every room; and a valid area from an outline that may cross itself.
+Shared by the flows and the graph-builder plugins."""
 
 from __future__ import annotations
 
@@ -7,6 +8,26 @@ import numpy as np
 from shapely.geometry import Point, Polygon
 
 from engine.artifacts import Floorplan
+
+
+def valid_area(points: np.ndarray):
+    """The area an outline (Kx2, metres or pixels) encloses as a valid shapely geometry: the
+    polygon itself, else its zero-width buffer (the usual repair), else, where that repair is
+    still invalid (a traced outline that crosses itself can leave one), its polygonal parts by
+    shapely.make_valid. Overlays (difference, union) on it do not raise TopologyException."""
+    import shapely
+    from shapely.geometry import MultiPolygon
+
+    poly = Polygon(np.asarray(points, float))
+    if poly.is_valid:
+        return poly
+    fixed = poly.buffer(0)
+    if fixed.is_valid:
+        return fixed
+    parts = [g for g in getattr(shapely.make_valid(poly), "geoms", [shapely.make_valid(poly)])
+             if g.geom_type in ("Polygon", "MultiPolygon") and not g.is_empty]
+    flat = [q for g in parts for q in getattr(g, "geoms", [g])]
+    return flat[0] if len(flat) == 1 else MultiPolygon(flat)
 
 
 def room_of(floorplan: Floorplan, xy: np.ndarray, tolerance: float) -> int | None:

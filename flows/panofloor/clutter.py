@@ -22,6 +22,7 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import split, unary_union
 
 from engine.artifacts import DensityMap, Floorplan
+from engine.floorplans import valid_area
 from flows.panofloor.artifacts import HomeClutter, HomeDensity, HomeFloorplan
 
 
@@ -81,8 +82,7 @@ def without_captures(polygons: list[np.ndarray], cameras_xy: np.ndarray, radius:
     discs = unary_union([Point(c).buffer(radius, 16) for c in np.asarray(cameras_xy, float).reshape(-1, 2)])
     out = []
     for p in polygons:
-        poly = Polygon(np.asarray(p, float))
-        poly = poly if poly.is_valid else poly.buffer(0)
+        poly = valid_area(p)
         if not poly.intersects(discs):
             out.append(p)
             continue

@@ -32,6 +32,7 @@ from shapely.geometry import Point, Polygon
 from shapely.ops import unary_union
 
 from engine.artifacts import CameraPath, Floorplan, GraphNode, NavGraph, Opening, artifact
+from engine.floorplans import valid_area
 
 from engine.stages import PathPlanner
 from flows.panofloor.artifacts import HomeDepth
@@ -62,7 +63,7 @@ def waypoint(a: GraphNode, b: GraphNode, floorplan: Floorplan) -> Opening:
     if rooms:
         room = Polygon(np.asarray(rooms[0].polygon, float))
         room = room if room.is_valid else room.buffer(0)
-        blocked = unary_union([room.exterior] + [Polygon(np.asarray(c, float)).buffer(0)
+        blocked = unary_union([room.exterior] + [valid_area(c)
                                                 for c in floorplan.clutter if len(c) >= 3])
         for off in np.arange(0.0, max(3.0, 0.5 * length), 0.1):
             cands = [centre + s * off * across for s in ((1,) if off == 0 else (1, -1))]

@@ -41,3 +41,24 @@ def test_a_disc_on_the_edge_of_an_outline_leaves_one_notched_polygon():
     parts = without_captures(square, np.array([[2.0, 1.0]]), 0.5)
     assert len(parts) == 1 and Polygon(parts[0]).area < 4.0 - 0.3
     assert not Polygon(parts[0]).contains(Point(1.8, 1.0))
+
+
+def test_an_outline_whose_usual_repair_stays_invalid_is_cut_without_raising():
+    """A traced clutter outline that crosses itself so that its zero-width buffer is still
+    invalid (seen on a home of the `homes` test split): GEOS raised TopologyException on the
+    cut, which failed the whole run."""
+    import json
+    import os
+
+    from engine.floorplans import valid_area
+
+    with open(os.path.join(os.path.dirname(__file__), "data", "self_crossing_clutter.json")) as f:
+        doc = json.load(f)
+    outline, cameras = np.asarray(doc["outline"]), np.asarray(doc["cameras"])
+    assert not Polygon(outline).buffer(0).is_valid  # the case itself
+    area = valid_area(outline)
+    assert area.is_valid and area.area > 0.5 * abs(Polygon(outline).buffer(0).area)
+    parts = without_captures([outline], cameras, 0.3)
+    assert parts and all(Polygon(p).is_valid for p in parts)
+    cut = unary_union([Polygon(p) for p in parts])
+    assert cut.area < area.area and not cut.contains(Point(cameras[0]))
