@@ -6,7 +6,8 @@
 #   doorway run -m flow=panofloor denoiser=none,classical,ldm    # the denoising ablation (ldm: torch)
 #   doorway run flow=panofloor scene_source=zind scene_source.path=DIR   # photographs: the real-photo route
 defaults:
-  # by what the source provides: with a ground-truth range `oracle` depth and no labels; for
+  # by what the source provides: with a ground-truth range `oracle` depth (labels: `net` for a
+  # generated home, `none` for Structured3D); for
   # photographs alone (ZInD) `layout` depth and labels (the real-photo route, docs/panofloor.md
   # "Real photographs"), whose room outlines the segmenter then uses. Logged per home; name a
   # plugin (pano_depth=net) or set pano_depth.photos=... to choose otherwise.

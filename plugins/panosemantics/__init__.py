@@ -115,8 +115,15 @@ class BySourceSemanticsConfig:
     """The labeller chosen by what the scene source provides (plugins/panosemantics/
     by_source.py): the panofloor flow's default."""
 
+    generated: str = "net"
+    """For the panoramas of a generated home (they carry a ground-truth range and the
+    renderer's labels: the synthetic homes): the labeller trained on such homes (needs torch;
+    `none`: openings from the density map alone). Chosen on homes_dev, openings F1 0.56 -> 0.84
+    there (docs/results.md)."""
+    generated_settings: dict[str, Any] = plugin_settings("pano_semantics", "generated")
+    """Its settings."""
     with_depth: str = "none"
-    """For panoramas that carry a ground-truth range (synthetic homes, Structured3D)."""
+    """For other panoramas that carry a ground-truth range (Structured3D)."""
     with_depth_settings: dict[str, Any] = plugin_settings("pano_semantics", "with_depth")
     """Its settings."""
     photos: str = "layout"

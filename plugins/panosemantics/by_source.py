@@ -1,7 +1,10 @@
 """The `by_source` labeller: the panofloor flow's default, picking the labeller by what the scene
-source provides, as pano_depth `by_source` does: `with_depth` (`none`) for panoramas that carry
-a ground-truth range, `photos` (`layout`: doors and windows along the predicted walls) for
-photographs alone. Logged per panorama kind; `pano_semantics=NAME` skips the choice.
+source provides, as pano_depth `by_source` does: `generated` (`net`, the labeller trained on
+generated homes) for the panoramas of a generated home (a ground-truth range and the renderer's
+labels), `with_depth` (`none`) for other panoramas with a ground-truth range (Structured3D),
+`photos` (`layout`: doors and windows along the predicted walls) for photographs alone. Logged
+per panorama kind; `pano_semantics=NAME` skips the choice. A plugin is built when the first
+panorama of its kind arrives, so a source without generated homes never needs torch.
 """
 
 from __future__ import annotations
@@ -9,6 +12,7 @@ from __future__ import annotations
 import logging
 
 from engine.artifacts import Panorama
+from engine.errors import ConfigError
 from engine.stages import PanoramaSemantics
 from plugins.panosemantics import BySourceSemanticsConfig
 
@@ -27,14 +31,22 @@ class BySourceSemantics(PanoramaSemantics):
         from engine.registry import registry
 
         c = self.config
-        name, settings = (c.photos, c.photos_settings) if panorama.depth is None else \
-            (c.with_depth, c.with_depth_settings)
+        key = "photos" if panorama.depth is None else \
+            "generated" if panorama.semantic is not None else "with_depth"
+        name, settings = getattr(c, key), getattr(c, f"{key}_settings")
         if name not in self._plugins:
-            self._plugins[name] = registry().build("pano_semantics", name, dict(settings))
+            try:
+                self._plugins[name] = registry().build("pano_semantics", name, dict(settings))
+            except ConfigError as err:  # e.g. `net` without torch: name the setting that chose it
+                raise ConfigError(f"{err} (chosen by pano_semantics.{key}={name}; set "
+                                  f"pano_semantics.{key}=none for openings from the density map "
+                                  "alone)") from err
         if name not in self._logged:
             self._logged.add(name)
-            log.info("pano_semantics by_source: %s -> %s", "photographs without ground-truth "
-                     "range" if panorama.depth is None else "panoramas with ground-truth range", name)
+            kinds = {"photos": "photographs without ground-truth range",
+                     "generated": "generated panoramas (ground-truth range and labels)",
+                     "with_depth": "panoramas with ground-truth range"}
+            log.info("pano_semantics by_source: %s -> %s", kinds[key], name)
         return self._plugins[name]
 
     def places_doors_for(self, panorama: Panorama) -> bool:

@@ -32,7 +32,8 @@ def test_a_photo_source_composes_to_the_real_photo_route_and_a_choice_overrides_
     cfg = compose(["scene_source=zind", f"scene_source.path={path}"])
     assert cfg.pano_depth._target_ == "plugins.panodepth.by_source.BySourceDepth"
     assert (cfg.pano_depth.with_depth, cfg.pano_depth.photos) == ("oracle", "layout")
-    assert (cfg.pano_semantics.with_depth, cfg.pano_semantics.photos) == ("none", "layout")
+    assert (cfg.pano_semantics.generated, cfg.pano_semantics.with_depth, cfg.pano_semantics.photos) == \
+        ("net", "none", "layout")
     assert cfg.segmenter.outlines is True
     net = compose(["scene_source=zind", f"scene_source.path={path}", "pano_depth=net"])
     assert net.pano_depth._target_ == "plugins.panodepth.net.NetPanoramaDepth"
@@ -61,6 +62,30 @@ def test_by_source_picks_by_the_ground_truth_range_and_logs_it(caplog):
     assert "with ground-truth range -> oracle" in caplog.text and out[0][2] is None
     named = BySourceDepth(photos="oracle")
     assert named.choose([_panorama(False)])[0] == "oracle"
+
+
+def test_by_source_labels_build_a_labeller_only_for_the_panoramas_that_need_it(monkeypatch):
+    """Photographs and other sources' panoramas never build the `generated` labeller (`net`:
+    torch); when it cannot be built, the error names the setting that chose it and the
+    torch-free choice."""
+    from engine.errors import ConfigError
+    from plugins.panosemantics.by_source import BySourceSemantics
+
+    build = registry().build
+
+    def no_net(stage, name, settings=None):
+        if name == "net":
+            raise ConfigError("pano_semantics 'net' needs torch, which is not installed")
+        return build(stage, name, settings)
+
+    monkeypatch.setattr(registry(), "build", no_net)
+    plugin = BySourceSemantics(photos="none")
+    assert plugin.labels(_panorama(False)) is None  # `none` for the photograph: no torch needed
+    assert plugin.labels(_panorama(True)) is None  # a range without the renderer's labels: `none`
+    generated = _panorama(True)
+    generated.semantic = np.zeros(generated.depth.shape, np.uint8)
+    with pytest.raises(ConfigError, match=r"pano_semantics.generated=net; set pano_semantics.generated=none"):
+        plugin.labels(generated)
 
 
 def rect(x0, y0, x1, y1):
