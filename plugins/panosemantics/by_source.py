@@ -34,20 +34,20 @@ class BySourceSemantics(PanoramaSemantics):
         key = "photos" if panorama.depth is None else \
             "generated" if panorama.semantic is not None else "with_depth"
         name, settings = getattr(c, key), getattr(c, f"{key}_settings")
-        if name not in self._plugins:
+        if key not in self._plugins:  # one per kind: two kinds may name a plugin with other settings
             try:
-                self._plugins[name] = registry().build("pano_semantics", name, dict(settings))
+                self._plugins[key] = registry().build("pano_semantics", name, dict(settings))
             except ConfigError as err:  # e.g. `net` without torch: name the setting that chose it
                 raise ConfigError(f"{err} (chosen by pano_semantics.{key}={name}; set "
                                   f"pano_semantics.{key}=none for openings from the density map "
                                   "alone)") from err
-        if name not in self._logged:
-            self._logged.add(name)
+        if key not in self._logged:
+            self._logged.add(key)
             kinds = {"photos": "photographs without ground-truth range",
                      "generated": "generated panoramas (ground-truth range and labels)",
                      "with_depth": "panoramas with ground-truth range"}
             log.info("pano_semantics by_source: %s -> %s", kinds[key], name)
-        return self._plugins[name]
+        return self._plugins[key]
 
     def places_doors_for(self, panorama: Panorama) -> bool:
         return self.choose(panorama).places_doors_for(panorama)

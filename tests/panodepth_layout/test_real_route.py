@@ -88,6 +88,17 @@ def test_by_source_labels_build_a_labeller_only_for_the_panoramas_that_need_it(m
         plugin.labels(generated)
 
 
+def test_by_source_labels_keep_each_kinds_own_settings():
+    """Two kinds naming one plugin with other settings get one instance each."""
+    from plugins.panosemantics.by_source import BySourceSemantics
+
+    plugin = BySourceSemantics(photos="layout", with_depth="layout",
+                               photos_settings={"min_window": 0.4},
+                               with_depth_settings={"min_window": 1.5})
+    photo, ranged = plugin.choose(_panorama(False)), plugin.choose(_panorama(True))
+    assert (photo.config.min_window, ranged.config.min_window) == (0.4, 1.5)
+
+
 def rect(x0, y0, x1, y1):
     return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
 
