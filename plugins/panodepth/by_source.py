@@ -26,15 +26,19 @@ class BySourceDepth(PanoramaDepthEstimator):
 
     def choose(self, panoramas: list[Panorama]) -> tuple[str, PanoramaDepthEstimator]:
         """(the plugin's name, the plugin) for a home's panoramas."""
+        return self._choose(panoramas)[1:]
+
+    def _choose(self, panoramas: list[Panorama]) -> tuple[str, str, PanoramaDepthEstimator]:
+        """(the kind, photos or with_depth; the plugin's name; the plugin), one plugin per
+        kind: both kinds may name one plugin with other settings."""
         from engine.registry import registry
 
         c = self.config
-        photos = any(p.depth is None for p in panoramas)
-        name, settings = (c.photos, c.photos_settings) if photos else \
-            (c.with_depth, c.with_depth_settings)
-        if name not in self._plugins:
-            self._plugins[name] = registry().build("pano_depth", name, dict(settings))
-        return name, self._plugins[name]
+        key = "photos" if any(p.depth is None for p in panoramas) else "with_depth"
+        name, settings = getattr(c, key), getattr(c, f"{key}_settings")
+        if key not in self._plugins:
+            self._plugins[key] = registry().build("pano_depth", name, dict(settings))
+        return key, name, self._plugins[key]
 
     def estimate(self, panorama: Panorama):
         return self.choose([panorama])[1].estimate(panorama)
@@ -46,8 +50,8 @@ class BySourceDepth(PanoramaDepthEstimator):
         return self.choose([panorama])[1].estimate_with_outline(panorama)
 
     def estimate_home(self, panoramas: list[Panorama]) -> list[tuple]:
-        name, plugin = self.choose(panoramas)
-        kind = "photographs without ground-truth range" if name == self.config.photos else \
+        key, name, plugin = self._choose(panoramas)
+        kind = "photographs without ground-truth range" if key == "photos" else \
             "panoramas with ground-truth range"
         log.info("pano_depth by_source: %d %s -> %s", len(panoramas), kind, name)
         return plugin.estimate_home(panoramas)

@@ -62,6 +62,11 @@ def test_by_source_picks_by_the_ground_truth_range_and_logs_it(caplog):
     assert "with ground-truth range -> oracle" in caplog.text and out[0][2] is None
     named = BySourceDepth(photos="oracle")
     assert named.choose([_panorama(False)])[0] == "oracle"
+    # both kinds naming one plugin keep their own settings
+    two = BySourceDepth(photos="oracle", photos_settings={"noise": 0.0},
+                        with_depth_settings={"noise": 0.05})
+    assert two.choose([_panorama(False)])[1].config.noise == 0.0
+    assert two.choose([_panorama(True)])[1].config.noise == 0.05
 
 
 def test_by_source_labels_build_a_labeller_only_for_the_panoramas_that_need_it(monkeypatch):
