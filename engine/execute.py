@@ -373,8 +373,6 @@ def _params(params: Any) -> Any:
 
 
 def _check_output(step: Step, out: Any) -> None:
-    if isinstance(out, ItemFailure):
-        return
     expected = step.output_type
     if step.is_map:
         expected = typing.get_args(expected)[0] if typing.get_args(expected) else Any

@@ -24,10 +24,10 @@ def valid_area(points: np.ndarray):
     fixed = poly.buffer(0)
     if fixed.is_valid:
         return fixed
-    parts = [g for g in getattr(shapely.make_valid(poly), "geoms", [shapely.make_valid(poly)])
-             if g.geom_type in ("Polygon", "MultiPolygon") and not g.is_empty]
-    flat = [q for g in parts for q in getattr(g, "geoms", [g])]
-    return flat[0] if len(flat) == 1 else MultiPolygon(flat)
+    # make_valid gives a collection of polygons, multipolygons and lines: keep the polygons
+    parts = [g for g in shapely.get_parts(shapely.get_parts(shapely.make_valid(poly)))
+             if g.geom_type == "Polygon" and not g.is_empty]
+    return parts[0] if len(parts) == 1 else MultiPolygon(parts)
 
 
 def room_of(floorplan: Floorplan, xy: np.ndarray, tolerance: float) -> int | None:

@@ -17,6 +17,9 @@ from engine.stages import PanoramaSemantics
 from plugins.panosemantics import BySourceSemanticsConfig
 
 log = logging.getLogger(__name__)
+KINDS = {"photos": "photographs without ground-truth range",
+         "generated": "generated panoramas (ground-truth range and labels)",
+         "with_depth": "panoramas with ground-truth range"}
 
 
 class BySourceSemantics(PanoramaSemantics):
@@ -43,10 +46,7 @@ class BySourceSemantics(PanoramaSemantics):
                                   "alone)") from err
         if key not in self._logged:
             self._logged.add(key)
-            kinds = {"photos": "photographs without ground-truth range",
-                     "generated": "generated panoramas (ground-truth range and labels)",
-                     "with_depth": "panoramas with ground-truth range"}
-            log.info("pano_semantics by_source: %s -> %s", kinds[key], name)
+            log.info("pano_semantics by_source: %s -> %s", KINDS[key], name)
         return self._plugins[key]
 
     def places_doors_for(self, panorama: Panorama) -> bool:
