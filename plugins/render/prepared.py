@@ -1,4 +1,4 @@
-"""What the renderer builds once per scene, and the vectorised shading that uses it.
+"""What the renderer builds once per scene, and the shading that uses it.
 
 Built once (per Scene object): the Embree scene; per-face tables (labels, emissive flag); the
 texture atlas (every material baked to a power-of-two image, packed RGBA uint32, concatenated);
@@ -8,10 +8,7 @@ interpolation of its face's chart corners (open3d returns the barycentrics), a b
 and one gather from the atlas.
 
 Shading is computed per face where it can be (see PreparedScene.shade_into) and per ray
-otherwise, in contiguous planes (one float32 array per quantity) so every step is a contiguous
-numpy loop; cv2.split / cv2.merge convert from and to the interleaved arrays (open3d's outputs, the
-image), which numpy's strided loops do several times slower. Rays are shaded in chunks on two
-threads (numpy and OpenCV release the GIL inside their loops).
+otherwise, in one compiled pass over the rays (plugins.render.kernels), in chunks on two threads.
 """
 
 from __future__ import annotations
@@ -23,7 +20,6 @@ import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
-import cv2
 import numpy as np
 
 from engine.artifacts import Lighting, Material, Mesh, Scene
@@ -91,17 +87,29 @@ class PreparedScene:
                    background):
         """Shade the cast's hits chunk by chunk on two threads. `rays_cam` are the camera-frame
         directions (3 x N), `rays` the cast's N x 6 world rays; `out` holds t (range along the
-        ray; misses become 0) and receives hit, image, normals (facing the viewer), semantic and
-        space.
+        ray; misses become 0) and receives hit, image, normals (facing the viewer; the array may
+        be `normals` itself), semantic and space.
 
         The faces are planar, so what depends on the face and the camera but not on the point
         is computed once per face: the sign that turns the normal towards the camera, the
         ambient + directional light, and each point light's n . (light - point) (constant over
         a plane). Per ray remain the texel lookup, the point lights' distance falloff and the
-        label gathers."""
+        label gathers: one compiled loop (plugins.render.kernels.shade)."""
+        from plugins.render import kernels
+
         view = self._view(lighting, config, pose, prim)
-        in_chunks(len(prim), lambda a, b: self._shade_chunk(
-            view, config, rays_cam, rays, prim, normals, uvs, out, background, a, b))
+        lit, use_lit = _NO_MASK, False
+        if config.shadows and len(view.group):
+            lit, use_lit = self._unshadowed(view, rays_cam, rays, prim, normals, out["t"]), True
+        vc = self.vertex_colors if self.vertex_colors is not None else _NO_COLORS
+        in_chunks(len(prim), lambda a, b: kernels.shade(
+            a, b, out["t"], prim, normals, uvs, rays_cam,
+            view.sign, view.base, self.face_semantic, self.face_space, self.face_textured,
+            self.chart, self.texture, self.atlas,
+            view.numer, view.q, view.group, view.colors, view.inv_r2, lit, use_lit,
+            self.faces, vc, bool(config.vertex_color_lighting), GREY,
+            np.asarray(background, np.float32), self.miss_face,
+            out["hit"], out["image"], out["normals"], out["semantic"], out["space"]))
 
     def _view(self, lighting: Lighting, config, pose, prim) -> _View:
         M = len(self.faces)
@@ -136,127 +144,41 @@ class PreparedScene:
             row += ambient[ch]
             base[ch, idx] = np.where(lit, row, np.float32(1.0)) * _INV255  # emissive: the albedo
 
-        lights, groups = [], {}
-        for pl in lighting.point_lights:
+        L = len(lighting.point_lights)
+        numer = np.zeros((L, M + 1), np.float32)
+        q = np.zeros((L, 3), np.float32)
+        pos_all = np.zeros((L, 3), np.float32)
+        group = np.zeros(L, np.int64)
+        groups: dict[tuple, int] = {}
+        for k, pl in enumerate(lighting.point_lights):
             pos = np.asarray(pl[:3], np.float64)
             power = np.float32(pl[3] if len(pl) > 3 else 1.0)
             key = tuple(float(x) for x in pl[4:7]) if len(pl) >= 7 else tuple(float(x) for x in color)
             # n . (L - p) is n . L - n . v0 for every point p of the face
-            numer = np.zeros(M + 1, np.float32)
             row = np.maximum(flip * (n @ pos - self.face_offset[idx]), 0.0).astype(np.float32)
             row *= power
-            numer[idx] = np.where(lit, row, np.float32(0.0))
+            numer[k, idx] = np.where(lit, row, np.float32(0.0))
             # the light in the camera frame, relative to the camera: |t r + q|^2 = |p - L|^2
-            q = (R.T @ (origin - pos)).astype(np.float32)
-            lights.append((numer, q, groups.setdefault(key, len(groups)), pos.astype(np.float32)))
-        return _View(sign, base, lights, [np.asarray(k, np.float32) * _INV255 for k in groups],
+            q[k] = R.T @ (origin - pos)
+            pos_all[k] = pos
+            group[k] = groups.setdefault(key, len(groups))
+        colors = np.asarray(list(groups) or np.zeros((0, 3)), np.float32).reshape(-1, 3) * _INV255
+        return _View(sign, base, numer, q, group, np.ascontiguousarray(colors), pos_all,
                      np.float32(1.0 / (config.light_radius**2)))
 
-    def _shade_chunk(self, view, config, rays_cam, rays, prim, normals, uvs, out, background, a, b):
-        t = out["t"][a:b]
-        hit = np.isfinite(t, out=out["hit"][a:b])
-        f = prim[a:b].astype(np.intp)  # fancy indexing converts any other index type per call
-        miss = None
-        if not hit.all():
-            miss = ~hit
-            t[miss] = 0.0
-            f[miss] = self.miss_face
-        n = b - a
-        # Embree's normal times the face's sign (misses: Embree gives 0). Interleaving and
-        # de-interleaving go through cv2.merge / cv2.split: numpy's strided column loops cost
-        # several times more than its contiguous arithmetic
-        sign = _take(view.sign, f).reshape(-1, 1)
-        normals_out = out["normals"][a:b]
-        np.multiply(normals[a:b], cv2.merge([sign, sign, sign]).reshape(-1, 3), out=normals_out)
-        _take(self.face_semantic, f, out["semantic"][a:b])
-        _take(self.face_space, f, out["space"][a:b])
-
-        light = np.empty((3, n), np.float32)
-        for ch in range(3):
-            _take(view.base[ch], f, light[ch])
-        if view.lights:
-            self._point_lights(view, config, rays_cam[:, a:b], rays[a:b], t, f, normals_out, light)
-
-        u = np.ascontiguousarray(uvs[a:b, 0])
-        v = np.ascontiguousarray(uvs[a:b, 1])
-        texels = cv2.split(self._texels(f, u, v).reshape(-1, 1, 4))
-        image = out["image"][a:b]
-        planes = []
-        for ch in range(3):  # `light` carries the texels' 1 / 255; cv2 converts 8-bit with SIMD
-            rgb = cv2.multiply(texels[ch], light[ch].reshape(-1, 1), dtype=cv2.CV_32F)
-            # a linear response clipped at 1 (a soft roll-off would flatten the texture contrast
-            # SIFT needs); styles keep albedo x light mostly below 1
-            planes.append(cv2.min(rgb, 1.0, dst=rgb))
-        interleave(planes, image)
-        if self.any_untextured:
-            raw = np.flatnonzero(~_take(self.face_textured, f))
-            if len(raw):
-                light_raw = light[:, raw] * np.float32(255.0)
-                image[raw] = self._untextured(f[raw], u[raw], v[raw], light_raw, config)
-        if miss is not None:
-            image[miss] = background
-
-    def _point_lights(self, view, config, rc, rays, t, f, normals, light):
-        """Add each point light: numer(face) / ((1 + d^2 / r^2) d), d the distance to the hit."""
-        P = rc * t  # the hit in the camera frame, relative to the camera
-        totals: dict[int, np.ndarray] = {}
-        X = np.empty_like(P)
-        for numer, q, group, pos in view.lights:
-            np.add(P, q[:, None], out=X)
+    def _unshadowed(self, view, rays_cam, rays, prim, normals, t_hit) -> np.ndarray:
+        """L x N: False where the segment from a ray's hit to point light k is blocked."""
+        hit = np.isfinite(t_hit)
+        t = np.where(hit, t_hit, np.float32(0.0))
+        f = np.where(hit, prim, self.miss_face).astype(np.intp)
+        facing = normals * view.sign[f][:, None]
+        P = rays_cam * t  # the hits in the camera frame, relative to the camera
+        lit = np.empty((len(view.group), len(t)), bool)
+        for k in range(len(view.group)):
+            X = P + view.q[k][:, None]
             d2 = np.einsum("ij,ij->j", X, X)
-            falloff = cv2.addWeighted(d2, float(view.inv_r2), d2, 0.0, 1.0)  # 1 + d^2 / r^2
-            root = np.add(d2, np.float32(1e-8))
-            falloff *= np.sqrt(root, out=root)
-            contrib = _take(numer, f)
-            contrib /= falloff
-            if config.shadows:
-                contrib *= ~_occluded(self, rays, t, normals, pos, d2)
-            if group in totals:
-                totals[group] += contrib
-            else:
-                totals[group] = contrib
-        for group, total in totals.items():
-            c = view.colors[group]
-            for ch in range(3):  # light += c x total in one pass
-                cv2.scaleAdd(total, float(c[ch]), light[ch], dst=light[ch])
-
-    def _texels(self, f, u, v) -> np.ndarray:
-        """n x 4 uint8 RGBA texels of the hits (barycentric u, v on face f). One contiguous
-        table per coefficient: numpy's arithmetic on strided columns costs several times more
-        than the extra gathers."""
-        c, tex = self.chart, self.texture
-        g = np.empty(len(f), np.float32)
-        s = _take(c[1], f)
-        s *= u
-        s += np.multiply(_take(c[2], f, g), v, out=g)
-        s += _take(c[0], f, g)
-        tt = _take(c[4], f)
-        tt *= u
-        tt += np.multiply(_take(c[5], f, g), v, out=g)
-        tt += _take(c[3], f, g)
-        i = s.astype(np.int32)  # charts are shifted positive at prepare time: truncation = floor
-        j = tt.astype(np.int32)
-        k = np.empty(len(f), np.int32)
-        i &= _take(tex[1], f, k)
-        j &= _take(tex[2], f, k)
-        j <<= _take(tex[3], f, k)
-        i += j
-        i += _take(tex[0], f, k)
-        return _take(self.atlas, i).view(np.uint8).reshape(-1, 4)
-
-    def _untextured(self, f, u, v, light, config) -> np.ndarray:
-        """k x 3 colours of hits on faces without a material: interpolated vertex colours
-        (unlit unless vertex_color_lighting: captured colours already hold the light), or grey."""
-        if self.vertex_colors is not None:
-            tri = self.faces[f]
-            vc = self.vertex_colors
-            col = ((1.0 - u - v)[:, None] * vc[tri[:, 0]] + u[:, None] * vc[tri[:, 1]]
-                   + v[:, None] * vc[tri[:, 2]])
-            if not config.vertex_color_lighting:
-                return col
-        else:
-            col = np.full((len(f), 3), GREY, np.float32)
-        return np.minimum(col * light.T, np.float32(1.0))
+            lit[k] = ~_occluded(self, rays, t, facing, view.pos[k], d2)
+        return lit
 
 
 @dataclasses.dataclass
@@ -266,22 +188,16 @@ class _View:
     sign: np.ndarray  # M + 1 float32: +-1 turns the face normal towards the camera; 0 for a miss
     base: np.ndarray  # 3 x (M + 1) float32: (ambient + directional light) / 255; 1 / 255 on
     # emissive faces, which show their albedo
-    lights: list  # per point light: (numer M + 1 float32, q camera frame, colour group, position)
-    colors: list  # colour of each point-light group (x 1 / 255, as `base`)
+    numer: np.ndarray  # L x (M + 1) float32: each point light's n . (light - point) x power
+    q: np.ndarray  # L x 3 float32: camera minus light, in the camera frame
+    group: np.ndarray  # L int64: each light's colour group
+    colors: np.ndarray  # G x 3 float32: colour of each point-light group (x 1 / 255, as `base`)
+    pos: np.ndarray  # L x 3 float32: the lights' world positions (shadow rays)
     inv_r2: np.float32
 
 
-def interleave(planes: list, dst: np.ndarray) -> None:
-    """Interleave k single-channel planes (n x 1) into the n x k array `dst`."""
-    merged = cv2.merge(planes, dst=dst.reshape(len(dst), 1, -1))
-    if not np.shares_memory(merged, dst):  # cv2 allocated instead of filling dst
-        dst[...] = merged.reshape(dst.shape)
-
-
-def _take(table: np.ndarray, index: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """table[index] for indices known to be in range. mode="clip" skips the bounds errors,
-    and with them the copy numpy makes of `out` in the default mode: 3x faster."""
-    return np.take(table, index, out=out, mode="clip")
+_NO_MASK = np.ones((0, 0), bool)
+_NO_COLORS = np.zeros((0, 3), np.float32)
 
 
 def _pool() -> ThreadPoolExecutor:

@@ -21,7 +21,8 @@ from engine.errors import InputError
 from engine.geometry import check_equirect_shape, equirect_rays, pixel_grid, pixels_to_rays
 from engine.stages import Renderer
 from plugins.render import RaycastConfig
-from plugins.render.prepared import PreparedScene, in_chunks, interleave, prepare
+from plugins.render import kernels
+from plugins.render.prepared import PreparedScene, in_chunks, prepare
 
 
 SCRATCH_RAYS = 1 << 20  # world rays kept between calls per thread (24 MB)
@@ -112,11 +113,11 @@ class RaycastRenderer(Renderer):
                unit_z: bool = False):
         """Cast camera-frame rays (3 x N, float32) from `pose`; shade; gather labels. Everything
         but the Embree cast (which threads itself) runs in ray chunks on two threads. `unit_z`:
-        every ray's z is exactly 1 (pinhole rays), so z x R[j, 2] is R[j, 2]."""
+        every ray's z is exactly 1 (pinhole rays)."""
         import open3d as o3d
 
-        R = pose[:3, :3].astype(np.float32)
-        origin = pose[:3, 3].astype(np.float32)
+        R = np.ascontiguousarray(pose[:3, :3], np.float32)
+        origin = np.ascontiguousarray(pose[:3, 3], np.float32)
         n = rays_cam.shape[1]
         # A fresh 7-13 MB buffer per call goes back to the OS when freed (glibc trims it) and
         # page-faults in again on the next call, a few ms per frame: keep one per thread (up to
@@ -127,27 +128,17 @@ class RaycastRenderer(Renderer):
             if n <= SCRATCH_RAYS:
                 self._scratch.rays = rays
 
-        def make_rays(a: int, b: int) -> None:
-            x, y, z = rays_cam[:, a:b]
-            planes = [np.full((b - a, 1), origin[j], np.float32) for j in range(3)]
-            for j in range(3):  # contiguous arithmetic; cv2.merge interleaves (numpy's strided
-                d = np.multiply(x, R[j, 0])  # column stores cost more than the arithmetic)
-                d += np.multiply(y, R[j, 1])
-                if unit_z:
-                    d += R[j, 2]
-                else:
-                    d += np.multiply(z, R[j, 2])
-                planes.append(d.reshape(-1, 1))
-            interleave(planes, rays[a:b])
-
-        in_chunks(n, make_rays)
+        in_chunks(n, lambda a, b: kernels.world_rays(rays_cam, R, origin, unit_z, rays, a, b))
         result = prep.raycaster.cast_rays(o3d.core.Tensor.from_numpy(rays),
                                           nthreads=self.config.threads)
+        # the cast's own range and normal buffers become the frame's (the arrays keep open3d's
+        # memory alive): two fewer fresh arrays to page in per frame
+        normals = result["primitive_normals"].numpy()
         out = {"t": result["t_hit"].numpy(), "hit": np.empty(n, bool),
-               "image": np.empty((n, 3), np.float32), "normals": np.empty((n, 3), np.float32),
+               "image": np.empty((n, 3), np.float32), "normals": normals,
                "semantic": np.empty(n, np.uint8), "space": np.empty(n, np.uint8)}
         prep.shade_into(scene.lighting, self.config, pose, rays_cam, rays,
-                        result["primitive_ids"].numpy(), result["primitive_normals"].numpy(),
+                        result["primitive_ids"].numpy(), normals,
                         result["primitive_uvs"].numpy(), out,
                         np.asarray(self.config.background, np.float32))
         return out

@@ -103,6 +103,6 @@ def test_large_mesh_seen_by_few_rays_gets_the_same_face_terms(renderer, room_sce
     faces = [0, 5, 17, M - 1, M]  # M: the miss row
     np.testing.assert_array_equal(few.sign[faces], full.sign[faces])
     np.testing.assert_array_equal(few.base[:, faces], full.base[:, faces])
-    for (a, *_), (b, *_) in zip(few.lights, full.lights, strict=False):
-        np.testing.assert_array_equal(a[faces], b[faces])
+    assert len(few.numer) == len(room_scene.lighting.point_lights) > 0
+    np.testing.assert_array_equal(few.numer[:, faces], full.numer[:, faces])
     assert few.sign[M] == 0 and not few.base[:, M].any()
