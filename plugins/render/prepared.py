@@ -25,6 +25,7 @@ import numpy as np
 from engine.artifacts import Lighting, Material, Mesh, Scene
 from engine.errors import InputError
 from engine.scene_ops import face_labels, material_frame
+from plugins.render import kernels
 from plugins.render.textures import EMISSIVE_KINDS, bake, chart_size
 
 _BAKED: collections.OrderedDict[str, np.ndarray] = collections.OrderedDict()
@@ -95,8 +96,6 @@ class PreparedScene:
         ambient + directional light, and each point light's n . (light - point) (constant over
         a plane). Per ray remain the texel lookup, the point lights' distance falloff and the
         label gathers: one compiled loop (plugins.render.kernels.shade)."""
-        from plugins.render import kernels
-
         view = self._view(lighting, config, pose, prim)
         lit, use_lit = _NO_MASK, False
         if config.shadows and len(view.group):
