@@ -34,6 +34,8 @@ COLUMNS = (("Room F1", "floorplan/room_f1"), ("Corner F1", "floorplan/corner_f1"
            ("Angle F1", "floorplan/angle_f1"), ("Door F1", "floorplan/door_f1"),
            ("Window F1", "floorplan/window_f1"), ("wall error (m)", "floorplan/wall_error_m"))
 RUNS = (("all", "all panoramas", []), ("one_per_room", "one per room", ["panofloor.input.per_room=1"]))
+# keys the command sets itself: an override of one would run other rows than the table names
+OWNED = ("flow", "scene_source", "scene_source.path", "panofloor.input.per_room", "hydra.run.dir")
 
 
 def route_overrides(route: str) -> list[str]:
@@ -57,6 +59,10 @@ def floorplan_command(args: list[str]) -> int:
     bad = [a for a in rest if "=" not in a]
     if bad:
         raise ConfigError(f"doorway eval floorplan: '{bad[0]}' is neither an option nor KEY=VALUE")
+    owned = [a for a in rest if a.split("=", 1)[0].lstrip("+~") in OWNED]
+    if owned:
+        raise ConfigError(f"doorway eval floorplan: drop '{owned[0]}'; the command sets it (the "
+                          "folder, both runs: all panoramas and one per room, and --out)")
     folder = os.path.abspath(opts.folder)
     if not os.path.isfile(os.path.join(folder, "zind_data.json")):
         raise InputError(f"{opts.folder}: no zind_data.json; give a ZInD home folder "

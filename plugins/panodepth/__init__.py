@@ -144,7 +144,8 @@ class LayoutConfig:
     """Working width the evidence is read at (height = width / 2; 0 or wider than the image =
     the image's width)."""
     columns: int = ranged(512, "[16, inf)")
-    """Columns of the wall chain (each sees one wall); must divide the working width."""
+    """Columns of the wall chain (each sees one wall); a working width they do not divide is
+    averaged into them by area."""
     directions: int = ranged(4, "[4, 8]")
     """Wall normals: 4 = the room's Manhattan axes, 8 = with the diagonals."""
     yaw: str = "lines"

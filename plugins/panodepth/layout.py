@@ -141,9 +141,6 @@ class LayoutPanoramaDepth(PanoramaDepthEstimator):
         h = camera_height(panorama, c.floor_z)
         width = int(min(c.width, w_img)) if c.width else w_img
         columns = int(min(c.columns, width))
-        if width % columns:
-            raise ConfigError(f"pano_depth.columns={c.columns} must divide the working width "
-                              f"{width}")
         lab = le.lab_image(image, width)
         pole = np.deg2rad(90.0 - c.pole_cut_deg)
         ev = le.boundary_evidence(lab, c.sigma_lon_deg, c.sigma_lat_deg, c.step_deg)

@@ -151,12 +151,13 @@ def distance_grid(d_min: float, d_max: float, step: float) -> np.ndarray:
 
 
 def column_average(evidence: np.ndarray, columns: int) -> np.ndarray:
-    """Evidence averaged down to `columns` columns (a whole number of image columns each)."""
+    """Evidence averaged down to `columns` columns: each the mean of the image columns it covers
+    (a whole number of them when `columns` divides the width; area-weighted otherwise)."""
     n, w = evidence.shape
     if columns == w:
         return evidence
     if w % columns:
-        raise ValueError(f"{w} image columns do not split into {columns}")
+        return cv2.resize(evidence, (columns, n), interpolation=cv2.INTER_AREA)
     return evidence.reshape(n, columns, w // columns).mean(axis=2)
 
 

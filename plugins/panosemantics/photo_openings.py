@@ -29,7 +29,6 @@ import numpy as np
 
 from engine import geometry
 from engine.artifacts import SEM, Panorama
-from engine.errors import InputError
 from engine.stages import PanoramaSemantics
 from plugins.panosemantics import PhotoOpeningsConfig
 
@@ -78,6 +77,13 @@ def span_length(cols: np.ndarray, dist: np.ndarray, columns: int) -> float:
     return float(np.linalg.norm(p[1] - p[0]))
 
 
+def image_columns(run: np.ndarray, col_of: np.ndarray, columns: int) -> np.ndarray:
+    """The image columns (ascending) that fall in the layout columns `run`."""
+    inside = np.zeros(columns, bool)
+    inside[run] = True
+    return np.flatnonzero(inside[col_of])
+
+
 class PhotoOpenings(PanoramaSemantics):
     Config = PhotoOpeningsConfig
 
@@ -103,11 +109,13 @@ class PhotoOpenings(PanoramaSemantics):
         rng = np.asarray(range_map, np.float64)
         h_img, w_img = rng.shape
         columns = ev.shape[1]
-        if w_img % columns:
-            raise InputError(f"{panorama.name or 'panorama'}: {w_img} columns do not split into "
-                             f"the layout's {columns}")
+        col_of = np.arange(w_img) * columns // w_img  # the layout column of each image column
         horizon = rng[h_img // 2 - 1: h_img // 2 + 1].mean(axis=0)  # wall distance at lat ~ 0
-        dist = np.median(horizon.reshape(columns, -1), axis=1)
+        if w_img % columns == 0:
+            dist = np.median(horizon.reshape(columns, -1), axis=1)
+        else:  # a width the layout's columns do not divide: each column's share of the image
+            dist = np.array([np.median(part) for part in
+                             np.split(horizon, np.flatnonzero(np.diff(col_of)) + 1)])
         has = dist > 0
         d = np.where(has, dist, 1.0)
         grid = self.layout.grid()
@@ -117,12 +125,11 @@ class PhotoOpenings(PanoramaSemantics):
         door = close_gaps(door, c.gap_columns)
 
         lat = geometry.equirect_to_lonlat(0, np.arange(h_img), 1, h_img)[1][:, None]
-        per = w_img // columns
-        d_img = np.repeat(d, per)[None, :]
+        d_img = d[col_of][None, :]
         out = np.zeros((h_img, w_img), np.uint8)
         for run in ring_runs(door):
             if c.min_door <= span_length(run, d, columns) <= c.max_door:
-                cols = (run[:, None] * per + np.arange(per)[None, :]).reshape(-1)
+                cols = image_columns(run, col_of, columns)
                 rows = (lat > -np.arctan(h / d_img[:, cols])) & \
                        (lat < np.arctan((c.door_top - h) / d_img[:, cols]))
                 sub = out[:, cols]
@@ -132,16 +139,16 @@ class PhotoOpenings(PanoramaSemantics):
         lab = le.lab_image(np.asarray(panorama.image), w_img)
         light = lab[..., 0]
         wall = (lat > -np.arctan(h / d_img)) & (lat < np.arctan(0.3 * h / d_img))
-        ref = float(np.median(light[wall & np.repeat(has, per)[None, :]])) if wall.any() else 50.0
+        ref = float(np.median(light[wall & has[col_of][None, :]])) if wall.any() else 50.0
         band = (lat > np.arctan((c.window_bottom - h) / d_img)) & \
                (lat < np.arctan((c.window_top - h) / d_img))
         bright = band & (light > ref + c.window_contrast)
         frac = bright.sum(axis=0) / np.maximum(band.sum(axis=0), 1)
-        frac_c = frac.reshape(columns, per).mean(axis=1)
+        frac_c = np.bincount(col_of, frac, columns) / np.bincount(col_of, minlength=columns)
         window = close_gaps(has & (frac_c >= c.window_fraction) & ~door, c.gap_columns)
         for run in ring_runs(window):
             if span_length(run, d, columns) >= c.min_window:
-                cols = (run[:, None] * per + np.arange(per)[None, :]).reshape(-1)
+                cols = image_columns(run, col_of, columns)
                 sub = out[:, cols]
                 sub[band[:, cols] & (sub == 0)] = SEM["window"]
                 out[:, cols] = sub

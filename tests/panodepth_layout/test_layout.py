@@ -78,6 +78,23 @@ def test_home_fusion_keeps_the_walls_and_finds_one_ceiling(panorama):
     assert np.median(np.abs(outs[0]["distance"] - single["distance"]) / single["distance"]) < 0.01
 
 
+@pytest.mark.parametrize("width", [384, 600])
+def test_a_width_the_columns_do_not_divide_is_averaged_into_them(width):
+    """256 columns of 384 or 600 image columns (a panorama of any width): the walls, the
+    ceiling and the labeller's door / window labels come out at the panorama's own size."""
+    scene = samples.plaster_room(LO, HI, CEILING)
+    pano = registry().build("renderer", "raycast").render_panorama(scene, width,
+                                                                   yaw_pose(CAMERA, YAW))
+    pano.depth = None
+    out = registry().build("pano_depth", "layout", SETTINGS).solve(pano)
+    lon = equirect_to_lonlat(np.arange(width), 0, width, width // 2)[0]
+    truth = box_distances(lon + YAW)
+    assert np.mean(np.abs(out["distance"] - truth) / truth < 0.03) > 0.95
+    assert abs(out["rho"] - (CEILING - CAMERA[2]) / CAMERA[2]) < 0.03
+    labels = registry().build("pano_semantics", "layout").labels_with_range(pano, out["range"])
+    assert labels.shape == (width // 2, width) and labels.dtype == np.uint8
+
+
 def test_bad_settings_and_poses_are_one_line(panorama):
     with pytest.raises(ConfigError, match="directions"):
         registry().build("pano_depth", "layout", {"directions": 6})

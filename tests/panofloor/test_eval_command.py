@@ -1,6 +1,6 @@
 """`doorway eval floorplan DIR` on the ZInD fixture with exact HorizonNet-format layouts written
 for it: both runs (all panoramas, one per room), the table, and one clear line for a folder
-that is no ZInD home."""
+that is no ZInD home or an override of what the command sets."""
 
 import os
 
@@ -38,3 +38,15 @@ def test_a_folder_without_zind_data_is_one_error_line(tmp_path, capsys):
     assert main(["eval", "floorplan", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and "no zind_data.json" in err[0]
+
+
+@pytest.mark.parametrize("override", ["panofloor.input.per_room=2", "scene_source.path=/elsewhere"])
+def test_a_setting_the_command_owns_is_one_error_line_before_any_run(tmp_path, capsys, override):
+    """Both rows' panorama selection and the folder are the command's: overriding them would
+    score other panoramas than the table's labels say."""
+    info = write_zind(str(tmp_path / "zind" / "0000"), height=64)
+    out = tmp_path / "eval"
+    assert main(["eval", "floorplan", info["path"], override, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and override in err[0]
+    assert not out.exists()
