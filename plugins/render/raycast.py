@@ -1,11 +1,11 @@
 """CPU renderer on open3d's RaycastingScene (Embree): pinhole and equirectangular cameras.
 
 Rays come from engine.geometry (pinhole rays have unit camera z, so the hit distance *is* the
-z-depth; panorama rays are unit vectors, so it is the range). Shading is vectorised numpy:
-albedo (baked procedural texture, interpolated vertex colour, or grey) x (ambient + Lambert
-directional + point lights with 1/(1 + (d/r)^2) falloff); emissive materials (windows) skip
-lighting. The Embree scene, face label tables and texture atlas of a Scene are built once and
-cached (keyed by the Scene object).
+z-depth; panorama rays are unit vectors, so it is the range). Shading, one compiled loop per ray
+(plugins.render.kernels): albedo (baked procedural texture, interpolated vertex colour, or grey)
+x (ambient + Lambert directional + point lights with 1/(1 + (d/r)^2) falloff); emissive
+materials (windows) skip lighting. The Embree scene, face label tables and texture atlas of a
+Scene are built once and cached (keyed by the Scene object).
 """
 
 from __future__ import annotations
