@@ -53,6 +53,7 @@ def shade(a, b, t, prim, normals_in, uvs, rays_cam,
     lit_mask (L x N, read when use_mask: False where a shadow ray was blocked)."""
     n_lights = numer.shape[0]
     has_vc = vertex_colors.shape[0] > 0
+    in_place = out_normals.ctypes.data == normals_in.ctypes.data
     for i in range(a, b):
         ti = t[i]
         hit = np.isfinite(ti)
@@ -64,8 +65,11 @@ def shade(a, b, t, prim, normals_in, uvs, rays_cam,
             t[i] = _ZERO
             f = miss_face
         s = sign[f]
-        for j in range(3):
-            out_normals[i, j] = normals_in[i, j] * s
+        # the normal facing the viewer; when it already does and out_normals is the cast's own
+        # buffer, nothing to read or write (most rays: a third of the loop's memory traffic)
+        if s != _ONE or not in_place:
+            for j in range(3):
+                out_normals[i, j] = normals_in[i, j] * s
         out_semantic[i] = face_semantic[f]
         out_space[i] = face_space[f]
         if not hit:
