@@ -345,7 +345,8 @@ def _explain_compose_error(err: Exception, overrides: list[str] = (),
         hint = did_you_mean(missing, beside) if beside else ""
         if not hint and elsewhere:  # e.g. a setting that lives in another section
             hint = f"; the config has {' and '.join(repr(k) for k in elsewhere[:3])}"
-        return (f"unknown config key '{key}'{hint} ({text}); `doorway run --cfg job` shows the keys, "
+        # not Hydra's own text: it advises `+KEY=VALUE`, which for a misspelt key adds the typo
+        return (f"unknown config key '{key}'{hint}; `doorway run --cfg job` shows the keys, "
                 "`doorway plugins show NAME` a plugin's settings")
     return text
 

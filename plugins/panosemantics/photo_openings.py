@@ -111,11 +111,9 @@ class PhotoOpenings(PanoramaSemantics):
         columns = ev.shape[1]
         col_of = np.arange(w_img) * columns // w_img  # the layout column of each image column
         horizon = rng[h_img // 2 - 1: h_img // 2 + 1].mean(axis=0)  # wall distance at lat ~ 0
-        if w_img % columns == 0:
-            dist = np.median(horizon.reshape(columns, -1), axis=1)
-        else:  # a width the layout's columns do not divide: each column's share of the image
-            dist = np.array([np.median(part) for part in
-                             np.split(horizon, np.flatnonzero(np.diff(col_of)) + 1)])
+        # each layout column's wall distance: the median over the image columns it covers
+        dist = np.array([np.median(part) for part in
+                         np.split(horizon, np.flatnonzero(np.diff(col_of)) + 1)])
         has = dist > 0
         d = np.where(has, dist, 1.0)
         grid = self.layout.grid()

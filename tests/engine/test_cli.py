@@ -201,6 +201,7 @@ def test_a_misspelt_config_key_gets_the_closest_neighbouring_key(capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert "unknown config key 'anchoring.blendin'; did you mean 'blending'?" in err
+    assert "+anchoring.blendin" not in err  # no advice to add the typo as a new key
     # a misspelt segment inside the key: the hint is for that segment
     assert main(["run", "flow=panofloor", "panofloor.homez.split=test"]) == 2
     assert "unknown config key 'panofloor.homez.split'; did you mean 'homes'?" in capsys.readouterr().err
