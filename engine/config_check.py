@@ -9,7 +9,8 @@ line naming the key, the value and the valid range, e.g.
     keyframes.width=-320 is out of range [1, inf) (image width in pixels)
 
 A numeric field's range comes from engine.ranges.ranged; for a list or dict of numbers it holds
-for every number in it. Keys a schema does not know are left to Hydra (a `+key` is the user's).
+for every number in it. A key a section's schema lacks is an error too, also one added with
+`+key=value` (Hydra has no schema to refuse it with); only the top level's own keys are open.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import typing
 from collections.abc import Mapping
 from typing import Any
 
-from engine.errors import ConfigError
+from engine.errors import ConfigError, did_you_mean
 from engine.ranges import Interval, field_range, settings_of
 
 
@@ -141,6 +142,8 @@ def check_section(node, schema, path: str) -> None:
                           f"`doorway run --cfg job` shows its keys")
     hints = _hints(cls)
     docs = _docs(cls)
+    if path:
+        _check_known(node, cls, path)
     for f in dataclasses.fields(cls):
         if f.name not in node or (isinstance(node, DictConfig) and OmegaConf.is_missing(node, f.name)):
             continue
@@ -158,6 +161,17 @@ def check_section(node, schema, path: str) -> None:
                 check_section(value, named, key)
         else:
             check_value(key, value, t, field_range(f), docs.get(f.name, ""))
+
+
+def _check_known(node, cls: type, path: str) -> None:
+    """Raise ConfigError for the first key of `node` that `cls` has no field for (`_target_` and
+    other keys starting with `_` belong to Hydra)."""
+    names = [f.name for f in dataclasses.fields(cls)]
+    for key in node:
+        if not str(key).startswith("_") and key not in names:
+            raise ConfigError(f"unknown config key '{path}.{key}'{did_you_mean(str(key), names)}; "
+                              "`doorway run --cfg job` shows the keys, `doorway plugins show NAME` a "
+                              "plugin's settings")
 
 
 def _named_plugin_config(stage: str, node, name_field: str, cls: type) -> type | None:

@@ -150,7 +150,6 @@ class PanofloorSettings:
     """Checks of each home's capture."""
     density: DensitySettings = field(default_factory=DensitySettings)
     """The density map."""
-    """Windows and doors from labelled panoramas."""
     clutter: ClutterSettings = field(default_factory=ClutterSettings)
     """Clutter polygons."""
     tour: TourSettings = field(default_factory=TourSettings)

@@ -207,6 +207,22 @@ def test_a_misspelt_config_key_gets_the_closest_neighbouring_key(capsys):
     assert "unknown config key 'panofloor.homez.split'; did you mean 'homes'?" in capsys.readouterr().err
 
 
+def test_a_key_added_with_plus_must_exist_in_its_section(capsys):
+    """`+key=value` gets past Hydra's struct check; the schema check refuses a key the
+    section's settings or the plugin's config lack, and keeps those it has."""
+    assert main(["run", "+anchoring.frams=8"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert "unknown config key 'anchoring.frams'; did you mean 'frames'?" in err
+    assert main(["run", "+localizer.ratio_tset=0.7"]) == 2
+    assert "unknown config key 'localizer.ratio_tset'" in capsys.readouterr().err
+    assert main(["run", "flow=panofloor", "+pano_depth.photos_settings.colums=256"]) == 2
+    assert "unknown config key 'pano_depth.photos_settings.colums'; did you mean 'columns'?" in \
+        capsys.readouterr().err
+    assert main(["run", "flow=panofloor", "+pano_depth.photos_settings.columns=256",
+                 "--cfg", "job"]) == 0  # a real setting of the plugin it names
+
+
 def test_a_key_in_the_wrong_section_is_pointed_to_where_it_lives(capsys):
     """A setting given under another section (the stage settings that moved out of
     `panofloor.openings` and `panofloor.tour`) names the key the config does have."""
