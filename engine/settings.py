@@ -8,8 +8,9 @@ stay the source of the values. A flow's sections have their schema in the flow
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Any, Optional
 
+from engine.errors import ConfigError
 from engine.ranges import ranged
 
 
@@ -89,6 +90,25 @@ class ByKey:
 
 EXECUTORS = ByKey("name", {"local": LocalExecutorSettings, "prefect": PrefectExecutorSettings})
 """The executor's schema by its `name` (a name the runner refuses is its error, not checked here)."""
+
+
+def as_settings(value: Any, schema: Any) -> Any:
+    """`value` (a section's mapping, a DictConfig, or already an instance) as an instance of its
+    settings dataclass (`schema`, or the one a ByKey picks): the keys it lacks take the schema's
+    defaults, nested sections become their dataclasses. Steps read their params through this,
+    so a default lives in the schema alone; a key the schema lacks is a ConfigError."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    cls = schema.pick(value) if isinstance(schema, ByKey) else schema
+    if cls is None:
+        raise ConfigError(f"no settings schema for {value!r}")
+    if isinstance(value, cls):
+        return value
+    try:
+        return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), value or {}))
+    except OmegaConfBaseException as err:
+        raise ConfigError(f"{cls.__name__}: {str(err).splitlines()[0]}") from None
 
 
 ROOT = RunSettings

@@ -17,6 +17,9 @@ from __future__ import annotations
 
 from engine.dag import Flow
 from engine.errors import ConfigError
+from engine.settings import as_settings
+from flows.baselines.settings import BaselinesSettings
+from flows.transition.settings import AnchoringSettings
 
 ANCHORING_METHODS = ("anchoring", "forward_only")
 
@@ -28,7 +31,7 @@ def apply_pair(cfg) -> None:
 
     from flows.transition.suite import STRUCTURES, load_pairs
 
-    pair = cfg.baselines.get("pair")
+    pair = as_settings(cfg.baselines, BaselinesSettings).pair
     if pair is None or pair == "":
         return
     pairs = load_pairs()
@@ -56,7 +59,7 @@ def apply_ablation(cfg) -> None:
     """`baselines.ablation` switches one part of Progressive Anchoring off (seed Table 2)."""
     from omegaconf import open_dict
 
-    name = str(cfg.baselines.get("ablation", "none") or "none")
+    name = as_settings(cfg.baselines, BaselinesSettings).ablation or "none"
     if name not in ABLATIONS:
         raise ConfigError(f"baselines.ablation={name!r}: use one of {', '.join(ABLATIONS)}")
     with open_dict(cfg):
@@ -93,14 +96,13 @@ def build(cfg) -> Flow:
 
     apply_pair(cfg)
     apply_ablation(cfg)
-    B = cfg.baselines
-    method = str(B.method)
+    B = as_settings(cfg.baselines, BaselinesSettings)
+    method = B.method
     flow = Flow("baselines", cfg)
     upd, bsel, tasks = build_upstream(flow, cfg)
     videos = flow.map("video", generate_video, over=tasks, item="task", inputs={"composite": upd},
                       plugins={"video": "video"}, params=cfg.anchoring)
-    common = {"method": method, "timeout_s": float(B.get("timeout_s", 0) or 0),
-              "end_gap_for": list(B.get("end_gap_for", []))}
+    common = {"method": method, "timeout_s": B.timeout_s, "end_gap_for": list(B.end_gap_for)}
     if method in ANCHORING_METHODS:
         if method == "forward_only":
             use_policy(cfg, "forward_only")
@@ -116,7 +118,7 @@ def build(cfg) -> Flow:
             raise ConfigError(f"baselines.method={method!r}: use anchoring, forward_only or one of the "
                               f"pose_estimator slots under `estimators` ({', '.join(estimators) or 'none'}); "
                               f"add `/pose_estimator@estimators.{method}: {method}` to the defaults")
-        params = {**common, "heldout_every": int(cfg.anchoring.get("heldout_every", 4))}
+        params = {**common, "heldout_every": as_settings(cfg.anchoring, AnchoringSettings).heldout_every}
         results = flow.map("method", run_estimator, over=videos, item="video",
                            inputs={"composite": upd},
                            plugins={"estimator": f"estimators.{method}", "depth": "depth",

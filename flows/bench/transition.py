@@ -134,7 +134,7 @@ def cpu_breakdown(loop, localizer, frames, gt, anchor, order) -> dict[str, list[
         out[key].append(time.process_time() - c0)
         return value
 
-    P = loop.params
+    P = loop.settings
     features = getattr(localizer, "features", None)  # sift_pnp: extraction timed on its own
     for i in order:
         if features is not None:  # the anchor's features come from the cache when it carried them
@@ -145,14 +145,14 @@ def cpu_breakdown(loop, localizer, frames, gt, anchor, order) -> dict[str, list[
         loc = timed("localize", localizer.localize, frames[i], anchor)
         if not loc.success:
             break
-        if not P.get("blending", True):
+        if not P.blending:
             anchor = timed("blend", loop.make_anchor, frames[i], loc.pose)
             timed("carry", localizer.derived_anchor, frames[i], anchor)
             continue
         rendered = timed("render", loop.renderer.render, loop.composite.scene, frames[i].camera, loc.pose)
         est = timed("depth", loop.depth.estimate, frames[i])
         anchor = timed("blend", volumetric_blend, frames[i].image, est, rendered, loop.composite.boxes,
-                       levels=int(P.get("levels", 5)), transition=rendered.space == SPACE_T)
+                       levels=P.levels, transition=rendered.space == SPACE_T)
         anchor.name = frames[i].name
         timed("carry", localizer.derived_anchor, frames[i], anchor)
     return out
@@ -202,14 +202,17 @@ def _measure(cfg, comp, tasks, renderer, depth, video, localizer, params, *, qui
     from threadpoolctl import threadpool_limits
 
     from engine.registry import instantiate
+    from engine.settings import as_settings
     from flows.transition.anchoring import _Loop, anchor_region
+    from flows.transition.settings import AnchoringSettings
 
     w, h = int(cfg.keyframes.width), int(cfg.keyframes.height)
     out = BenchResult("transition")
     task = tasks[0]
     policy = instantiate(OmegaConf.select(cfg, "anchoring_policy"), slot="anchoring_policy")
+    params = as_settings(params, AnchoringSettings)
     loop = _Loop(task, comp, video, localizer, depth, renderer, policy, params, None)
-    n = int(params["frames"])
+    n = params.frames
     t0 = time.perf_counter()
     frames, gt = loop.generate(task.front.blended, task.rear.blended, n)
     out.add(f"video generation (blueprint), {w}x{h}", (time.perf_counter() - t0) / (n - 2) * 1e3,
@@ -292,7 +295,7 @@ def _measure(cfg, comp, tasks, renderer, depth, video, localizer, params, *, qui
         return sorted(r[k] for r in runs)[len(runs) // 2]
 
     fps, cpu, per_frame = (med(limited, k) for k in (0, 1, 2))
-    threads = "two threads" if params.get("concurrent_passes", True) else "one thread"
+    threads = "two threads" if params.concurrent_passes else "one thread"
     out.add(f"localization + blending, forward + backward passes ({threads}), {w}x{h}", fps, "frames/s",
             ">= 20", fps >= 20, note=f"{n - 2} frames of the first video; blas_threads={blas_threads}")
     out.add(f"CPU time per frame, both passes, blas_threads={blas_threads}", cpu * 1e3, "ms", "<= 80",

@@ -19,6 +19,7 @@ from __future__ import annotations
 from engine.cache import settings as cache_settings
 from engine.dag import Flow
 from engine.errors import ConfigError
+from engine.settings import as_settings
 from flows.panofloor.clutter import clutter_home
 from flows.panofloor.density import build_density, denoise_home, record_densities, record_maps
 from flows.panofloor.depth import predict_depth
@@ -29,6 +30,7 @@ from flows.panofloor.graph import graph_home
 from flows.panofloor.inputs import list_homes, load_home
 from flows.panofloor.openings import label_home, place_openings, record_labels
 from flows.panofloor.paths import plan_home
+from flows.panofloor.settings import TourSettings
 from flows.panofloor.stereo import stereo_home
 from flows.panofloor.tour import export_tour
 from flows.panofloor.tour_eval import evaluate_tour, synth_scores
@@ -94,17 +96,18 @@ def build(cfg) -> Flow:
     flow.step("export", export, inputs={"floorplans": floorplans, "densities": density,
                                         "denoised": denoised, "clutter": clutter}, cache=False)
     tour = p.get("tour")
-    if tour is not None and tour.get("enabled", True):
+    if tour is not None and as_settings(tour, TourSettings).enabled:
         add_tour(flow, tour, scenes, depth, floorplans)
     return flow
 
 
 def add_tour(flow: Flow, t, scenes, depth, floorplans) -> None:
-    """Part 2: door graph, paths, MCOP stereo, transition videos, tour export, evaluation."""
+    """Part 2: door graph, paths, MCOP stereo, transition videos, tour export, evaluation (`t`:
+    the `panofloor.tour` section; each step gets its own part)."""
+    settings = as_settings(t, TourSettings)
     graph = flow.map("graph", graph_home, over=floorplans, item="home", inputs={"depths": depth},
-                     plugins={"builder": "graph_builder"},
-                     params={"floorplan": t.get("floorplan", "predicted")})
-    planning = {"reverse": t.get("reverse", True)}
+                     plugins={"builder": "graph_builder"}, params={"floorplan": settings.floorplan})
+    planning = {"reverse": settings.reverse}
     paths = flow.map("paths", plan_home, over=graph, item="home", inputs={"depths": depth},
                      plugins={"planner": "path_planner"}, params=planning)
     baseline = flow.map("paths_baseline", plan_home, over=graph, item="home", inputs={"depths": depth},

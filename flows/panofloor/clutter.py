@@ -23,7 +23,9 @@ from shapely.ops import split, unary_union
 
 from engine.artifacts import DensityMap, Floorplan
 from engine.floorplans import valid_area
+from engine.settings import as_settings
 from flows.panofloor.artifacts import HomeClutter, HomeDensity, HomeFloorplan
+from flows.panofloor.settings import ClutterSettings
 
 
 def clutter_mask(below: DensityMap, floorplan: Floorplan, threshold: float = 0.1,
@@ -106,12 +108,13 @@ def _simple_parts(geom) -> list[Polygon]:
     return parts
 
 
-def clutter_home(home: HomeDensity, floorplans: list[HomeFloorplan], params: dict, ctx) -> HomeClutter:
-    """Step: the clutter of one home, given its segmented floorplan (same index in the batch)."""
+def clutter_home(home: HomeDensity, floorplans: list[HomeFloorplan], params, ctx) -> HomeClutter:
+    """Step: the clutter of one home, given its segmented floorplan (same index in the batch;
+    `params`: the `panofloor.clutter` section)."""
+    s = as_settings(params, ClutterSettings)
     seg = floorplans[ctx.index]
-    mask = clutter_mask(home.below, seg.floorplan, float(params.get("threshold", 0.1)),
-                        float(params.get("wall_margin", 0.15)), float(params.get("min_area", 0.1)))
-    radius = float(params.get("capture_radius", 0.3))
+    mask = clutter_mask(home.below, seg.floorplan, s.threshold, s.wall_margin, s.min_area)
+    radius = s.capture_radius
     cams = None if home.cameras_px is None else home.below.to_world(home.cameras_px)
     polygons = without_captures(clutter_polygons(mask, home.below), cams, radius)
     return HomeClutter(home.name, carve_mask(mask, home.below, cams, radius), polygons)

@@ -14,20 +14,24 @@ import numpy as np
 
 from engine.artifacts import DensityMap, succeeded
 from engine.errors import InputError
+from engine.settings import as_settings
 from engine.stages import DensityMapper
+from flows.panofloor.settings import DensitySettings
 
 
-def build_density(home, mapper: DensityMapper, params: dict):
-    """Step: the full and below-horizon maps of one home (HomeDepth -> HomeDensity)."""
+def build_density(home, mapper: DensityMapper, params):
+    """Step: the full and below-horizon maps of one home (HomeDepth -> HomeDensity; `params`: the
+    `panofloor.density` section)."""
     from flows.panofloor.artifacts import HomeDensity
 
+    s = as_settings(params, DensitySettings)
     full, below = mapper.maps(home.mapped_ranges(), home.poses, name=home.name)
-    if params.get("source", "predicted") == "exact":
+    if s.source == "exact":
         if not home.gt_ranges or home.gt_floorplan is None:
             raise InputError(f"{home.name}: panofloor.density.source=exact needs the ground-truth "
                              "range and floorplan, which this home does not have; use "
                              "source=predicted")
-        full = exact_map(home, full, mapper, float(params.get("exact_drop_beyond", 0.0)))
+        full = exact_map(home, full, mapper, s.exact_drop_beyond)
     cams = np.array([T[:2, 3] for T in home.poses]) if home.poses else np.zeros((0, 2))
     return HomeDensity(home.name, full, below, full.to_pixels(cams), reference=home.gt_floorplan)
 

@@ -16,8 +16,10 @@ from shapely.geometry import Point, Polygon
 
 from engine.artifacts import Floorplan, SceneData
 from engine.errors import ConfigError, InputError
+from engine.settings import as_settings
 from engine.stages import SceneSource
 from flows.panofloor.artifacts import HomeSpec
+from flows.panofloor.settings import InputSettings
 
 
 def list_homes(params: dict) -> list[HomeSpec]:
@@ -63,7 +65,9 @@ def configured(config, overrides: dict):
     return type(config)(**merge(dataclasses.asdict(config), overrides))
 
 
-def load_home(home: HomeSpec, source: SceneSource, params: dict) -> SceneData:
+def load_home(home: HomeSpec, source: SceneSource, params) -> SceneData:
+    """Step: one home's capture, checked (`params`: the `panofloor.input` section)."""
+    s = as_settings(params, InputSettings)
     if home.overrides:
         try:
             config = configured(source.config, home.overrides)
@@ -72,9 +76,9 @@ def load_home(home: HomeSpec, source: SceneSource, params: dict) -> SceneData:
                               f"has no setting {sorted(home.overrides)} ({err})") from err
         source = type(source)(config)
     data = source.load()
-    if params.get("per_room"):
-        data = per_room(data, int(params["per_room"]))
-    check_capture(data, home.name, float(params.get("inside_tolerance", 0.3)))
+    if s.per_room:
+        data = per_room(data, s.per_room)
+    check_capture(data, home.name, s.inside_tolerance)
     data.meta = {**data.meta, "home": home.name}
     return data
 

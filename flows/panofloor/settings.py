@@ -1,8 +1,9 @@
 """Schema of the panofloor flow's own settings (`panofloor.*` in conf/flow/panofloor.yaml).
 
-The steps read their params from the composed config as before; these dataclasses give each key
-its type, valid range and meaning, and engine.config_check checks a run's config against them
-before any step runs (`flow.settings: flows.panofloor.settings.SECTIONS`).
+These dataclasses give each key its type, valid range, default and meaning; engine.config_check
+checks a run's config against them before any step runs (`flow.settings:
+flows.panofloor.settings.SECTIONS`), and the steps read their sections through
+engine.settings.as_settings (attributes, never a second default).
 """
 
 from __future__ import annotations

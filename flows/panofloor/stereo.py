@@ -33,8 +33,10 @@ import numpy as np
 from engine import geometry
 from engine.artifacts import Panorama, SceneData, artifact
 from engine.errors import DoorwayError
+from engine.settings import as_settings
 from engine.stages import ViewSynthesizer
 from flows.panofloor.artifacts import HomeDepth
+from flows.panofloor.settings import StereoSettings
 
 
 @artifact
@@ -143,24 +145,25 @@ def jpeg(image: np.ndarray, quality: int = 90) -> np.ndarray:
     return buf.reshape(-1)
 
 
-def stereo_home(scene: SceneData, depths: list[HomeDepth], synth: ViewSynthesizer, params: dict,
+def stereo_home(scene: SceneData, depths: list[HomeDepth], synth: ViewSynthesizer, params,
                 ctx) -> HomeStereo:
+    """Step: the mono and MCOP stereo panoramas of one home (`params`: the
+    `panofloor.tour.stereo` section)."""
+    s = as_settings(params, StereoSettings)
     depth = depths[ctx.index]
     name = depth.name
-    limit = params.get("max_homes")
-    if limit is not None and ctx.index >= int(limit):
+    limit = s.max_homes
+    if limit is not None and ctx.index >= limit:
         return HomeStereo(name, skipped=f"tour media limited to the first {limit} homes (tour.max_homes)")
     stereo, mono = [], []
-    width, mono_width = params.get("width"), params.get("mono_width")
+    width, mono_width = s.width, s.mono_width
     for i in range(len(depth.ranges)):
         src = node_panorama(scene, depth, i, width)
         photo = scene.panoramas[i].image
-        if mono_width and int(mono_width) < photo.shape[1]:
-            photo = cv2.resize(np.asarray(photo, np.float32), (int(mono_width), int(mono_width) // 2),
+        if mono_width and mono_width < photo.shape[1]:
+            photo = cv2.resize(np.asarray(photo, np.float32), (mono_width, mono_width // 2),
                                interpolation=cv2.INTER_AREA)
-        mono.append(jpeg(world_aligned(photo, src.pose), params.get("quality", 90)))
-        left, right = mcop_pair(src, synth, float(params.get("head_radius", 0.10)),
-                                float(params.get("ipd", 0.065)), float(params.get("slice_deg", 56.0)),
-                                float(params.get("blend_deg", 6.0)))
-        stereo.append(jpeg(np.concatenate([left, right], axis=0), params.get("quality", 90)))
+        mono.append(jpeg(world_aligned(photo, src.pose), s.quality))
+        left, right = mcop_pair(src, synth, s.head_radius, s.ipd, s.slice_deg, s.blend_deg)
+        stereo.append(jpeg(np.concatenate([left, right], axis=0), s.quality))
     return HomeStereo(name, stereo, mono)

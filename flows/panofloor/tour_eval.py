@@ -19,9 +19,11 @@ from shapely.geometry import Point, Polygon
 from shapely.ops import unary_union
 
 from engine.artifacts import Metrics, Panorama, SceneData, failure_of, succeeded
+from engine.settings import as_settings
 from engine.stages import Metric, Renderer, ViewSynthesizer
 from flows.panofloor.artifacts import HomeDepth
 from flows.panofloor.paths import HomePaths
+from flows.panofloor.settings import TourEvalSettings
 from flows.panofloor.stereo import node_panorama, world_pose
 
 BANDS = {"near": (0.2, 0.3), "far": (1.0, 2.0)}
@@ -42,16 +44,18 @@ def target_positions(centre: np.ndarray, room: Polygon, clutter, band: tuple[flo
 
 
 def synth_scores(scene: SceneData, depths: list[HomeDepth], synth: ViewSynthesizer,
-                 renderer: Renderer, psnr: Metric, ssim: Metric, params: dict, ctx) -> Metrics:
+                 renderer: Renderer, psnr: Metric, ssim: Metric, params, ctx) -> Metrics:
+    """Step: view-synthesis scores of one home (`params`: the `panofloor.tour.eval` section)."""
+    s = as_settings(params, TourEvalSettings)
     depth = depths[ctx.index]
     name = depth.name
-    limit = params.get("max_homes")
-    if limit is not None and ctx.index >= int(limit):
+    limit = s.max_homes
+    if limit is not None and ctx.index >= limit:
         return Metrics()
     if scene.scene is None or scene.floorplan is None:
         return Metrics(unavailable={f"synth/{name}": "no scene to render ground truth from"})
     fp = scene.floorplan
-    margin = float(params.get("margin", 0.3))
+    margin = s.margin
     rooms = {int(r.room_id): Polygon(np.asarray(r.polygon, float)).buffer(-margin) for r in fp.rooms}
     clutter = unary_union([Polygon(np.asarray(c, float)).buffer(0.1) for c in fp.clutter if len(c) >= 3]) \
         if fp.clutter else None
@@ -66,7 +70,7 @@ def synth_scores(scene: SceneData, depths: list[HomeDepth], synth: ViewSynthesiz
         width = pano.image.shape[1]
         for band, rangeband in BANDS.items():
             for p in target_positions(src.pose[:3, 3], room, clutter, rangeband,
-                                      int(params.get("views", 3)), rng):
+                                      s.views, rng):
                 pose = world_pose(p)
                 gt = renderer.render_panorama(scene.scene, width, pose)
                 for tag, source in (("", src), ("_gt_depth", src_gt if pano.depth is not None else None)):

@@ -24,9 +24,11 @@ import numpy as np
 
 from engine.artifacts import CameraPath, Panorama, SceneData, artifact
 from engine.errors import ConfigError
+from engine.settings import as_settings
 from engine.stages import Upsampler, ViewSynthesizer
 from flows.panofloor.artifacts import HomeDepth
 from flows.panofloor.paths import HomePaths
+from flows.panofloor.settings import VideoSettings
 from flows.panofloor.stereo import node_panorama, world_pose
 
 CUT_FACTOR = 4.0  # a pose step this many times the median step is a trimmed cut
@@ -107,21 +109,21 @@ def upsampled(frames, upsampler: Upsampler, width: int):
 
 
 def videos_home(home: HomePaths, scenes: list[SceneData], depths: list[HomeDepth], synth: ViewSynthesizer,
-                upsampler: Upsampler, params: dict, ctx) -> HomeVideos:
-    limit = params.get("max_homes")
-    if limit is not None and ctx.index >= int(limit):
+                upsampler: Upsampler, params, ctx) -> HomeVideos:
+    """Step: the transition videos of one home (`params`: the `panofloor.tour.video` section)."""
+    s = as_settings(params, VideoSettings)
+    limit = s.max_homes
+    if limit is not None and ctx.index >= limit:
         return HomeVideos(home.name, skipped=f"tour media limited to the first {limit} homes (tour.max_homes)")
     scene, depth = scenes[ctx.index], depths[ctx.index]
-    fps, speed = float(params.get("fps", 30)), float(params.get("speed", 1.0))
-    width = int(params.get("width", 1024))
-    synth_width = params.get("synth_width")
+    fps, speed, width, synth_width = s.fps, s.speed, s.width, s.synth_width
     if width % 4 or speed <= 0 or fps <= 0:
         raise ConfigError(f"tour.video: width {width} must be a multiple of 4, fps and speed > 0")
     arcs = home.graph.arcs
     n = len(arcs)
     videos, durations, counts = [None] * n, [0.0] * n, [0] * n
     index = {(a.source, a.target): i for i, a in enumerate(arcs)}
-    crf = int(params.get("crf", 23))
+    crf = s.crf
     for i, (arc, path) in enumerate(zip(arcs, home.paths, strict=True)):
         if videos[i] is not None:
             continue

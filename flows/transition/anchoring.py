@@ -29,12 +29,14 @@ from engine.artifacts import (
     SPACE_T, AnchoringProgress, Frame, FrameSequence, Localization, VideoRequest, artifact,
 )
 from engine.errors import InputError
+from engine.settings import as_settings
 from engine.stages import AnchoringPolicy, DepthEstimator, FrameLocalizer, Renderer, VideoGenerator
 from flows.transition.alignment import align_depth
 from flows.transition.blending import volumetric_blend
 from flows.transition.composition import Composite
 from flows.transition.keyframes import Arc, KeyframeView, make_arc, mid_radius
 from flows.transition.selection import SelectedKeyframe
+from flows.transition.settings import AnchoringSettings, KeyframeSettings
 
 UNKNOWN_POSE = np.full((4, 4), np.nan)
 
@@ -87,8 +89,10 @@ class AnchoringResult:
 
 
 def pair_keyframes(selected: list[SelectedKeyframe], views: list[KeyframeView],
-                   composite: Composite, params: dict) -> list[RegionKeyframes]:
-    """Step: group the side keyframes into (front, rear) per region, with the arc between them."""
+                   composite: Composite, params) -> list[RegionKeyframes]:
+    """Step: group the side keyframes into (front, rear) per region, with the arc between them
+    (`params`: the `keyframes` section)."""
+    clearance = as_settings(params, KeyframeSettings).arc_clearance
     by = {(s.region, s.role): s for s in selected}
     out = []
     for view in views:
@@ -98,7 +102,7 @@ def pair_keyframes(selected: list[SelectedKeyframe], views: list[KeyframeView],
         if front is None or rear is None:
             raise InputError(f"region {view.region} lacks a front or rear keyframe")
         side = composite.region(view.region).side
-        r_mid = mid_radius(composite, view.target, side, float(params.get("arc_clearance", 0.2)))
+        r_mid = mid_radius(composite, view.target, side, clearance)
         arc = make_arc(front.blended.pose, rear.blended.pose, view.target, r_mid)
         out.append(RegionKeyframes(view.region, front, rear, arc))
     return out
@@ -107,8 +111,9 @@ def pair_keyframes(selected: list[SelectedKeyframe], views: list[KeyframeView],
 class _Loop:
     """State of one region's anchoring (kept out of the step function for readability)."""
 
-    def __init__(self, task, composite, video, localizer, depth, renderer, policy, params, ctx):
-        self.task, self.composite, self.params, self.ctx = task, composite, params, ctx
+    def __init__(self, task, composite, video, localizer, depth, renderer, policy, settings, ctx):
+        self.task, self.composite, self.ctx = task, composite, ctx
+        self.settings = as_settings(settings, AnchoringSettings)
         self.video, self.localizer, self.depth, self.renderer = video, localizer, depth, renderer
         self.policy = policy
         self.localized: list[LocalizedFrame] = []
@@ -121,7 +126,7 @@ class _Loop:
         traj = self.task.arc.poses(start.pose, end.pose, n)
         seq: FrameSequence = self.video.generate(VideoRequest(
             start, end, frames=n, prompt=f"{self.composite.prompt}; camera arc around the "
-            f"{self.task.region.lower()} side", seed=int(self.params.get("seed", 0)) * 1000 + self.videos,
+            f"{self.task.region.lower()} side", seed=self.settings.seed * 1000 + self.videos,
             trajectory=traj, context=self.composite.scene))
         if len(seq.frames) != n:
             raise InputError(f"the video generator returned {len(seq.frames)} frames, {n} were asked")
@@ -137,9 +142,9 @@ class _Loop:
         rendered = self.renderer.render(self.composite.scene, frame.camera, pose)
         est = self.depth.estimate(frame)
         M = rendered.space == SPACE_T
-        if self.params.get("blending", True):
+        if self.settings.blending:
             out = volumetric_blend(frame.image, est, rendered, self.composite.boxes,
-                                   levels=int(self.params.get("levels", 5)), transition=M)
+                                   levels=self.settings.levels, transition=M)
         else:
             al = align_depth(est, rendered.depth, M | (rendered.depth <= 0))
             out = Frame(frame.image, frame.camera, pose.copy(), depth=al.apply(est),
@@ -193,7 +198,7 @@ class _Loop:
         """Run (order, start anchor, direction) passes, on parallel threads when allowed; merge
         their records in the given order. Returns [(last anchor, last index)] per pass."""
         jobs = [(frames, gt, order, anchor, video, direction) for order, anchor, direction in passes]
-        if len(jobs) > 1 and self.params.get("concurrent_passes", True):
+        if len(jobs) > 1 and self.settings.concurrent_passes:
             with ThreadPoolExecutor(max_workers=len(jobs), thread_name_prefix="anchoring-pass") as pool:
                 outs = [f.result() for f in [pool.submit(self.run_pass, *j) for j in jobs]]
         else:
@@ -251,28 +256,29 @@ class RegionVideo:
 
 def anchor_region(task: RegionKeyframes, composite: Composite, video: VideoGenerator,
                   localizer: FrameLocalizer, depth: DepthEstimator, renderer: Renderer,
-                  policy: AnchoringPolicy, params: dict, ctx=None,
+                  policy: AnchoringPolicy, params, ctx=None,
                   videos: list[RegionVideo] | None = None) -> AnchoringResult:
     """Step (mapped over LEFT / RIGHT): the whole Progressive Anchoring loop of one region.
     `videos`: first videos already generated (flows.transition.first_video); the region's one,
-    if there, is used instead of generating it again (the same request, so the same frames)."""
-    P = params
+    if there, is used instead of generating it again (the same request, so the same frames).
+    `params`: the `anchoring` section."""
+    P = as_settings(params, AnchoringSettings)
     loop = _Loop(task, composite, video, localizer, depth, renderer, policy, P, ctx)
     fwd, bwd = task.front.blended, task.rear.blended
-    n = int(P["frames"])
+    n = P.frames
     given = next((v for v in videos or [] if v.region == task.region), None)
     if given is not None and len(given.frames) == n:
         frames, gt = list(given.frames), [np.asarray(p, np.float64) for p in given.gt]
         loop.videos += 1
     else:
         frames, gt = loop.generate(fwd, bwd, n)
-    every = int(P.get("heldout_every", 4))
+    every = P.heldout_every
     heldout = [HeldOutFrame(frames[i].image, gt[i], i) for i in range(1, n - 1)
                if every > 0 and i % every == every // 2]
     met = closed = False
     iterations = 0
     remaining = n - 2
-    max_iter = int(P.get("max_iterations", 4)) if P.get("iterative", True) else 1
+    max_iter = P.max_iterations if P.iterative else 1
     while True:
         iterations += 1
         video_id = loop.videos - 1
@@ -300,7 +306,7 @@ def anchor_region(task: RegionKeyframes, composite: Composite, video: VideoGener
             break
         # iterative densification: the last localized frames are the new keyframes
         frames, gt = loop.generate(fwd, bwd, remaining + 2)
-    if not loop.localized and remaining > 0 and P.get("require_localized", True):
+    if not loop.localized and remaining > 0 and P.require_localized:
         first = next((d["reason"] for d in loop.decisions if not d["success"]), "no attempt")
         raise InputError(f"no generated frame of region {task.region} localized against its "
                          f"keyframes after {loop.videos} video(s) (first failure: {first}); the video "

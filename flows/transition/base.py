@@ -13,8 +13,10 @@ from engine import scene_ops
 from engine.artifacts import SEM, SPACE_T, Mesh
 from engine.errors import InputError
 from engine.geometry import backproject_depth, invert_pose, project, transform_points
+from engine.settings import as_settings
 from flows.transition.composition import PLACEHOLDER, Composite
 from flows.transition.selection import SelectedKeyframe
+from flows.transition.settings import BaseSettings
 
 
 def fit_floor_plane(points: np.ndarray, max_tilt_deg: float = 5.0) -> np.ndarray:
@@ -31,16 +33,18 @@ def fit_floor_plane(points: np.ndarray, max_tilt_deg: float = 5.0) -> np.ndarray
     return coef
 
 
-def update_with_base(composite: Composite, base: SelectedKeyframe, params: dict) -> Composite:
+def update_with_base(composite: Composite, base: SelectedKeyframe, params) -> Composite:
     """Step: replace the BASE placeholder box by a planar floor mesh coloured from the blended BASE
-    keyframe (space T, semantic floor), so the side keyframes see the same floor."""
+    keyframe (space T, semantic floor), so the side keyframes see the same floor (`params`: the
+    `base` section)."""
+    settings = as_settings(params, BaseSettings)
     kf = base.blended
     region = composite.region("BASE")
     kept = np.where(kf.mask, kf.depth, 0).astype(np.float32)
     pts, _ = backproject_depth(kf.camera.K, kept, kf.pose)
-    plane = fit_floor_plane(pts, float(params.get("max_tilt_deg", 5.0)))
+    plane = fit_floor_plane(pts, settings.max_tilt_deg)
     lo, hi = region.lo, region.hi
-    step = float(params.get("grid_m", 0.02))
+    step = settings.grid_m
     xs = np.linspace(lo[0], hi[0], max(2, int(np.ceil((hi[0] - lo[0]) / step)) + 1))
     ys = np.linspace(lo[1], hi[1], max(2, int(np.ceil((hi[1] - lo[1]) / step)) + 1))
     X, Y = np.meshgrid(xs, ys)

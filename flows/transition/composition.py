@@ -22,13 +22,16 @@ import dataclasses
 from dataclasses import field
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from engine import scene_ops
 from engine.artifacts import SEM, SPACE_A, SPACE_B, SPACE_T, Material, Scene, SceneData, artifact
 from engine.errors import ConfigError, InputError
 from engine.geometry import make_pose
+from engine.settings import as_settings
 from engine.stages import SceneSource
-from scipy.spatial.transform import Rotation
+from flows.transition.settings import STRUCTURES as STRUCTURE_SCHEMAS
+from flows.transition.settings import LayoutSettings, StructureSettings
 
 STRUCTURES = ("wing_wall", "pony_wall", "internal_window")
 PLACEHOLDER = "placeholder"  # Material.params key marking a T placeholder box (value: region index)
@@ -185,33 +188,31 @@ def free_floor_side(scene: Scene, keep: str, strip: float, inset: float,
     return best[0], best[1], scores
 
 
-def _anchor(data: SceneData, which: str, layout: dict, keep: str, x_target: float,
-            frac: float) -> tuple[Scene, dict]:
+def _anchor(data: SceneData, which: str, layout: LayoutSettings, keep: str,
+            x_target: float) -> tuple[Scene, dict]:
     """Turn, cut and place one anchor; returns the placed scene and how it was placed."""
-    mode = str(layout.get("placement", "auto"))
+    mode = layout.placement
     if mode not in ("auto", "extent", "geometry"):
         raise ConfigError(f"transition.layout.placement={mode!r}; use auto, extent or geometry")
     if mode == "auto":
         # geometry for captures that show a floor; a bare object or a generated room: extent
         mode = "geometry" if "capture" in (data.meta or {}) and \
             _floor_faces(data.scene).sum() >= 20 else "extent"
-    cut = layout.get(f"cut_{which}")
-    yaw = float(layout.get(f"yaw_{which}", 0.0))
+    cut, yaw = (layout.cut_a, layout.yaw_a) if which == "a" else (layout.cut_b, layout.yaw_b)
     scene = _yaw(data.scene, yaw)
     info = {"placement": mode if cut is None else "config", "yaw_deg": yaw}
     if cut is None and mode == "geometry":
-        g_yaw, cut, scores = free_floor_side(scene, keep, float(layout.get("free_strip", 2.0)),
-                                             float(layout.get("cut_inset", 0.3)))
+        g_yaw, cut, scores = free_floor_side(scene, keep, layout.free_strip, layout.cut_inset)
         scene = _yaw(scene, g_yaw)
         info.update(yaw_deg=yaw + g_yaw, cut=float(cut), sides=scores)
     robust = mode == "geometry"
-    placed = _place(scene, cut, keep, x_target, f"{data.name}'", frac, robust)
+    placed = _place(scene, cut, keep, x_target, f"{data.name}'", layout.keep_fraction, robust)
     info["robust_extent"] = robust
     return placed, info
 
 
 def structure_boxes(structure: str, depth: float, y_lo: float, y_hi: float, height: float,
-                    opening: tuple[float, float], params: dict) -> list[RegionSpec]:
+                    opening: tuple[float, float], st: StructureSettings) -> list[RegionSpec]:
     """BASE, LEFT, RIGHT placeholder boxes of a structure preset (dimensions in metres)."""
     if structure not in STRUCTURES:
         raise ConfigError(f"transition.structure.kind={structure!r} is not a structure; use one of "
@@ -222,17 +223,17 @@ def structure_boxes(structure: str, depth: float, y_lo: float, y_hi: float, heig
                           f"lie inside the transition width [{y_lo:.2f}, {y_hi:.2f}]; reduce "
                           "opening_width or opening_offset")
     x0, x1 = -depth / 2, depth / 2
-    base_t = float(params.get("base_thickness", 0.1))
+    base_t = st.base_thickness
     regions = [RegionSpec("BASE", [np.array([[x0, y_lo, -base_t], [x1, y_hi, 0.0]])], "floor", 0.0)]
     if structure == "wing_wall":
         zs = [(0.0, height)]
     elif structure == "pony_wall":
-        h = float(params.get("wall_height", 1.1))
+        h = st.wall_height
         if not 0 < h < height:
             raise ConfigError(f"transition.structure.wall_height={h} must be in (0, {height:.2f})")
         zs = [(0.0, h)]
     else:  # internal window: wall below the sill and above the head
-        sill, head = float(params.get("sill_height", 0.9)), float(params.get("head_height", 2.0))
+        sill, head = st.sill_height, st.head_height
         if not 0 < sill < head < height:
             raise ConfigError(f"transition.structure: need 0 < sill_height ({sill}) < head_height "
                               f"({head}) < height ({height:.2f})")
@@ -243,28 +244,26 @@ def structure_boxes(structure: str, depth: float, y_lo: float, y_hi: float, heig
     return regions
 
 
-def compose_scene(scene_a: SceneData, scene_b: SceneData, params: dict) -> Composite:
-    """Step: prune and place both anchors, add the transition placeholder boxes, check the layout."""
-    st = params["structure"]
-    layout = params.get("layout", {}) or {}
-    depth = float(st["depth"])
+def compose_scene(scene_a: SceneData, scene_b: SceneData, params) -> Composite:
+    """Step: prune and place both anchors, add the transition placeholder boxes, check the layout
+    (`params`: {structure: the `structure` section, layout: the `layout` section})."""
+    st = as_settings(params["structure"], STRUCTURE_SCHEMAS)
+    layout = as_settings(params.get("layout") or {}, LayoutSettings)
+    depth = st.depth
     if depth <= 0:
         raise ConfigError(f"transition.structure.depth={depth} must be > 0 (metres along the passage)")
-    frac = float(layout.get("keep_fraction", 0.75))
-    a, place_a = _anchor(scene_a, "a", layout, "negative",
-                         -depth / 2 + float(layout.get("offset_a", 0.0)), frac)
-    b, place_b = _anchor(scene_b, "b", layout, "positive",
-                         depth / 2 + float(layout.get("offset_b", 0.0)), frac)
+    a, place_a = _anchor(scene_a, "a", layout, "negative", -depth / 2 + layout.offset_a)
+    b, place_b = _anchor(scene_b, "b", layout, "positive", depth / 2 + layout.offset_b)
     alo, ahi = room_extent(a) if place_a["robust_extent"] else scene_ops.bounds(a)
     blo, bhi = room_extent(b) if place_b["robust_extent"] else scene_ops.bounds(b)
-    width = st.get("width") or max(ahi[1] - alo[1], bhi[1] - blo[1])
-    height = st.get("height") or max(ahi[2], bhi[2])
+    width = st.width or max(ahi[1] - alo[1], bhi[1] - blo[1])
+    height = st.height or max(ahi[2], bhi[2])
     y_lo, y_hi = -float(width) / 2, float(width) / 2
-    centre = float(st.get("opening_offset", 0.0))
-    ow = float(st["opening_width"])
-    regions = structure_boxes(st["kind"], depth, y_lo, y_hi, float(height),
+    centre = st.opening_offset
+    ow = st.opening_width
+    regions = structure_boxes(st.kind, depth, y_lo, y_hi, float(height),
                               (centre - ow / 2, centre + ow / 2), st)
-    offset = np.asarray(layout.get("offset", [0.0, 0.0, 0.0]), np.float64)
+    offset = np.asarray(layout.offset, np.float64)
     for r in regions:
         r.boxes = [b_ + offset for b_ in r.boxes]
     check_layout(regions, a, b)
@@ -275,8 +274,8 @@ def compose_scene(scene_a: SceneData, scene_b: SceneData, params: dict) -> Compo
             parts.append((scene_ops.box_scene(box[0], box[1], SEM["transition"], SPACE_T, mat,
                                               name=r.name), SPACE_T))
     scene = scene_ops.compose(parts, name=f"{scene_a.name}+{scene_b.name}")
-    prompt = str(st.get("prompt") or f"a {st['kind'].replace('_', ' ')} connecting two rooms")
-    return Composite(scene, regions, st["kind"], prompt, [centre - ow / 2, centre + ow / 2], depth,
+    prompt = st.prompt or f"a {st.kind.replace('_', ' ')} connecting two rooms"
+    return Composite(scene, regions, st.kind, prompt, [centre - ow / 2, centre + ow / 2], depth,
                      float(height), {"A": place_a, "B": place_b})
 
 

@@ -10,10 +10,12 @@ import numpy as np
 
 from engine.artifacts import FileSet, Scene
 from engine.geometry import pose_error
+from engine.settings import as_settings
 from engine.stages import Renderer
 from flows.transition.anchoring import AnchoringResult
 from flows.transition.composition import Composite
 from flows.transition.reconstruction import final_scene
+from flows.transition.settings import ExportSettings
 
 
 def write_ply(scene: Scene, path: str) -> None:
@@ -43,9 +45,11 @@ def write_mp4(frames: list[np.ndarray], path: str, fps: int = 15) -> None:
 
 
 def export(composite: Composite, recon: Scene, results: list[AnchoringResult], renderer: Renderer,
-           params: dict, ctx=None) -> FileSet:
-    """Step (not cached): PLY files and the fly-through video into the run directory."""
-    out_dir = ctx.out_dir if ctx is not None else params.get("out_dir", ".")
+           params, ctx=None) -> FileSet:
+    """Step (not cached): PLY files and the fly-through video into the run directory (the
+    working directory without a run; `params`: the `export` section)."""
+    settings = as_settings(params, ExportSettings)
+    out_dir = ctx.out_dir if ctx is not None else "."
     os.makedirs(out_dir, exist_ok=True)
     files = []
     final = final_scene(composite, recon)
@@ -54,14 +58,14 @@ def export(composite: Composite, recon: Scene, results: list[AnchoringResult], r
         files.append("transition_tsdf.ply")
     write_ply(final, os.path.join(out_dir, "scene.ply"))
     files.append("scene.ply")
-    n = int(params.get("flythrough_frames", 30))
+    n = settings.flythrough_frames
     if n > 1:
         images = []
         for r in results:
             for pose in r.arc.poses(r.start.pose, r.end.pose, n):
                 images.append(renderer.render(final, r.start.camera, pose).image)
         if images:
-            write_mp4(images, os.path.join(out_dir, "flythrough.mp4"), int(params.get("fps", 15)))
+            write_mp4(images, os.path.join(out_dir, "flythrough.mp4"), settings.fps)
             files.append("flythrough.mp4")
     write_localization(results, os.path.join(out_dir, "localization.json"))
     files.append("localization.json")

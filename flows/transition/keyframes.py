@@ -9,8 +9,10 @@ import numpy as np
 
 from engine.artifacts import SEM, SPACE_T, Frame, PinholeCamera, artifact
 from engine.geometry import intrinsics_from_fov, look_at, make_pose
+from engine.settings import as_settings
 from engine.stages import Renderer
 from flows.transition.composition import Composite, RegionSpec
+from flows.transition.settings import KeyframeSettings
 
 
 @artifact
@@ -24,24 +26,24 @@ class KeyframeView:
     target: np.ndarray  # the point the camera looks at (the arc's centre for LEFT / RIGHT)
 
 
-def shared_camera(params: dict) -> PinholeCamera:
-    w, h = int(params["width"]), int(params["height"])
-    return PinholeCamera(intrinsics_from_fov(w, h, np.radians(float(params["hfov_deg"]))), w, h)
+def shared_camera(k: KeyframeSettings) -> PinholeCamera:
+    return PinholeCamera(intrinsics_from_fov(k.width, k.height, np.radians(k.hfov_deg)), k.width,
+                         k.height)
 
 
-def region_target(region: RegionSpec, params: dict, opening: list[float] | None = None) -> np.ndarray:
+def region_target(region: RegionSpec, k: KeyframeSettings,
+                  opening: list[float] | None = None) -> np.ndarray:
     """The point LEFT / RIGHT cameras look at: on the region's inner part, `target_inset` metres
     from the opening edge (the outer part may hide behind a narrower anchor's side wall)."""
     c = region.centre.copy()
-    c[2] = min(float(params.get("target_height", 1.2)), region.hi[2] - 0.1)
+    c[2] = min(k.target_height, region.hi[2] - 0.1)
     if opening is not None and region.side != 0:
         edge = opening[1] if region.side > 0 else opening[0]
-        inset = float(params.get("target_inset", 0.5))
-        c[1] = edge + region.side * min(inset, 0.5 * (region.hi[1] - region.lo[1]))
+        c[1] = edge + region.side * min(k.target_inset, 0.5 * (region.hi[1] - region.lo[1]))
     return c
 
 
-def view_quality(frame: Frame, params: dict) -> float:
+def view_quality(frame: Frame, k: KeyframeSettings) -> float:
     """How usable a keyframe view is: it must see the transition and both anchors, and nothing
     close in front of the lens (furniture); higher is better, <= 0 unusable."""
     m = generation_mask(frame).mean()
@@ -49,37 +51,35 @@ def view_quality(frame: Frame, params: dict) -> float:
     valid = frame.depth[frame.depth > 0]
     near = np.percentile(valid, 5) if valid.size else 0.0
     balance = min(a, b) / max(a, b, 1e-9)
-    if m < float(params.get("min_mask", 0.06)) or min(a, b) < float(params.get("min_anchor", 0.05)) \
-            or near < float(params.get("min_clearance", 0.5)) \
-            or balance < float(params.get("min_anchor_balance", 0.0)):
+    if m < k.min_mask or min(a, b) < k.min_anchor or near < k.min_clearance \
+            or balance < k.min_anchor_balance:
         return 0.0
     return float(min(m, 0.3) + min(a, b) + 0.2 * balance)
 
 
-def side_views(composite: Composite, params: dict, renderer=None) -> list[KeyframeView]:
+def side_views(composite: Composite, k: KeyframeSettings, renderer=None) -> list[KeyframeView]:
     """Front (A side, x < 0) and rear (B side) views of LEFT and RIGHT. With a renderer, the first
     usable camera of a small search (stand-off distances x lateral offsets) is taken, so
     furniture right in front of a default position does not spoil the keyframe."""
-    cam = shared_camera(params)
+    cam = shared_camera(k)
     views = []
-    h = float(params["camera_height"])
     o_mid = 0.5 * (composite.opening[0] + composite.opening[1])
-    standoffs = [float(params["standoff"])] + [float(s) for s in params.get("standoff_search", [])]
-    laterals = [float(params["lateral_offset"])] + [float(s) for s in params.get("lateral_search", [])]
+    standoffs = [k.standoff, *k.standoff_search]
+    laterals = [k.lateral_offset, *k.lateral_search]
     for region in composite.regions:
         if region.kind != "wall":
             continue
-        target = region_target(region, params, composite.opening)
+        target = region_target(region, k, composite.opening)
         for role, sign in (("front", -1.0), ("rear", 1.0)):
             best, best_q = None, -1.0
             for lat in laterals:
                 for st in standoffs:
-                    eye = np.array([sign * st, o_mid - region.side * lat, h])
+                    eye = np.array([sign * st, o_mid - region.side * lat, k.camera_height])
                     pose = look_at(eye, target)
                     if renderer is None:
                         best = pose
                         break
-                    q = view_quality(render_frame(composite, renderer, cam, pose), params)
+                    q = view_quality(render_frame(composite, renderer, cam, pose), k)
                     if q > best_q:
                         best, best_q = pose, q
                     if q > 0:
@@ -94,12 +94,11 @@ def render_frame(composite: Composite, renderer, camera, pose) -> Frame:
     return renderer.render(composite.scene, camera, pose)
 
 
-def base_view(composite: Composite, params: dict) -> KeyframeView:
-    cam = shared_camera(params)
+def base_view(composite: Composite, k: KeyframeSettings) -> KeyframeView:
+    cam = shared_camera(k)
     region = composite.region("BASE")
     c = region.centre.copy()
-    eye = np.array([c[0], c[1] if params.get("base_y") is None else float(params["base_y"]),
-                    float(params["base_height"])])
+    eye = np.array([c[0], c[1] if k.base_y is None else k.base_y, k.base_height])
     target = eye.copy()
     target[2] = region.hi[2]
     # straight down, image x along world -y so the passage axis runs along the image rows
@@ -107,14 +106,14 @@ def base_view(composite: Composite, params: dict) -> KeyframeView:
     return KeyframeView("BASE", "down", make_pose(R, eye), cam, target)
 
 
-def plan_side_views(composite: Composite, renderer: Renderer, params: dict) -> list[KeyframeView]:
-    """Step: the four LEFT / RIGHT keyframe views."""
-    return side_views(composite, params, renderer)
+def plan_side_views(composite: Composite, renderer: Renderer, params) -> list[KeyframeView]:
+    """Step: the four LEFT / RIGHT keyframe views (`params`: the `keyframes` section)."""
+    return side_views(composite, as_settings(params, KeyframeSettings), renderer)
 
 
-def plan_base_view(composite: Composite, params: dict) -> KeyframeView:
-    """Step: the BASE downward view."""
-    return base_view(composite, params)
+def plan_base_view(composite: Composite, params) -> KeyframeView:
+    """Step: the BASE downward view (`params`: the `keyframes` section)."""
+    return base_view(composite, as_settings(params, KeyframeSettings))
 
 
 def render_view(view: KeyframeView, composite: Composite, renderer: Renderer) -> Frame:

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 from dataclasses import field
 
-
 from engine.artifacts import Frame, InpaintRequest, artifact
 from engine.errors import ConfigError, InputError
+from engine.settings import as_settings
 from engine.stages import DepthEstimator, Inpainter
 from flows.transition.alignment import align_depth, masked_mae
 from flows.transition.blending import volumetric_blend
 from flows.transition.composition import Composite
+from flows.transition.settings import SelectionSettings
 
 
 @artifact
@@ -85,26 +86,28 @@ def choose(scores: list[CandidateScore], key: str, pick) -> int:
 
 
 def select_keyframe(view: Frame, composite: Composite, inpainter: Inpainter,
-                    depth: DepthEstimator, params: dict) -> SelectedKeyframe:
-    """Step: inpaint one keyframe view, score the candidates, pick and blend one."""
+                    depth: DepthEstimator, params) -> SelectedKeyframe:
+    """Step: inpaint one keyframe view, score the candidates, pick and blend one (`params`: the
+    `selection` section)."""
+    settings = as_settings(params, SelectionSettings)
     region, _, role = view.name.partition("/")
     if view.mask is None or not view.mask.any():
         raise InputError(f"keyframe {view.name} sees no transition pixels; move the keyframe camera "
                          "(transition.keyframes.*) so it looks at the structure")
-    request = InpaintRequest(view=view, prompt=composite.prompt, candidates=int(params["candidates"]),
-                             seed=int(params.get("seed", 0)), context=composite.scene, region=view.name)
+    request = InpaintRequest(view=view, prompt=composite.prompt, candidates=settings.candidates,
+                             seed=settings.seed, context=composite.scene, region=view.name)
     candidates = inpainter.inpaint(request)
     if not candidates:
         raise InputError(f"the inpainter returned an empty candidate set for keyframe {view.name}; "
                          "check transition.selection.candidates (>= 1) and the inpainter")
-    scores, estimates = score_candidates(view, candidates, depth, float(params["max_mae"]))
-    pick = (params.get("choose") or {}).get(view.name.replace("/", "_"))
+    scores, estimates = score_candidates(view, candidates, depth, settings.max_mae)
+    pick = settings.choose.get(view.name.replace("/", "_"))
     k = choose(scores, view.name, pick)
     blended = volumetric_blend(candidates[k].image, estimates[k], view, composite.boxes,
-                               levels=int(params.get("levels", 5)), transition=view.mask)
+                               levels=settings.levels, transition=view.mask)
     blended.name = view.name
     return SelectedKeyframe(region, role, view, candidates[k], blended, k, scores,
-                            candidates if params.get("keep_candidates", True) else [])
+                            candidates if settings.keep_candidates else [])
 
 
 def record_selection(recorder, topic: str, out) -> None:
