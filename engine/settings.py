@@ -108,7 +108,9 @@ def as_settings(value: Any, schema: Any) -> Any:
     try:
         return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(cls), value or {}))
     except OmegaConfBaseException as err:
-        raise ConfigError(f"{cls.__name__}: {str(err).splitlines()[0]}") from None
+        key = getattr(err, "full_key", None)
+        where = f"{cls.__name__}.{key}" if key else cls.__name__
+        raise ConfigError(f"{where}: {str(err).splitlines()[0]}") from None
 
 
 ROOT = RunSettings
