@@ -71,6 +71,13 @@ class SceneSource(Plugin):
     @abstractmethod
     def load(self) -> SceneData: ...
 
+    def parts(self) -> list[tuple[str, dict]]:
+        """The separate homes this configured source holds, as (name, settings overrides) for
+        each: the floors of a multi-floor tour, the tours of a dataset folder. [] (the default):
+        the source is one home as configured. Cheap (no images read) and never raises: what
+        `load` would refuse is left to it."""
+        return []
+
 
 class CaptureBuilder(Plugin):
     """Turns what a scene source gave (RGB-D frames, images with dense depth, a mesh) into a

@@ -5,7 +5,8 @@ flows/eval_anchors.py).
     doorway eval floorplan DIR [--route NAME] [--out OUT] [KEY=VALUE ...]
     doorway eval anchors scene_source=NAME scene_source.path=DIR [--renderers A,B] [--hold-out K]
 
-DIR is a ZInD home (its `zind_data.json` and `panos/`). The command runs the panofloor flow on it
+DIR is a ZInD home (its `zind_data.json` and `panos/`) or a folder of them (ZInD's own layout);
+each floor with a metric scale is one home of the batch. The command runs the panofloor flow on it
 twice, part 1 only (the tour is off): with all panoramas, and with one panorama per room
 (`panofloor.input.per_room=1`: each room's primary panorama), each a `doorway run` into
 `OUT/all` and `OUT/one_per_room` (OUT default: outputs/eval/<folder name>). The route is the
@@ -64,9 +65,9 @@ def floorplan_command(args: list[str]) -> int:
         raise ConfigError(f"doorway eval floorplan: drop '{owned[0]}'; the command sets it (the "
                           "folder, both runs: all panoramas and one per room, and --out)")
     folder = os.path.abspath(opts.folder)
-    if not os.path.isfile(os.path.join(folder, "zind_data.json")):
+    if not os.path.isfile(os.path.join(folder, "zind_data.json")) and not zind(folder).parts():
         raise InputError(f"{opts.folder}: no zind_data.json; give a ZInD home folder "
-                         "(e.g. zind/sample_tour/000)")
+                         "(e.g. zind/sample_tour/000) or a folder of them")
     out = os.path.abspath(opts.out or os.path.join("outputs", "eval", os.path.basename(folder)))
     base = ["flow=panofloor", *route_overrides(opts.route), "scene_source=zind",
             f"scene_source.path={folder}", "panofloor.homes.seeds=[]", "panofloor.homes.set=null",
@@ -100,14 +101,29 @@ def run_once(overrides: list[str], run_dir: str) -> dict:
     return result
 
 
-def panorama_counts(folder: str) -> tuple[int, int]:
-    """(all panoramas, one per room) of the ZInD home, as the runs' scene step selects them."""
+def zind(folder: str, **settings):
+    """The `zind` scene source on `folder`, images not read."""
     from engine.registry import registry
-    from flows.panofloor.inputs import per_room
 
     cls = registry().get("scene_source", "zind").load_class()
-    scene = cls(cls.Config(path=folder, load_images=False)).load()
-    return len(scene.panoramas), len(per_room(scene, 1).panoramas)
+    return cls(cls.Config(path=folder, load_images=False, **settings))
+
+
+def panorama_counts(folder: str) -> tuple[int, int]:
+    """(all panoramas, one per room) of the ZInD homes in `folder` (each floor, each tour), as
+    the runs' scene step selects them; a home that cannot be loaded counts none (the runs list
+    it as failed)."""
+    from flows.panofloor.inputs import per_room
+
+    total = one = 0
+    for _, overrides in zind(folder).parts() or [("", {})]:
+        settings = {k: v for k, v in overrides.items() if k != "path"}
+        try:
+            scene = zind(overrides.get("path", folder), **settings).load()
+        except InputError:
+            continue
+        total, one = total + len(scene.panoramas), one + len(per_room(scene, 1).panoramas)
+    return total, one
 
 
 def render(rows: list[tuple[str, dict]], route: str, folder: str, counts=None) -> str:

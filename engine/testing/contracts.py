@@ -131,6 +131,11 @@ def check_scene_source(spec, tmp_dir) -> None:
         expect(m.vertices.ndim == 2 and m.vertices.shape[1] == 3, spec, "mesh vertices must be Nx3")
         expect(m.faces.min() >= 0 and m.faces.max() < len(m.vertices), spec, "faces index outside vertices")
     expect(_same(a, b), spec, "two loads with the same config differ (must be deterministic)")
+    parts = build(spec, tmp_dir).parts()
+    expect(isinstance(parts, list) and all(
+        isinstance(p, tuple) and len(p) == 2 and isinstance(p[0], str) and isinstance(p[1], dict)
+        for p in parts), spec, "parts() must return a list of (name, settings overrides)")
+    expect(len({name for name, _ in parts}) == len(parts), spec, "parts() names must be unique")
 
 
 def check_capture(spec, tmp_dir) -> None:

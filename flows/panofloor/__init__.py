@@ -39,10 +39,11 @@ from flows.panofloor.videos import videos_home
 
 def homes_params(homes, source=None, fingerprint: str = "stat") -> dict:
     """The `homes` step's settings plus what they name: the suite document, and with `source`
-    (the scene_source config) the fingerprint of the files each home's own overrides point the
-    source at (a batch of ZInD folders). Every later key derives from this step's key (list
-    elements are keyed by position), so an edited suite file or an edited file of one home's
-    folder must change it; the whole batch then recomputes."""
+    (the scene_source config) the parts the source holds when no home is listed (the floors of
+    a multi-floor tour, the tours of a dataset folder: SceneSource.parts) and the fingerprint of
+    the files each home's own overrides point the source at. Every later key derives from this
+    step's key (list elements are keyed by position), so an edited suite file or an edited file
+    of one home's folder must change it; the whole batch then recomputes."""
     from omegaconf import OmegaConf
 
     params = OmegaConf.to_container(homes, resolve=True) if OmegaConf.is_config(homes) else dict(homes)
@@ -50,6 +51,12 @@ def homes_params(homes, source=None, fingerprint: str = "stat") -> dict:
         from flows.scenes import load_suite
 
         params["suite_doc"] = load_suite(params["suite"])
+    if source is not None and not any(params.get(k) for k in ("suite", "seeds", "overrides")):
+        from engine.registry import instantiate
+
+        parts = instantiate(source, slot="scene_source").parts()
+        if parts:
+            params["parts"] = [[name, dict(overrides)] for name, overrides in parts]
     if source is not None:
         from engine.registry import files_fingerprint
 

@@ -25,7 +25,9 @@ from flows.panofloor.settings import InputSettings
 def list_homes(params: dict) -> list[HomeSpec]:
     """HomeSpecs from a scene suite split (`suite`, `split`: a split name or "all", `limit`),
     from `seeds` (each becomes {key: seed}) and from explicit `overrides` dicts; `set` is merged
-    into every one (e.g. {"panoramas": {"width": 512}}). Nothing given: the source as configured."""
+    into every one (e.g. {"panoramas": {"width": 512}}). None of these: the `parts` the source
+    holds (added by flows.panofloor.homes_params: each floor of a tour, each tour of a dataset
+    folder), else the source as configured."""
     extra = dict(params.get("set") or {})
     homes = []
     if params.get("suite"):
@@ -44,6 +46,8 @@ def list_homes(params: dict) -> list[HomeSpec]:
         ov = dict(ov)
         label = "_".join(f"{k}{v}" for k, v in sorted(ov.items()) if not isinstance(v, dict))
         homes.append(HomeSpec(label or f"home{i}", merge(ov, extra)))
+    if not homes:
+        homes = [HomeSpec(name, merge(overrides, extra)) for name, overrides in params.get("parts") or []]
     limit = params.get("limit")
     if limit:
         homes = homes[: int(limit)]

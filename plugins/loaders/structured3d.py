@@ -154,11 +154,26 @@ class Structured3dSource(SceneSource):
 
     Config = Structured3dConfig
 
+    def parts(self) -> list[tuple[str, dict]]:
+        """One home per scene when `path` is a folder of Structured3D scenes (the dataset's own
+        layout: scene_XXXXX/annotation_3d.json)."""
+        root = self.config.path
+        if not root or not os.path.isdir(root) or os.path.isfile(os.path.join(root, "annotation_3d.json")):
+            return []
+        return [(scene, {"path": os.path.join(root, scene), "name": scene})
+                for scene in sorted(os.listdir(root))
+                if os.path.isfile(os.path.join(root, scene, "annotation_3d.json"))]
+
     def load(self) -> SceneData:
         c = self.config
         check_settings(c, "structured3d")
         root = require_dir(c.path, "structured3d")
         apath = os.path.join(root, "annotation_3d.json")
+        scenes = [] if os.path.isfile(apath) else self.parts()
+        if scenes:
+            raise InputError(f"structured3d: {root} is a folder of {len(scenes)} scenes, not one "
+                             "scene; the panofloor flow runs each as a home, or set "
+                             f"scene_source.path to one of them (e.g. {scenes[0][1]['path']})")
         ann = _Annotation(read_json(apath, "structured3d"), apath)
         rooms, holes = [], []
         for kind, sid, pids in ann.semantics:

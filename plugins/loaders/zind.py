@@ -135,6 +135,11 @@ class ZindSource(SceneSource):
             raise InputError(f"zind: openings_as='{c.openings_as}'; use 'door' or 'skip'")
         root = require_dir(c.path, "zind")
         jpath = os.path.join(root, "zind_data.json")
+        tours = [] if os.path.isfile(jpath) else self.parts()
+        if tours:
+            raise InputError(f"zind: {root} is a folder of {len(tours)} tours, not one tour; the "
+                             "panofloor flow runs each as a home, or set scene_source.path to one "
+                             f"of them (e.g. {tours[0][1]['path']})")
         doc = read_json(jpath, "zind")
         for key in ("merger", "scale_meters_per_coordinate"):
             if not isinstance(doc, dict) or not isinstance(doc.get(key), dict):
@@ -190,6 +195,29 @@ class ZindSource(SceneSource):
                          meta={"format": "zind", "floor": floor,
                                "scale_meters_per_coordinate": smpc, "panoramas": meta_panos})
 
+    def parts(self) -> list[tuple[str, dict]]:
+        """One home per floor with a metric scale when `floor` is not set and the tour has
+        several, and one per tour (and floor) when `path` is a folder of ZInD tours (ZInD's own
+        layout: <tour id>/zind_data.json)."""
+        root = self.config.path
+        if not root or not os.path.isdir(root):
+            return []
+        if os.path.isfile(os.path.join(root, "zind_data.json")):
+            floors = [] if self.config.floor else _scaled_floors(root)
+            name = self.config.name or os.path.basename(os.path.normpath(root))
+            return [(f"{name}_{f}", {"floor": f, "name": f"{name}_{f}"}) for f in floors] \
+                if len(floors) > 1 else []
+        out = []
+        for tour in sorted(os.listdir(root)):
+            folder = os.path.join(root, tour)
+            if not os.path.isfile(os.path.join(folder, "zind_data.json")):
+                continue
+            floors = [self.config.floor] if self.config.floor else _scaled_floors(folder)
+            for f in floors or [None]:
+                name = tour if f is None or len(floors) == 1 else f"{tour}_{f}"
+                out.append((name, {"path": folder, "floor": f, "name": name}))
+        return out
+
     def _floor(self, doc: dict, jpath: str) -> tuple[str, float]:
         floors = sorted(doc["merger"])
         scales = doc["scale_meters_per_coordinate"]
@@ -233,3 +261,17 @@ class ZindSource(SceneSource):
         position = np.append(tf.translation * tf.smpc, height)
         return Panorama(image=image, pose=yaw_pose(position, tf.rotation + np.pi / 2), name=name,
                         room_id=room_index)
+
+
+def _scaled_floors(folder: str) -> list[str]:
+    """The floors of a tour's zind_data.json that have a metric scale ([] when it cannot be read:
+    loading the tour reports why)."""
+    import json
+
+    try:
+        with open(os.path.join(folder, "zind_data.json")) as f:
+            doc = json.load(f)
+        scales = doc.get("scale_meters_per_coordinate") or {}
+        return sorted(k for k in doc.get("merger") or {} if scales.get(k) is not None)
+    except (OSError, ValueError, AttributeError):
+        return []

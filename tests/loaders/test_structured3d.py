@@ -76,3 +76,14 @@ def test_missing_and_malformed_files_are_named(scene, tmp_path):
     (copy / "annotation_3d.json").unlink()
     with pytest.raises(InputError, match=r"missing file '.*annotation_3d\.json'"):
         load(path=str(copy))
+
+
+def test_a_folder_of_scenes_gives_one_part_per_scene_and_loading_it_whole_is_one_line(tmp_path):
+    write_structured3d(str(tmp_path / "a"))
+    cls = registry().get("scene_source", "structured3d").load_class()
+    scene = str(tmp_path / "a" / "scene_00000")
+    assert cls(cls.Config(path=scene)).parts() == []
+    assert cls(cls.Config(path=str(tmp_path / "a"))).parts() == [
+        ("scene_00000", {"path": scene, "name": "scene_00000"})]
+    with pytest.raises(InputError, match="folder of 1 scenes, not one scene"):
+        load(path=str(tmp_path / "a"))

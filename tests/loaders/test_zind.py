@@ -99,3 +99,31 @@ def test_raw_layouts_and_skipping_openings(home):
     assert len(data.floorplan.rooms) == 2  # one per primary pano
     assert sorted(o.kind for o in data.floorplan.openings) == ["door", "window"]
     assert data.panoramas[0].image.shape == (64, 128, 3) and data.panoramas[0].image.max() == 0
+
+
+def source(**cfg):
+    cls = registry().get("scene_source", "zind").load_class()
+    return cls(cls.Config(**cfg))
+
+
+def test_each_scaled_floor_of_a_tour_and_each_tour_of_a_folder_is_a_part(tmp_path):
+    two = write_zind(str(tmp_path / "tours" / "0000"), second_floor=True)["path"]
+    one = write_zind(str(tmp_path / "tours" / "0001"))["path"]
+    assert source(path=one).parts() == []  # one floor with a scale: the tour as configured
+    assert source(path=two).parts() == [
+        ("0000_floor_01", {"floor": "floor_01", "name": "0000_floor_01"}),
+        ("0000_floor_02", {"floor": "floor_02", "name": "0000_floor_02"})]
+    assert source(path=two, floor="floor_02").parts() == []  # a chosen floor is one home
+    folder = source(path=str(tmp_path / "tours")).parts()
+    assert [(name, o["path"], o["floor"]) for name, o in folder] == [
+        ("0000_floor_01", two, "floor_01"), ("0000_floor_02", two, "floor_02"), ("0001", one, "floor_01")]
+    second = source(**{k: v for k, v in folder[1][1].items()}).load()
+    assert second.name == "0000_floor_02" and second.meta["floor"] == "floor_02"
+    assert all(p.name.startswith("floor_02_") for p in second.panoramas)
+    assert source(path=str(tmp_path / "nothing")).parts() == []  # load() names what is wrong
+
+
+def test_loading_a_folder_of_tours_is_one_line_naming_a_tour(tmp_path):
+    write_zind(str(tmp_path / "tours" / "0000"))
+    with pytest.raises(InputError, match=r"folder of 1 tours, not one tour.*0000"):
+        load(path=str(tmp_path / "tours"))

@@ -50,3 +50,27 @@ def test_a_setting_the_command_owns_is_one_error_line_before_any_run(tmp_path, c
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and override in err[0]
     assert not out.exists()
+
+
+def test_each_floor_and_each_tour_of_a_folder_is_one_home(tmp_path, capsys):
+    """A folder of ZInD tours, one of them with two floors with a metric scale: three homes in
+    one batch, each scored and exported under its own name, the panorama counts over all."""
+    import json
+
+    root = tmp_path / "zind"
+    two = write_zind(str(root / "0000"), height=64, second_floor=True)
+    one = write_zind(str(root / "0001"), height=64)
+    preds = str(tmp_path / "pred")
+    for path, floor in ((two["path"], "floor_01"), (two["path"], "floor_02"), (one["path"], None)):
+        write_scene_predictions(ZindSource(ZindConfig(path=path, floor=floor)).load(), preds, width=128)
+    out = tmp_path / "eval"
+    code = main(["eval", "floorplan", str(root), "--route", "horizonnet", f"pano_depth.path={preds}",
+                 "density_map.size=128", f"cache_dir={tmp_path / 'cache'}", "--out", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "| all panoramas (9) |" in text and "| one per room (6) |" in text
+    metrics = json.load(open(out / "all" / "metrics.json"))["metrics"]
+    assert metrics["homes"] == 3 and metrics["homes_failed"] == 0
+    for home in ("0000_floor_01", "0000_floor_02", "0001"):
+        assert metrics[f"home/{home}/room_f1"] == pytest.approx(1.0)
+        assert os.path.isfile(out / "all" / "export" / f"{home}_floorplan.json")

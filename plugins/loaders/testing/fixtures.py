@@ -200,9 +200,10 @@ def _zind_pano_image(rotation_deg: float, height: int) -> np.ndarray:
     return img
 
 
-def write_zind(root: str, height: int = 32) -> dict:
+def write_zind(root: str, height: int = 32, second_floor: bool = False) -> dict:
     """A two-room home (4 x 3 m and 3 x 3 m) with a shared door, a window and an opening, three
-    panoramas (one secondary), on floor_01; floor_02 has a null scale."""
+    panoramas (one secondary), on floor_01; floor_02 has a null scale, or with `second_floor` the
+    same rooms and panoramas again (its own images, a metric scale)."""
     scale = ZIND_CAMERA_M / ZIND_SMPC  # local units (camera heights) -> global coordinates
     rooms = {"room_a": np.array([[0, 0], [4, 0], [4, 3], [0, 3]], float),
              "room_b": np.array([[4, 0], [7, 0], [7, 3], [4, 3]], float)}
@@ -245,9 +246,15 @@ def write_zind(root: str, height: int = 32) -> dict:
         merger["floor_01"].setdefault(cr, {}).setdefault(pr, {})[pk] = entry
         truth_panos.append({"name": f"floor_01_{cr}_{pr}_{pk}", "position": (*pos, ZIND_CAMERA_M),
                             "rotation": rot, "room": room})
-    merger["floor_02"] = {"complete_room_0": {"partial_room_0": {
-        "pano_9": dict(merger["floor_01"]["complete_room_0"]["partial_room_0"]["pano_0"])}}}
-    doc = {"scale_meters_per_coordinate": {"floor_01": ZIND_SMPC, "floor_02": None},
+    if second_floor:
+        merger["floor_02"] = json.loads(json.dumps(merger["floor_01"]).replace("floor_01_", "floor_02_"))
+        for _, pr, pk, _, _, rot, _ in panos:
+            write_rgb(os.path.join(root, f"panos/floor_02_{pr}_{pk}.jpg"), _zind_pano_image(rot, height))
+    else:
+        merger["floor_02"] = {"complete_room_0": {"partial_room_0": {
+            "pano_9": dict(merger["floor_01"]["complete_room_0"]["partial_room_0"]["pano_0"])}}}
+    doc = {"scale_meters_per_coordinate": {"floor_01": ZIND_SMPC,
+                                           "floor_02": ZIND_SMPC if second_floor else None},
            "merger": merger, "redraw": {}, "floorplan_to_redraw_transformation": {}}
     os.makedirs(root, exist_ok=True)
     with open(os.path.join(root, "zind_data.json"), "w") as fh:
