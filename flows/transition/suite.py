@@ -1,8 +1,10 @@
 """The Table 2 analogue: the transition flow and its two ablations on the built-in 12-pair suite.
 
     python -m flows.transition.suite [--pairs N] [--out DIR] [--no-write]
+        [--suite NAME] [--variants full,...] [KEY=VALUE ...]
 
-Pairs come from conf/suite/transition_pairs.yaml, read through importlib.resources
+Pairs come from conf/suite/transition_pairs.yaml (`--suite transition_dev`: the 6 pairs that
+choose the flow's tuned values, outside the reported suite; it prints only), read through importlib.resources
 (flows.scenes.suite_entries), so the suite runs from an installed wheel too (6 same-style,
 6 cross-style); structures are
 assigned as in the seed (8 wing walls, 2 pony walls, 2 internal windows, by pair index). Every
@@ -24,7 +26,7 @@ import numpy as np
 STRUCTURES = ["wing_wall"] * 8 + ["pony_wall"] * 2 + ["internal_window"] * 2
 VARIANTS = {"full": [], "w/o iterative": ["anchoring.iterative=false"],
             "w/o blending": ["anchoring.blending=false"]}
-SUITE = "transition_pairs"
+SUITE = "transition_pairs"  # the reported suite; --suite names another (printed, never written)
 _REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 # In a checkout the table goes to the repo's docs/; from an installed wheel, to ./docs/.
 DOCS = os.path.join(_REPO if os.path.exists(os.path.join(_REPO, "pyproject.toml")) else os.getcwd(),
@@ -32,12 +34,12 @@ DOCS = os.path.join(_REPO if os.path.exists(os.path.join(_REPO, "pyproject.toml"
 HEADING = "## Transition (Table 2 analogue)"
 
 
-def load_pairs() -> list[dict]:
+def load_pairs(suite: str = SUITE) -> list[dict]:
     """[{name, a, b}] in suite order: each side the suite's base settings with the pair's own."""
     from flows.scenes import suite_entries
 
     return [{"name": name, "a": entry["scenes"]["a"], "b": entry["scenes"]["b"]}
-            for name, entry in suite_entries(SUITE).items()]
+            for name, entry in suite_entries(suite).items()]
 
 
 def overrides_for(pair: dict, structure: str) -> list[str]:
@@ -70,19 +72,30 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="outputs/transition_suite", help="run directories")
     ap.add_argument("--cache", default=None, help="cache directory (default: the usual one)")
     ap.add_argument("--no-write", action="store_true", help="print only; leave docs/ alone")
+    ap.add_argument("--suite", default=SUITE, help="pair suite conf/suite/NAME.yaml (another than "
+                    f"{SUITE} is printed only)")
+    ap.add_argument("--variants", default=",".join(VARIANTS),
+                    help=f"comma-separated subset of: {', '.join(VARIANTS)}")
+    ap.add_argument("overrides", nargs="*", help="config overrides for every run (KEY=VALUE); "
+                    "printed only")
     opts = ap.parse_args(argv)
+    variants = {v: VARIANTS[v] for v in opts.variants.split(",") if v in VARIANTS}
+    if not variants or len(variants) != len(opts.variants.split(",")):
+        raise SystemExit(f"error: --variants {opts.variants}: use a comma-separated subset of "
+                         f"{', '.join(VARIANTS)}")
     registry().register_configs()
-    pairs = load_pairs()[: opts.pairs]
+    pairs = load_pairs(opts.suite)[: opts.pairs]
     # a region that never localizes counts as 0 frames (not a failed run) so variants compare
     common = ["quiet=true", "record.enabled=false", "export.flythrough_frames=0",
               "anchoring.require_localized=false"]
     if opts.cache:
         common.append(f"cache_dir={opts.cache}")
+    common += opts.overrides
     pooled = {v: {"rot": [], "trans": [], "psnr": [], "ssim": [], "pnp_inliers": [], "pnp_reproj": [],
-                  "geo": [], "loc": 0, "left": 0, "videos": 0, "failed": [], "seconds": []} for v in VARIANTS}
+                  "geo": [], "loc": 0, "left": 0, "videos": 0, "failed": [], "seconds": []} for v in variants}
     for i, pair in enumerate(pairs):
         structure = STRUCTURES[i % len(STRUCTURES)]
-        for variant, extra in VARIANTS.items():
+        for variant, extra in variants.items():
             tag = variant.replace("/", "").replace(" ", "_")
             out = os.path.join(opts.out, f"{i:02d}-{pair['name']}", tag)
             P = pooled[variant]
@@ -118,7 +131,10 @@ def main(argv: list[str] | None = None) -> int:
                   f"loc={m.get('localized_fraction', nan):.2f}", flush=True)
     text = table(pooled, len(pairs), opts)
     print(text)
-    if not opts.no_write:
+    for variant, P in pooled.items():  # means too: a few large errors show there first
+        print(f"{variant}: rot. err. mean {_f(P['rot'])} deg, trans. err. mean "
+              f"{_f([t * 100 for t in P['trans']])} cm over {len(P['rot'])} frames")
+    if not (opts.no_write or opts.overrides or opts.suite != SUITE or len(variants) < len(VARIANTS)):
         write_section(text)
     return 0
 
@@ -138,7 +154,8 @@ def _pooled_geo(geo: list[tuple]) -> tuple[list[float], list[float]]:
 
 
 def table(pooled: dict, n_pairs: int, opts) -> str:
-    cmd = "python -m flows.transition.suite" + (f" --pairs {opts.pairs}" if opts.pairs != 12 else "")
+    cmd = "python -m flows.transition.suite" + (f" --pairs {opts.pairs}" if opts.pairs != 12 else "") + \
+        (f" --suite {opts.suite}" if opts.suite != SUITE else "") + "".join(f" {o}" for o in opts.overrides)
     lines = [f"Command: `{cmd}` — {datetime.date.today().isoformat()}, {os.cpu_count()} cores, "
              f"{platform.machine()}; {n_pairs} pairs ({2 * n_pairs} regions), `blueprint` inpainter and "
              "video generator at their default inconsistency, `oracle` depth, `sift_pnp`.", "",

@@ -41,3 +41,29 @@ def test_seed_inliers_and_reproj_pool_over_frames_and_inliers():
     assert per_frame == [20.0]  # (10 * 2 + 40 * 1) / 3 frames
     assert per_inlier == [(1.0 * 20 + 0.5 * 40) / 60]
     assert _pooled_geo([]) == ([], [])
+
+
+def test_the_development_pairs_share_no_scene_seed_with_the_reported_suite():
+    dev, reported = load_pairs("transition_dev"), load_pairs()
+    seeds = {p[s]["seed"] for p in reported for s in ("a", "b")}
+    assert len(dev) == 6 and not seeds & {p[s]["seed"] for p in dev for s in ("a", "b")}
+
+
+def test_a_development_run_or_one_with_overrides_never_writes_the_results_page(tmp_path, monkeypatch):
+    """Only the reported suite with every variant and no override writes docs/results.md; a
+    wrong variant name is one error line before any run."""
+    import pytest
+
+    import flows.transition.suite as suite
+
+    written, runs = [], []
+    monkeypatch.setattr(suite, "write_section", written.append)
+    monkeypatch.setattr(suite, "run_variant", lambda overrides, out: runs.append(overrides) or
+                        (_ for _ in ()).throw(RuntimeError("not run in this test")))
+    assert suite.main(["--pairs", "1", "--suite", "transition_dev", "--out", str(tmp_path)]) == 0
+    assert suite.main(["--pairs", "1", "--out", str(tmp_path), "localizer.max_features=500"]) == 0
+    assert "localizer.max_features=500" in runs[-1]
+    assert suite.main(["--pairs", "1", "--variants", "full", "--out", str(tmp_path)]) == 0
+    assert written == []
+    with pytest.raises(SystemExit, match="--variants ful"):
+        suite.main(["--variants", "ful"])
