@@ -2,8 +2,9 @@
 # PanoFloor on real captures (photographs without depth): the route `doorway eval floorplan`
 # runs by default. Doorway's own photo route: `layout` depth (a classical room layout per
 # photograph from its pose and the camera height, no weights), the `layouts` segmenter (rooms
-# from those per-panorama outlines) and the `layout` labeller (doors and windows read off the
-# photographs along the predicted walls). `flow=panofloor scene_source=zind` picks the same
+# from those per-panorama outlines) and the `by_class` labeller (doors read off the photographs
+# along the predicted walls by `layout`, windows from the `net` labeller; torch). `flow=panofloor
+# scene_source=zind` picks the same
 # plugins by itself (pano_depth / pano_semantics `by_source`); this preset names them.
 #   doorway eval floorplan DIR
 #   doorway run +experiment=real scene_source=zind scene_source.path=DIR panofloor.homes.seeds=[] panofloor.homes.set=null
@@ -11,5 +12,5 @@ defaults:
   - override /flow: panofloor
   - override /pano_depth: layout
   - override /segmenter: layouts
-  - override /pano_semantics: layout
+  - override /pano_semantics: by_class
   - _self_

@@ -126,9 +126,26 @@ class BySourceSemanticsConfig:
     """For other panoramas that carry a ground-truth range (Structured3D)."""
     with_depth_settings: dict[str, Any] = plugin_settings("pano_semantics", "with_depth")
     """Its settings."""
-    photos: str = "layout"
-    """For photographs alone (ZInD, captures): doors and windows along the predicted walls."""
+    photos: str = "by_class"
+    """For photographs alone (ZInD, captures): doors read off the photograph along the
+    predicted walls (`layout`), windows from the `net` labeller (needs torch; `layout` alone
+    needs none). Chosen on homes_dev (seeds 3100-3107, `layout` depth): window F1 0.081 with
+    `layout`'s windows, 0.650 with `net`'s (docs/panofloor.md)."""
     photos_settings: dict[str, Any] = plugin_settings("pano_semantics", "photos")
+    """Its settings."""
+
+
+@dataclass
+class ByClassSemanticsConfig:
+    """Door labels from one labeller, window labels from another (by_class.py here)."""
+
+    doors: str = "layout"
+    """The labeller whose door labels are kept (and whose doors are placed, if it places them)."""
+    doors_settings: dict[str, Any] = plugin_settings("pano_semantics", "doors")
+    """Its settings."""
+    windows: str = "net"
+    """The labeller whose window labels are kept (`net` needs torch)."""
+    windows_settings: dict[str, Any] = plugin_settings("pano_semantics", "windows")
     """Its settings."""
 
 
@@ -152,9 +169,18 @@ SPECS = [
     PluginSpec(
         name="by_source", stage="pano_semantics", config=BySourceSemanticsConfig,
         target="plugins.panosemantics.by_source.BySourceSemantics",
-        description="picks the labeller by what the source gives: none with ground-truth "
-                    "range, layout for photographs alone",
-        test_overrides={"photos_settings": {"evidence": {"width": 256, "columns": 128}}},
+        description="picks the labeller by what the source gives: net for generated homes, "
+                    "none with another ground-truth range, by_class for photographs alone",
+        test_overrides={"photos_settings": {"doors_settings": {"evidence": {"width": 256, "columns": 128}},
+                                            "windows_settings": {"device": "cpu"}}},
+    ),
+    PluginSpec(
+        name="by_class", stage="pano_semantics", config=ByClassSemanticsConfig,
+        target="plugins.panosemantics.by_class.ByClassSemantics",
+        description="door labels from one labeller, window labels from another (default: doors "
+                    "from layout, windows from net)",
+        test_overrides={"doors_settings": {"evidence": {"width": 256, "columns": 128}},
+                        "windows_settings": {"device": "cpu"}},
     ),
     PluginSpec(
         name="layout", stage="pano_semantics", config=PhotoOpeningsConfig,

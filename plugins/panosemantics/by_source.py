@@ -2,7 +2,8 @@
 source provides, as pano_depth `by_source` does: `generated` (`net`, the labeller trained on
 generated homes) for the panoramas of a generated home (a ground-truth range and the renderer's
 labels), `with_depth` (`none`) for other panoramas with a ground-truth range (Structured3D),
-`photos` (`layout`: doors and windows along the predicted walls) for photographs alone. Logged
+`photos` (`by_class`: doors along the predicted walls from `layout`, windows from `net`) for
+photographs alone. Logged
 per panorama kind; `pano_semantics=NAME` skips the choice. A plugin is built when the first
 panorama of its kind arrives, so a source without generated homes never needs torch.
 """
@@ -41,9 +42,10 @@ class BySourceSemantics(PanoramaSemantics):
             try:
                 self._plugins[key] = registry().build("pano_semantics", name, dict(settings))
             except ConfigError as err:  # e.g. `net` without torch: name the setting that chose it
+                instead = "layout for doors and windows read off the photographs" if key == "photos" \
+                    else "none for openings from the density map alone"
                 raise ConfigError(f"{err} (chosen by pano_semantics.{key}={name}; set "
-                                  f"pano_semantics.{key}=none for openings from the density map "
-                                  "alone)") from err
+                                  f"pano_semantics.{key}={instead}, no torch needed)") from err
         if key not in self._logged:
             self._logged.add(key)
             log.info("pano_semantics by_source: %s -> %s", KINDS[key], name)
