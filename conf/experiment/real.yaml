@@ -2,8 +2,8 @@
 # PanoFloor on real captures (photographs without depth): the route `doorway eval floorplan`
 # runs by default. Doorway's own photo route: `layout` depth (a classical room layout per
 # photograph from its pose and the camera height, no weights), the `layouts` segmenter (rooms
-# from those per-panorama outlines) and the `by_class` labeller (doors read off the photographs
-# along the predicted walls by `layout`, windows from the `net` labeller; torch). `flow=panofloor
+# from those per-panorama outlines) and the `net` labeller (doors and windows; trained on the
+# synthetic homes alone, torch), its doors placed from its labels. `flow=panofloor
 # scene_source=zind` picks the same
 # plugins by itself (pano_depth / pano_semantics `by_source`); this preset names them.
 #   doorway eval floorplan DIR
@@ -12,5 +12,7 @@ defaults:
   - override /flow: panofloor
   - override /pano_depth: layout
   - override /segmenter: layouts
-  - override /pano_semantics: by_class
+  - override /pano_semantics: net
   - _self_
+pano_semantics:
+  place_doors: true

@@ -37,6 +37,9 @@ class NetSemanticsConfig:
     were trained at. The class scores are upsampled back to the panorama's size."""
     threads: int = ranged(1, "[0, inf)")
     """CPU threads torch uses while this plugin infers (0: torch's setting as it is)."""
+    place_doors: bool = False
+    """Its door labels place doors, as `openings.doors_from_labels` does, for the panoramas it
+    labels (false: they confirm the segmenter's doors)."""
 
 
 @dataclass
@@ -126,13 +129,17 @@ class BySourceSemanticsConfig:
     """For other panoramas that carry a ground-truth range (Structured3D)."""
     with_depth_settings: dict[str, Any] = plugin_settings("pano_semantics", "with_depth")
     """Its settings."""
-    photos: str = "by_class"
-    """For photographs alone (ZInD, captures): doors read off the photograph along the
-    predicted walls (`layout`), windows from the `net` labeller (needs torch; `layout` alone
-    needs none). Chosen on homes_dev (seeds 3100-3107, `layout` depth): window F1 0.081 with
-    `layout`'s windows, 0.650 with `net`'s (docs/panofloor.md)."""
+    photos: str = "net"
+    """For photographs alone (ZInD, captures): the `net` labeller, its door labels placing doors
+    (needs torch; `layout`, doors and windows read off the photograph along the predicted walls,
+    needs none). Chosen on homes_dev (seeds 3100-3107, `layout` depth): window / door F1 0.081 /
+    0.303 with `layout`, 0.650 / 0.303 with `net`'s windows and `layout`'s doors (`by_class`),
+    0.650 / 0.482 with `net`'s both (docs/panofloor.md)."""
     photos_settings: dict[str, Any] = plugin_settings("pano_semantics", "photos")
     """Its settings."""
+    photos_doors: bool = True
+    """The photographs' labelled doors place doors (as `openings.doors_from_labels`), whatever
+    the labeller itself says (false: as it says; `layout` places its doors either way)."""
 
 
 @dataclass
@@ -169,10 +176,9 @@ SPECS = [
     PluginSpec(
         name="by_source", stage="pano_semantics", config=BySourceSemanticsConfig,
         target="plugins.panosemantics.by_source.BySourceSemantics",
-        description="picks the labeller by what the source gives: net for generated homes, "
-                    "none with another ground-truth range, by_class for photographs alone",
-        test_overrides={"photos_settings": {"doors_settings": {"evidence": {"width": 256, "columns": 128}},
-                                            "windows_settings": {"device": "cpu"}}},
+        description="picks the labeller by what the source gives: net for generated homes and "
+                    "photographs, none with another ground-truth range",
+        test_overrides={"photos_settings": {"device": "cpu"}},
     ),
     PluginSpec(
         name="by_class", stage="pano_semantics", config=ByClassSemanticsConfig,

@@ -2,8 +2,7 @@
 source provides, as pano_depth `by_source` does: `generated` (`net`, the labeller trained on
 generated homes) for the panoramas of a generated home (a ground-truth range and the renderer's
 labels), `with_depth` (`none`) for other panoramas with a ground-truth range (Structured3D),
-`photos` (`by_class`: doors along the predicted walls from `layout`, windows from `net`) for
-photographs alone. Logged
+`photos` (`net`, its door labels placing doors) for photographs alone. Logged
 per panorama kind; `pano_semantics=NAME` skips the choice. A plugin is built when the first
 panorama of its kind arrives, so a source without generated homes never needs torch.
 """
@@ -52,7 +51,8 @@ class BySourceSemantics(PanoramaSemantics):
         return self._plugins[key]
 
     def places_doors_for(self, panorama: Panorama) -> bool:
-        return self.choose(panorama).places_doors_for(panorama)
+        photo = panorama.depth is None and self.config.photos_doors
+        return photo or self.choose(panorama).places_doors_for(panorama)
 
     def labels(self, panorama: Panorama):
         return self.choose(panorama).labels(panorama)

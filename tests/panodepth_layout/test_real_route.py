@@ -33,7 +33,7 @@ def test_a_photo_source_composes_to_the_real_photo_route_and_a_choice_overrides_
     assert cfg.pano_depth._target_ == "plugins.panodepth.by_source.BySourceDepth"
     assert (cfg.pano_depth.with_depth, cfg.pano_depth.photos) == ("oracle", "layout")
     assert (cfg.pano_semantics.generated, cfg.pano_semantics.with_depth, cfg.pano_semantics.photos) == \
-        ("net", "none", "by_class")
+        ("net", "none", "net")
     assert cfg.segmenter.outlines is True
     net = compose(["scene_source=zind", f"scene_source.path={path}", "pano_depth=net"])
     assert net.pano_depth._target_ == "plugins.panodepth.net.NetPanoramaDepth"
@@ -91,9 +91,8 @@ def test_by_source_labels_build_a_labeller_only_for_the_panoramas_that_need_it(m
     generated.semantic = np.zeros(generated.depth.shape, np.uint8)
     with pytest.raises(ConfigError, match=r"pano_semantics.generated=net; set pano_semantics.generated=none"):
         plugin.labels(generated)
-    photos = BySourceSemantics()  # the default for photographs, windows from `net`: the torch-free choice named
-    with pytest.raises(ConfigError, match=r"windows=net\).*pano_semantics.photos=by_class; set "
-                                          r"pano_semantics.photos=layout"):
+    photos = BySourceSemantics()  # the default for photographs is `net`: the torch-free choice named
+    with pytest.raises(ConfigError, match=r"pano_semantics.photos=net; set pano_semantics.photos=layout"):
         photos.labels(_panorama(False))
 
 
@@ -156,10 +155,15 @@ def test_a_labeller_whose_door_labels_are_doors_has_the_flow_place_them(monkeypa
         index = 0
 
     labelled = openings.label_home(scene, registry().build(
-        "pano_semantics", "by_source", {"photos_settings": {"doors_settings": {"evidence": {
-            "width": 128, "columns": 64}}}}),
+        "pano_semantics", "by_source", {"photos_settings": {"device": "cpu"}}),
         [depth], Ctx())
     assert labelled.place_doors and labelled.labels[0].shape == (64, 128)
+    as_it_says = openings.label_home(scene, registry().build(  # `net` itself only confirms doors
+        "pano_semantics", "by_source", {"photos_settings": {"device": "cpu"}, "photos_doors": False}),
+        [depth], Ctx())
+    assert not as_it_says.place_doors
+    placing = registry().build("pano_semantics", "net", {"device": "cpu", "place_doors": True})
+    assert placing.places_doors_for(photo)
     none = openings.label_home(scene, registry().build("pano_semantics", "none"), [depth], Ctx())
     assert not none.place_doors
     calls = []
