@@ -53,9 +53,14 @@ class SiftPnPConfig(PnPGatesConfig):
     ratio: float = ranged(0.75, "(0, 1]")
     """Lowe's ratio test threshold (nearest / second nearest descriptor distance)."""
     max_features: int = ranged(1000, "[0, inf)")
-    """SIFT keypoints kept per image (0: no limit)."""
+    """SIFT keypoints kept per image (0: no limit). Fewer would be faster (descriptors are about
+    two thirds of an extraction at 320x240) but cost accuracy: on the development pairs
+    (conf/suite/transition_dev.yaml) 700 / 500 raised the median rotation error from 0.064 to
+    0.081 / 0.126 deg and left 88 / 76 % of the frames localized instead of 96 %."""
     contrast_threshold: float = ranged(0.01, "[0, inf)")
-    """SIFT contrast threshold (lower finds more features on smooth generated content)."""
+    """SIFT contrast threshold (lower finds more features on smooth generated content; on the
+    development pairs 0.02 / 0.03 raised the median rotation error from 0.064 to 0.079 / 0.102
+    deg)."""
     feature_cache: int = ranged(16, "[0, inf)")
     """SIFT results kept per localizer, keyed by image content, so an image localized or used as
     an anchor again (the closing iteration, a pass resumed after re-generation, one anchor for
@@ -65,12 +70,14 @@ class SiftPnPConfig(PnPGatesConfig):
     instead of a second extraction: descriptors as extracted on the frame, points moved onto the
     anchor image by Lucas-Kanade flow (outside the blend mask the anchor shows the scene rendered
     at the estimated pose, a fraction of a pixel away from what the frame showed). It saves one
-    SIFT extraction per frame (-25 % CPU in the loop) but is off by default: on point-sampled
+    SIFT extraction per frame (-22 % CPU in the loop) but is off by default: on point-sampled
     renders the flow recovers only 60-70 % of sub-pixel moves, so part of each estimate's error
     passes on to the next anchor; on the transition suite it raised the median rotation /
     translation error from 0.058 deg / 0.28 cm to 0.062 / 0.31 and the mean from 0.081 / 0.41 to
     0.097 / 0.49, where null changes (max_features 999) moved them by under 3 %
-    (docs/benchmarks.md). Worth trying with anti-aliased renders or real generated video."""
+    (docs/benchmarks.md); on the development pairs the median rotation error rose from 0.064 to
+    0.079 deg (means 0.099 and 0.100). Worth trying with anti-aliased renders or real generated
+    video."""
     carry_window: int = ranged(21, "[3, 101]")
     """Lucas-Kanade window side in pixels for moving carried features. Larger windows average out
     more of the renders' aliasing (median flow error 0.10-0.16 px at 11 px, 0.10-0.14 at 21 on a
