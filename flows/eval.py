@@ -17,6 +17,9 @@ runs. It prints, and writes to `OUT/eval.md`:
 
     | panoramas | Room F1 | Corner F1 | Angle F1 | Door F1 | Window F1 | wall error (m) | runtime (s) |
 
+and, when the folder holds several homes, each home's room / corner / angle / openings F1 and
+wall error with all panoramas.
+
 F1 as the panofloor flow reports them (RoomFormer/HEAT evaluator on the 256 px density grid,
 docs/metrics.md); door and window F1 match one kind at a time; the wall error is the mean
 distance between predicted and true room outlines, both ways (flows/panofloor/evaluation.py);
@@ -139,7 +142,28 @@ def render(rows: list[tuple[str, dict]], route: str, folder: str, counts=None) -
         lines.append("| " + " | ".join(cells) + " |")
         failed = [f"{k}: {v}" for k, v in result.get("unavailable", {}).items() if k.startswith("home/")]
         lines += [f"  failed: {f}" for f in failed]
+    if rows:
+        lines += per_home(rows[0][1].get("metrics", {}))
     return "\n".join(lines)
+
+
+PER_HOME = (("Room F1", "room_f1"), ("Corner F1", "corner_f1"), ("Angle F1", "angle_f1"),
+            ("Openings F1", "opening_f1"), ("wall error (m)", "wall_error_m"))
+
+
+def per_home(metrics: dict) -> list[str]:
+    """A table of each home's scores (the flow's `home/<name>/...`) when the run held several
+    (the floors of a tour, the tours of a folder); [] for one home."""
+    names = sorted({k.split("/")[1] for k in metrics if k.startswith("home/") and k.endswith("/room_f1")})
+    if len(names) < 2:
+        return []
+    lines = ["", "All panoramas, per home:", "",
+             "| home | " + " | ".join(c for c, _ in PER_HOME) + " |", "|" + "---|" * (len(PER_HOME) + 1)]
+    for name in names:
+        cells = [f"{metrics[f'home/{name}/{key}']:.3f}" if f"home/{name}/{key}" in metrics else "—"
+                 for _, key in PER_HOME]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def main(args: list[str]) -> int:

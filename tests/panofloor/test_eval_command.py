@@ -69,6 +69,9 @@ def test_each_floor_and_each_tour_of_a_folder_is_one_home(tmp_path, capsys):
     assert code == 0
     text = capsys.readouterr().out
     assert "| all panoramas (9) |" in text and "| one per room (6) |" in text
+    per_home = [line for line in text.splitlines() if line.startswith("| 000")]
+    assert [line.split("|")[1].strip() for line in per_home] == ["0000_floor_01", "0000_floor_02", "0001"]
+    assert all(float(line.split("|")[2]) == pytest.approx(1.0) for line in per_home)
     metrics = json.load(open(out / "all" / "metrics.json"))["metrics"]
     assert metrics["homes"] == 3 and metrics["homes_failed"] == 0
     for home in ("0000_floor_01", "0000_floor_02", "0001"):
