@@ -113,6 +113,14 @@ class PhotoOpeningsConfig:
     """Metres: narrowest window labelled."""
 
 
+def photos_labeller() -> str:
+    """The photographs' default labeller: `net` when torch is installed, else `layout` (decided
+    when the config is composed, so the composed config, and with it the cache key, shows it)."""
+    import importlib.util
+
+    return "net" if importlib.util.find_spec("torch") is not None else "layout"
+
+
 @dataclass
 class BySourceSemanticsConfig:
     """The labeller chosen by what the scene source provides (plugins/panosemantics/
@@ -129,10 +137,10 @@ class BySourceSemanticsConfig:
     """For other panoramas that carry a ground-truth range (Structured3D)."""
     with_depth_settings: dict[str, Any] = plugin_settings("pano_semantics", "with_depth")
     """Its settings."""
-    photos: str = "net"
+    photos: str = field(default_factory=photos_labeller)
     """For photographs alone (ZInD, captures): the `net` labeller, its door labels placing doors
-    (needs torch; `layout`, doors and windows read off the photograph along the predicted walls,
-    needs none). Chosen on homes_dev (seeds 3100-3107, `layout` depth): window / door F1 0.081 /
+    (needs torch; without it the default is `layout`, doors and windows read off the photograph
+    along the predicted walls). Chosen on homes_dev (seeds 3100-3107, `layout` depth): window / door F1 0.081 /
     0.303 with `layout`, 0.650 / 0.303 with `net`'s windows and `layout`'s doors (`by_class`),
     0.650 / 0.482 with `net`'s both (docs/panofloor.md)."""
     photos_settings: dict[str, Any] = plugin_settings("pano_semantics", "photos")

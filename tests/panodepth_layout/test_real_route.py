@@ -179,3 +179,22 @@ def test_a_labeller_whose_door_labels_are_doors_has_the_flow_place_them(monkeypa
     openings.place_openings(home, [HomeLabels("home", labels=labelled.labels)], [depth], placer,
                             Ctx())
     assert calls == [1]  # a labeller that only confirms doors: no doors from its labels
+
+
+def test_without_torch_photographs_default_to_the_layout_labeller_with_a_warning(monkeypatch, caplog):
+    """The default is decided when the config is composed, so the composed config (and the
+    cache key) says which labeller ran; the run's log says why."""
+    import importlib.util
+
+    from plugins.panosemantics import BySourceSemanticsConfig, photos_labeller
+    from plugins.panosemantics.by_source import BySourceSemantics
+
+    assert photos_labeller() == "net" and BySourceSemanticsConfig().photos == "net"
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "torch" else real(name, *a))
+    assert photos_labeller() == "layout" and BySourceSemanticsConfig().photos == "layout"
+    plugin = BySourceSemantics(photos_settings={"evidence": {"width": 128, "columns": 64}})
+    with caplog.at_level(logging.INFO, logger="plugins.panosemantics.by_source"):
+        plugin.labels(_panorama(False))
+    assert "photographs without ground-truth range -> layout" in caplog.text
+    assert "torch is not installed" in caplog.text
