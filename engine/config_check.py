@@ -179,9 +179,14 @@ def _named_plugin_config(stage: str, node, name_field: str, cls: type) -> type |
     (None when it names none)."""
     from engine.registry import registry
 
-    name = node[name_field] if name_field in node else \
-        next(f.default for f in dataclasses.fields(cls) if f.name == name_field)
+    name = node[name_field] if name_field in node else _default(cls, name_field)
     return registry().get(stage, str(name)).config if name else None
+
+
+def _default(cls: type, name: str):
+    """The default of field `name` of dataclass `cls` (its default_factory's value if it has one)."""
+    f = next(f for f in dataclasses.fields(cls) if f.name == name)
+    return f.default_factory() if f.default is dataclasses.MISSING else f.default
 
 
 def check_value(key: str, value, t, interval: Interval | None, doc: str = "") -> None:
