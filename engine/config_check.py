@@ -25,7 +25,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from engine.errors import ConfigError, did_you_mean
-from engine.ranges import Interval, field_range, settings_of
+from engine.ranges import Interval, field_default, field_range, settings_of
 
 
 def check_config(cfg) -> None:
@@ -179,14 +179,9 @@ def _named_plugin_config(stage: str, node, name_field: str, cls: type) -> type |
     (None when it names none)."""
     from engine.registry import registry
 
-    name = node[name_field] if name_field in node else _default(cls, name_field)
+    name = node[name_field] if name_field in node else \
+        field_default(next(f for f in dataclasses.fields(cls) if f.name == name_field))
     return registry().get(stage, str(name)).config if name else None
-
-
-def _default(cls: type, name: str):
-    """The default of field `name` of dataclass `cls` (its default_factory's value if it has one)."""
-    f = next(f for f in dataclasses.fields(cls) if f.name == name)
-    return f.default_factory() if f.default is dataclasses.MISSING else f.default
 
 
 def check_value(key: str, value, t, interval: Interval | None, doc: str = "") -> None:

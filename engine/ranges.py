@@ -82,6 +82,14 @@ def ranged(default: Any, interval: str, **field_kwargs) -> Any:
     return dataclasses.field(default=default, metadata=metadata, **field_kwargs)
 
 
+def field_default(f: dataclasses.Field) -> Any:
+    """A dataclass field's default (its default_factory's value if it has one; MISSING if
+    neither)."""
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    return f.default_factory() if f.default_factory is not dataclasses.MISSING else dataclasses.MISSING
+
+
 def field_range(f: dataclasses.Field) -> Interval | None:
     """The interval declared on a dataclass field, or None."""
     return f.metadata.get(RANGE_KEY) if f.metadata else None

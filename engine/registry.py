@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from engine.errors import ConfigError, PluginLoadError, UnknownPluginError, did_you_mean
+from engine.ranges import field_default
 from engine.stages import STAGES
 
 ENTRY_POINT_GROUP = "doorway.plugins"
@@ -339,12 +340,8 @@ def field_docs(config: type) -> list[FieldDoc]:
                 docs[stmt.target.id] = inspect.cleandoc(nxt.value.value)
     out = []
     for f in dataclasses.fields(config):
-        if f.default is not dataclasses.MISSING:
-            default = repr(f.default)
-        elif f.default_factory is not dataclasses.MISSING:
-            default = repr(f.default_factory())
-        else:
-            default = "(required)"
+        value = field_default(f)
+        default = "(required)" if value is dataclasses.MISSING else repr(value)
         typ = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
         out.append(FieldDoc(f.name, typ, default, docs.get(f.name, "")))
     return out

@@ -11,21 +11,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.settings import as_settings
 from engine.stages import VideoGenerator
 from flows.transition.anchoring import RegionKeyframes, RegionVideo, _Loop
 from flows.transition.composition import Composite
-from flows.transition.settings import AnchoringSettings
 
 
 def generate_video(task: RegionKeyframes, composite: Composite, video: VideoGenerator,
                    params) -> RegionVideo:
     """Step (mapped over regions): the first video of the anchoring loop, generated once
     (`params`: the `anchoring` section)."""
-    settings = as_settings(params, AnchoringSettings)
-    loop = _Loop(task, composite, video, None, None, None, None, settings, None)
+    loop = _Loop(task, composite, video, None, None, None, None, params, None)
     start, end = task.front.blended, task.rear.blended
-    n = settings.frames
+    n = loop.settings.frames
     frames, gt = loop.generate(start, end, n)
     trajectory = [np.asarray(p, np.float64) for p in task.arc.poses(start.pose, end.pose, n)]
     return RegionVideo(task.region, task, frames, gt, trajectory)

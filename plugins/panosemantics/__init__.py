@@ -37,9 +37,6 @@ class NetSemanticsConfig:
     were trained at. The class scores are upsampled back to the panorama's size."""
     threads: int = ranged(1, "[0, inf)")
     """CPU threads torch uses while this plugin infers (0: torch's setting as it is)."""
-    place_doors: bool = False
-    """Its door labels place doors, as `openings.doors_from_labels` does, for the panoramas it
-    labels (false: they confirm the segmenter's doors)."""
 
 
 @dataclass

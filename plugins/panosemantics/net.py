@@ -93,9 +93,6 @@ class NetSemantics(PanoramaSemantics, Trainable):
             raise ConfigError(f"pano_semantics.width={self.width}: must be a multiple of "
                               f"{2 * self.model.multiple}")
 
-    def places_doors_for(self, panorama: Panorama) -> bool:
-        return bool(self.config.place_doors)
-
     def labels(self, panorama: Panorama) -> np.ndarray:
         return self.codes[self.scores(panorama_image(panorama)).argmax(0)]
 

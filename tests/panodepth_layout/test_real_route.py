@@ -162,8 +162,6 @@ def test_a_labeller_whose_door_labels_are_doors_has_the_flow_place_them(monkeypa
         "pano_semantics", "by_source", {"photos_settings": {"device": "cpu"}, "photos_doors": False}),
         [depth], Ctx())
     assert not as_it_says.place_doors
-    placing = registry().build("pano_semantics", "net", {"device": "cpu", "place_doors": True})
-    assert placing.places_doors_for(photo)
     none = openings.label_home(scene, registry().build("pano_semantics", "none"), [depth], Ctx())
     assert not none.place_doors
     calls = []
