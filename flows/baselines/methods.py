@@ -19,12 +19,15 @@ import numpy as np
 
 from engine.artifacts import SPACE_T, Frame, FrameSequence, Localization, artifact
 from engine.errors import InputError
+from engine.settings import as_settings
 from engine.stages import (AnchoringPolicy, DepthEstimator, FrameLocalizer, Renderer, SequencePoseEstimator,
                            VideoGenerator)
 from flows.transition.alignment import align_depth
 from flows.transition.anchoring import (AnchoringResult, HeldOutFrame, LocalizedFrame, RegionVideo,
                                         anchor_region)
+from flows.baselines.settings import RUN_KEYS, MethodRun
 from flows.transition.composition import Composite
+from flows.transition.settings import AnchoringSettings
 
 NAN_POSE = np.full((4, 4), np.nan)
 
@@ -88,16 +91,22 @@ def _guard(method, region, timeout_s, fn) -> MethodResult:
     return out
 
 
+def method_run(params) -> tuple[MethodRun, dict]:
+    """A method step's params split into its MethodRun and the rest (the anchoring section)."""
+    params = dict(params)
+    run = as_settings({k: params.pop(k) for k in RUN_KEYS if k in params}, MethodRun)
+    return run, params
+
+
 def run_anchoring(video: RegionVideo, composite: Composite, generator: VideoGenerator,
                   localizer: FrameLocalizer, depth: DepthEstimator, renderer: Renderer,
                   policy: AnchoringPolicy, params: dict) -> MethodResult:
     """Step: (forward-only) Progressive Anchoring of one region."""
-    P = dict(params)
-    method = str(P.pop("method"))
-    timeout_s = float(P.pop("timeout_s", 0) or 0)
+    run, P = method_run(params)
+    method, timeout_s = run.method, run.timeout_s
+    P = as_settings(P, AnchoringSettings)
     # a policy without a backward pass never anchors at the rear keyframe: its pose is estimated
-    forward_only = not any(d == "backward" for _, d in policy.passes(int(P["frames"])))
-    P.pop("end_gap_for", None)
+    forward_only = not any(d == "backward" for _, d in policy.passes(P.frames))
 
     def go():
         res = anchor_region(video.task, composite, generator, localizer, depth, renderer, policy, P,
@@ -143,9 +152,8 @@ def make_anchor(frame: Frame, pose: np.ndarray, composite: Composite, depth: Dep
 def run_estimator(video: RegionVideo, composite: Composite, estimator: SequencePoseEstimator,
                   depth: DepthEstimator, renderer: Renderer, params: dict) -> MethodResult:
     """Step: a sequence pose estimator on the shared frames of one region."""
-    method = str(params["method"])
-    timeout_s = float(params.get("timeout_s", 0) or 0)
-    every = int(params.get("heldout_every", 4))
+    run, _ = method_run(params)
+    method, timeout_s, every = run.method, run.timeout_s, run.heldout_every
 
     def go():
         n = len(video.frames)
@@ -175,7 +183,7 @@ def run_estimator(video: RegionVideo, composite: Composite, estimator: SequenceP
                               unloc, n - 2, gap, video.task.arc)
         reg = [bool(r) for r in track.registered]
         rot, trans = _series(track.poses, reg, video.gt)
-        own = method in list(params.get("end_gap_for", []))
+        own = method in run.end_gap_for
         end_ok = own and reg[-1]
         return MethodResult(method, video.region, res,
                             np.asarray(track.poses[-1], np.float64) if end_ok else NAN_POSE.copy(),

@@ -1,6 +1,7 @@
 """Schema of the baselines flow's settings (conf/flow/baselines.yaml): the transition flow's
 sections, which it shares, plus `baselines`. Checked by engine.config_check before any step runs
-(`flow.settings: flows.baselines.settings.SECTIONS`); the steps read the config as before.
+(`flow.settings: flows.baselines.settings.SECTIONS`); the steps read them through
+engine.settings.as_settings.
 """
 
 from __future__ import annotations
@@ -26,6 +27,23 @@ class BaselinesSettings:
     """Seconds per region; a slower method is recorded as failed (0: no limit)."""
     end_gap_for: list[str] = field(default_factory=lambda: ["forward_only", "colmap", "sift_chain"])
     """Methods whose poses start at the front keyframe only (scored by End-Gap)."""
+
+
+@dataclass
+class MethodRun:
+    """What a `method` step reads besides the anchoring settings: which method, its time limit,
+    whether End-Gap scores it (taken from BaselinesSettings by flows.baselines.build)."""
+
+    method: str = "anchoring"
+    timeout_s: float = 0.0
+    end_gap_for: list[str] = field(default_factory=list)
+    heldout_every: int = 4
+    """Every Nth generated frame held out of the evaluation (estimators; the anchoring loop
+    reads its own `anchoring.heldout_every`)."""
+
+
+RUN_KEYS = ("method", "timeout_s", "end_gap_for", "heldout_every")
+"""MethodRun's keys, which ride in a method step's params beside the anchoring section's."""
 
 
 SECTIONS = {**TRANSITION_SECTIONS, "baselines": BaselinesSettings}

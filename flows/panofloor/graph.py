@@ -23,7 +23,7 @@ def graph_home(home: HomeFloorplan, depths: list[HomeDepth], builder: GraphBuild
     """Step: the navigation graph of one home, on the predicted floorplan or (`floorplan:
     reference`) the ground truth."""
     depth = depths[ctx.index]
-    which = params.get("floorplan", "predicted")
+    which = params["floorplan"]  # TourSettings.floorplan, given by flows.panofloor.build
     floorplan = home.reference if which == "reference" else home.floorplan
     if floorplan is None:
         raise InputError(f"home '{home.name}': no {which} floorplan for the tour")

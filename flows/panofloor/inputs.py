@@ -19,38 +19,35 @@ from engine.errors import ConfigError, InputError
 from engine.settings import as_settings
 from engine.stages import SceneSource
 from flows.panofloor.artifacts import HomeSpec
-from flows.panofloor.settings import InputSettings
+from flows.panofloor.settings import HomesBatch, InputSettings
 
 
-def list_homes(params: dict) -> list[HomeSpec]:
+def list_homes(params) -> list[HomeSpec]:
     """HomeSpecs from a scene suite split (`suite`, `split`: a split name or "all", `limit`),
     from `seeds` (each becomes {key: seed}) and from explicit `overrides` dicts; `set` is merged
     into every one (e.g. {"panoramas": {"width": 512}}). None of these: the `parts` the source
     holds (added by flows.panofloor.homes_params: each floor of a tour, each tour of a dataset
-    folder), else the source as configured."""
-    extra = dict(params.get("set") or {})
+    folder), else the source as configured. `params`: a HomesBatch or its mapping."""
+    s = as_settings(params, HomesBatch)
+    extra = dict(s.set or {})
     homes = []
-    if params.get("suite"):
+    if s.suite:
         from flows.scenes import suite_entries
 
-        split = params.get("split", "test")
-        for name, entry in suite_entries(params["suite"]).items():
-            if split in ("all", entry.get("split")) and "scene" in entry.get("scenes", {}):
+        for name, entry in suite_entries(s.suite).items():
+            if s.split in ("all", entry.get("split")) and "scene" in entry.get("scenes", {}):
                 homes.append(HomeSpec(name, merge(entry["scenes"]["scene"], extra)))
         if not homes:
-            raise ConfigError(f"panofloor.homes: suite '{params['suite']}' has no homes in split "
-                              f"'{split}'")
-    key = params.get("key", "seed")
-    homes += [HomeSpec(f"{key}{s}", merge({key: s}, extra)) for s in params.get("seeds") or []]
-    for i, ov in enumerate(params.get("overrides") or []):
+            raise ConfigError(f"panofloor.homes: suite '{s.suite}' has no homes in split '{s.split}'")
+    homes += [HomeSpec(f"{s.key}{seed}", merge({s.key: seed}, extra)) for seed in s.seeds]
+    for i, ov in enumerate(s.overrides):
         ov = dict(ov)
         label = "_".join(f"{k}{v}" for k, v in sorted(ov.items()) if not isinstance(v, dict))
         homes.append(HomeSpec(label or f"home{i}", merge(ov, extra)))
     if not homes:
-        homes = [HomeSpec(name, merge(overrides, extra)) for name, overrides in params.get("parts") or []]
-    limit = params.get("limit")
-    if limit:
-        homes = homes[: int(limit)]
+        homes = [HomeSpec(name, merge(dict(overrides), extra)) for name, overrides in s.parts]
+    if s.limit:
+        homes = homes[: s.limit]
     return homes or [HomeSpec("home", extra)]
 
 

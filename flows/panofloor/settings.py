@@ -35,6 +35,20 @@ class HomesSettings:
 
 
 @dataclass
+class HomesBatch(HomesSettings):
+    """What the `homes` step reads: its section plus what flows.panofloor.homes_params derives
+    from it (so the step's cache key covers the files they name)."""
+
+    suite_doc: Optional[dict[str, Any]] = None
+    """The suite's document (a key only: an edited suite file recomputes the batch)."""
+    parts: list[Any] = field(default_factory=list)
+    """[name, scene-source overrides] of each part the source holds (SceneSource.parts), used
+    when no home is listed."""
+    home_files: dict[str, Any] = field(default_factory=dict)
+    """Fingerprint of the files each home's overrides point the source at (a key only)."""
+
+
+@dataclass
 class InputSettings:
     """`panofloor.input`: checks of each home's capture."""
 
