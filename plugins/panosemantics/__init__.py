@@ -110,12 +110,22 @@ class PhotoOpeningsConfig:
     """Metres: narrowest window labelled."""
 
 
+def has_torch() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("torch") is not None
+
+
 def photos_labeller() -> str:
     """The photographs' default labeller: `net` when torch is installed, else `layout` (decided
     when the config is composed, so the composed config, and with it the cache key, shows it)."""
-    import importlib.util
+    return "net" if has_torch() else "layout"
 
-    return "net" if importlib.util.find_spec("torch") is not None else "layout"
+
+def generated_labeller() -> str:
+    """The generated homes' default labeller: `net` when torch is installed, else `none`
+    (openings from the density map alone; decided as photos_labeller is)."""
+    return "net" if has_torch() else "none"
 
 
 @dataclass
@@ -123,11 +133,11 @@ class BySourceSemanticsConfig:
     """The labeller chosen by what the scene source provides (plugins/panosemantics/
     by_source.py): the panofloor flow's default."""
 
-    generated: str = "net"
+    generated: str = field(default_factory=generated_labeller)
     """For the panoramas of a generated home (they carry a ground-truth range and the
     renderer's labels: the synthetic homes): the labeller trained on such homes (needs torch;
-    `none`: openings from the density map alone). Chosen on homes_dev, openings F1 0.56 -> 0.84
-    there (docs/results.md)."""
+    without it the default is `none`: openings from the density map alone). Chosen on homes_dev,
+    openings F1 0.56 -> 0.84 there (docs/results.md)."""
     generated_settings: dict[str, Any] = plugin_settings("pano_semantics", "generated")
     """Its settings."""
     with_depth: str = "none"

@@ -2,8 +2,8 @@
 source provides, as pano_depth `by_source` does: `generated` (`net`, the labeller trained on
 generated homes) for the panoramas of a generated home (a ground-truth range and the renderer's
 labels), `with_depth` (`none`) for other panoramas with a ground-truth range (Structured3D),
-`photos` (`net`, its door labels placing doors; `layout` when torch is not installed) for
-photographs alone. Logged
+`photos` (`net`, its door labels placing doors) for photographs alone; without torch the
+defaults are `none` for generated homes and `layout` for photographs. Logged
 per panorama kind; `pano_semantics=NAME` skips the choice. A plugin is built when the first
 panorama of its kind arrives, so a source without generated homes never needs torch.
 """
@@ -15,7 +15,7 @@ import logging
 from engine.artifacts import Panorama
 from engine.errors import ConfigError
 from engine.stages import PanoramaSemantics
-from plugins.panosemantics import BySourceSemanticsConfig, photos_labeller
+from plugins.panosemantics import BySourceSemanticsConfig, has_torch
 
 log = logging.getLogger(__name__)
 KINDS = {"photos": "photographs without ground-truth range",
@@ -49,10 +49,11 @@ class BySourceSemantics(PanoramaSemantics):
         if key not in self._logged:
             self._logged.add(key)
             log.info("pano_semantics by_source: %s -> %s", KINDS[key], name)
-            if key == "photos" and name != "net" and photos_labeller() != "net":
-                log.warning("pano_semantics by_source: torch is not installed, so photographs get "
-                            "`%s` labels; with torch (pip install 'doorway[torch]') the default is "
-                            "`net`, whose windows and doors score higher (docs/panofloor.md)", name)
+            if key in ("photos", "generated") and name != "net" and not has_torch():
+                log.warning("pano_semantics by_source: torch is not installed, so %s get `%s` "
+                            "labels; with torch (pip install 'doorway[torch]') the default is "
+                            "`net`, whose windows and doors score higher (docs/panofloor.md)",
+                            {"photos": "photographs", "generated": "generated homes"}[key], name)
         return self._plugins[key]
 
     def places_doors_for(self, panorama: Panorama) -> bool:

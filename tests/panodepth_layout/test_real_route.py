@@ -195,4 +195,26 @@ def test_without_torch_photographs_default_to_the_layout_labeller_with_a_warning
     with caplog.at_level(logging.INFO, logger="plugins.panosemantics.by_source"):
         plugin.labels(_panorama(False))
     assert "photographs without ground-truth range -> layout" in caplog.text
-    assert "torch is not installed" in caplog.text
+    assert "torch is not installed, so photographs get `layout`" in caplog.text
+
+
+def test_without_torch_generated_homes_default_to_no_labels_with_a_warning(monkeypatch, caplog):
+    """A core install runs the synthetic homes with openings from the density map instead of
+    failing at the labels step; the composed config says so."""
+    import importlib.util
+
+    from plugins.panosemantics import BySourceSemanticsConfig, generated_labeller
+    from plugins.panosemantics.by_source import BySourceSemantics
+
+    assert generated_labeller() == "net" and BySourceSemanticsConfig().generated == "net"
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "torch" else real(name, *a))
+    assert generated_labeller() == "none" and BySourceSemanticsConfig().generated == "none"
+    plugin = BySourceSemantics()
+    pano = _panorama(True)
+    pano.semantic = np.zeros(pano.depth.shape, np.uint8)
+    with caplog.at_level(logging.INFO, logger="plugins.panosemantics.by_source"):
+        labels = plugin.labels(pano)
+    assert "generated panoramas (ground-truth range and labels) -> none" in caplog.text
+    assert "torch is not installed, so generated homes get `none`" in caplog.text
+    assert labels is None  # `none`: the openings come from the density map
