@@ -74,8 +74,10 @@ class SceneSource(Plugin):
     def parts(self) -> list[tuple[str, dict]]:
         """The separate homes this configured source holds, as (name, settings overrides) for
         each: the floors of a multi-floor tour, the tours of a dataset folder. [] (the default):
-        the source is one home as configured. Cheap (no images read) and never raises: what
-        `load` would refuse is left to it."""
+        the source is one home as configured. Parts with the same `path` override (or none) are
+        parts of one capture, such as the floors of one tour. The tour's media limit
+        (`panofloor.tour.max_homes`) counts each capture once. Cheap (no images read) and never
+        raises: what `load` would refuse is left to it."""
         return []
 
 

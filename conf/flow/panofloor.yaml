@@ -70,7 +70,7 @@ panofloor:
     enabled: true          # false: part 1 only
     floorplan: predicted   # graph on the predicted floorplan | reference (ground truth)
     reverse: true          # plan each node pair once; the way back is the same path reversed
-    max_homes: 1           # stereo, videos and the view-synthesis scores for the first N homes (null: all)
+    max_homes: 1           # stereo, videos and the view-synthesis scores for the first N homes (null: all; a tour's floors count once)
     stereo:
       head_radius: 0.10    # metres
       ipd: 0.065           # metres

@@ -3,8 +3,9 @@
 Rows: end-to-end Mrays/s (rays generated, cast, shaded, labels gathered) for a 640x480 pinhole
 and a 1024x512 panorama, the raw Embree cast of the same rays, the shaded frame's speed as a share
 of that cast (frames and casts alternate, so both see the same load; the share is the median of
-the per-pair ratios), and TSDF integration ms/frame at 320x240 with the `tsdf` reconstructor
-(skipped with a note when none is installed). Notes give the CPU time per frame (both threads),
+the per-pair ratios), the cast on one thread (how far threads scale on this machine), and TSDF
+integration ms/frame at 320x240 with the `tsdf` reconstructor (skipped with a note when none is
+installed). Notes give the CPU time per frame (both threads),
 which a busy machine inflates less than the wall time. Plugins are reached through the registry,
 as flows do.
 """
@@ -114,6 +115,11 @@ def run(args: list[str], quick: bool = False) -> BenchResult:
                     f"{min(c[0] / f[0] for f, c in zip(frames, casts, strict=True)):.2f}-"
                     f"{max(c[0] / f[0] for f, c in zip(frames, casts, strict=True)):.2f}; "
                     f"CPU ratio {cpu_raw / cpu:.2f}")
+
+    if opts.threads != 1:  # how far Embree's threads scale here (the shaded frame's are the same)
+        t_one = median_time(lambda: prep.raycaster.cast_rays(pin_rays, nthreads=1), repeats=repeats)
+        result.add("pinhole 640x480, Embree cast only, one thread", 640 * 480 / t_one / 1e6, "Mrays/s",
+                   note=f"the threaded cast is {t_one / t_raw:.2f}x as fast")
 
     renderer.render_panorama(scene, 1024, poses[0])
     pano_rays = _cast_tensor(renderer, renderer._rays[("equirect", 1024)], poses[0])

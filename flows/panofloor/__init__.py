@@ -20,6 +20,7 @@ from engine.cache import settings as cache_settings
 from engine.dag import Flow
 from engine.errors import ConfigError
 from engine.settings import as_settings
+from flows.panofloor.artifacts import HomeSpec
 from flows.panofloor.clutter import clutter_home
 from flows.panofloor.density import build_density, denoise_home, record_densities, record_maps
 from flows.panofloor.depth import predict_depth
@@ -27,7 +28,7 @@ from flows.panofloor.evaluation import depth_scores, evaluate
 from flows.panofloor.export import export
 from flows.panofloor.floorplan import record_floorplans, segment_home, world_floorplan
 from flows.panofloor.graph import graph_home
-from flows.panofloor.inputs import list_homes, load_home
+from flows.panofloor.inputs import list_homes, load_home, media_limit
 from flows.panofloor.openings import label_home, place_openings, record_labels
 from flows.panofloor.paths import plan_home
 from flows.panofloor.settings import TourSettings
@@ -75,8 +76,8 @@ def build(cfg) -> Flow:
     if p.density.get("source", "predicted") not in ("predicted", "exact"):
         raise ConfigError(f"panofloor.density.source={p.density.source!r}: use predicted or exact")
     flow = Flow("panofloor", cfg, item_failures=True)
-    homes = flow.step("homes", list_homes, params=homes_params(
-        p.homes, cfg.get("scene_source"), cache_settings(cfg.get("cache", "on"))[1]))
+    batch = homes_params(p.homes, cfg.get("scene_source"), cache_settings(cfg.get("cache", "on"))[1])
+    homes = flow.step("homes", list_homes, params=batch)
     scenes = flow.map("scene", load_home, over=homes, item="home",
                       plugins={"source": "scene_source"}, params=p.input)
     depth = flow.map("depth", predict_depth, over=scenes, item="scene",
@@ -104,13 +105,20 @@ def build(cfg) -> Flow:
                                         "denoised": denoised, "clutter": clutter}, cache=False)
     tour = p.get("tour")
     if tour is not None and as_settings(tour, TourSettings).enabled:
-        add_tour(flow, tour, scenes, depth, floorplans)
+        add_tour(flow, tour, scenes, depth, floorplans, list_homes(batch))
     return flow
 
 
-def add_tour(flow: Flow, t, scenes, depth, floorplans) -> None:
+def add_tour(flow: Flow, t, scenes, depth, floorplans, homes: list[HomeSpec]) -> None:
     """Part 2: door graph, paths, MCOP stereo, transition videos, tour export, evaluation (`t`:
-    the `panofloor.tour` section; each step gets its own part)."""
+    the `panofloor.tour` section; each step gets its own part, its `max_homes` counting the
+    captures of `homes`, the batch: inputs.media_limit)."""
+    from omegaconf import OmegaConf
+
+    def media(section):
+        params = OmegaConf.to_container(section, resolve=True)
+        return {**params, "max_homes": media_limit(homes, params.get("max_homes"))}
+
     settings = as_settings(t, TourSettings)
     graph = flow.map("graph", graph_home, over=floorplans, item="home", inputs={"depths": depth},
                      plugins={"builder": "graph_builder"}, params={"floorplan": settings.floorplan})
@@ -120,14 +128,14 @@ def add_tour(flow: Flow, t, scenes, depth, floorplans) -> None:
     baseline = flow.map("paths_baseline", plan_home, over=graph, item="home", inputs={"depths": depth},
                         plugins={"planner": "path_baseline"}, params=planning)
     stereo = flow.map("stereo", stereo_home, over=scenes, item="scene", inputs={"depths": depth},
-                      plugins={"synth": "view_synth"}, params=t.stereo)
+                      plugins={"synth": "view_synth"}, params=media(t.stereo))
     videos = flow.map("videos", videos_home, over=paths, item="home",
                       inputs={"scenes": scenes, "depths": depth},
-                      plugins={"synth": "video_synth", "upsampler": "upsampler"}, params=t.video)
+                      plugins={"synth": "video_synth", "upsampler": "upsampler"}, params=media(t.video))
     flow.step("export_tour", export_tour, inputs={"paths": paths, "stereo": stereo, "videos": videos},
               plugins={"exporter": "exporter"}, cache=False)
     synth = flow.map("synth_eval", synth_scores, over=scenes, item="scene", inputs={"depths": depth},
                      plugins={"synth": "view_synth", "renderer": "renderer", "psnr": "metrics.psnr",
-                              "ssim": "metrics.ssim"}, params=t.eval)
+                              "ssim": "metrics.ssim"}, params=media(t.eval))
     flow.step("evaluate_tour", evaluate_tour,
               inputs={"synth": synth, "paths": paths, "baseline": baseline}, metrics=True)

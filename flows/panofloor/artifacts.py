@@ -22,6 +22,9 @@ class HomeSpec:
 
     name: str
     overrides: dict[str, Any] = field(default_factory=dict)
+    capture: str = ""
+    """The capture it is part of ("": its own): the floors of one tour share their tour's, so
+    `panofloor.tour.max_homes` gives a multi-floor home's tour every floor."""
 
 
 @artifact

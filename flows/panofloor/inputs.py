@@ -45,10 +45,26 @@ def list_homes(params) -> list[HomeSpec]:
         label = "_".join(f"{k}{v}" for k, v in sorted(ov.items()) if not isinstance(v, dict))
         homes.append(HomeSpec(label or f"home{i}", merge(ov, extra)))
     if not homes:
-        homes = [HomeSpec(name, merge(dict(overrides), extra)) for name, overrides in s.parts]
+        homes = [HomeSpec(name, merge(dict(overrides), extra), capture=f"path:{overrides.get('path', '')}")
+                 for name, overrides in s.parts]
     if s.limit:
         homes = homes[: s.limit]
     return homes or [HomeSpec("home", extra)]
+
+
+def media_limit(homes: list[HomeSpec], captures: int | None) -> int | None:
+    """How many of the first homes belong to the first `captures` captures (None: all): the
+    `max_homes` the tour's media steps use, so that every floor of a tour gets its tour."""
+    if captures is None:
+        return None
+    seen: list[str] = []
+    for i, home in enumerate(homes):
+        key = home.capture or f"home:{home.name}"
+        if key not in seen:
+            if len(seen) == captures:
+                return i
+            seen.append(key)
+    return len(homes)
 
 
 def merge(base: dict, over: dict) -> dict:

@@ -102,7 +102,7 @@ class StereoSettings:
     quality: int = ranged(90, "[0, 100]")
     """JPEG quality."""
     max_homes: Optional[int] = ranged(1, "[0, inf)")
-    """Stereo for the first N homes (null: all)."""
+    """Stereo for the first N homes, the floors of one tour counting as one (null: all)."""
 
 
 @dataclass
@@ -120,7 +120,7 @@ class VideoSettings:
     crf: int = ranged(23, "[0, 51]")
     """libx264 quality (0 lossless, 51 worst)."""
     max_homes: Optional[int] = ranged(1, "[0, inf)")
-    """Videos for the first N homes (null: all)."""
+    """Videos for the first N homes, the floors of one tour counting as one (null: all)."""
 
 
 @dataclass
@@ -132,7 +132,7 @@ class TourEvalSettings:
     margin: float = ranged(0.3, "[0, inf)")
     """Metres the targets keep from the room outline."""
     max_homes: Optional[int] = ranged(1, "[0, inf)")
-    """Scores for the first N homes (null: all)."""
+    """Scores for the first N homes, the floors of one tour counting as one (null: all)."""
 
 
 @dataclass
@@ -146,7 +146,8 @@ class TourSettings:
     reverse: bool = True
     """Plan each node pair once; the way back is the same path reversed."""
     max_homes: Optional[int] = ranged(1, "[0, inf)")
-    """Stereo, videos and view-synthesis scores for the first N homes (null: all)."""
+    """Stereo, videos and view-synthesis scores for the first N homes (null: all). The floors of
+    one tour count as one home, so a multi-floor tour gets media on every floor."""
     stereo: StereoSettings = field(default_factory=StereoSettings)
     """MCOP stereo panoramas."""
     video: VideoSettings = field(default_factory=VideoSettings)

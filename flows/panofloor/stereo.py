@@ -154,7 +154,7 @@ def stereo_home(scene: SceneData, depths: list[HomeDepth], synth: ViewSynthesize
     name = depth.name
     limit = s.max_homes
     if limit is not None and ctx.index >= limit:
-        return HomeStereo(name, skipped=f"tour media limited to the first {limit} homes (tour.max_homes)")
+        return HomeStereo(name, skipped=f"past tour.max_homes: the first {limit} homes get tour media")
     stereo, mono = [], []
     width, mono_width = s.width, s.mono_width
     for i in range(len(depth.ranges)):

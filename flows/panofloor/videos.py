@@ -114,7 +114,7 @@ def videos_home(home: HomePaths, scenes: list[SceneData], depths: list[HomeDepth
     s = as_settings(params, VideoSettings)
     limit = s.max_homes
     if limit is not None and ctx.index >= limit:
-        return HomeVideos(home.name, skipped=f"tour media limited to the first {limit} homes (tour.max_homes)")
+        return HomeVideos(home.name, skipped=f"past tour.max_homes: the first {limit} homes get tour media")
     scene, depth = scenes[ctx.index], depths[ctx.index]
     fps, speed, width, synth_width = s.fps, s.speed, s.width, s.synth_width
     if width % 4 or speed <= 0 or fps <= 0:

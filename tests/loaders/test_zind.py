@@ -127,3 +127,35 @@ def test_loading_a_folder_of_tours_is_one_line_naming_a_tour(tmp_path):
     write_zind(str(tmp_path / "tours" / "0000"))
     with pytest.raises(InputError, match=r"folder of 1 tours, not one tour.*0000"):
         load(path=str(tmp_path / "tours"))
+
+
+def test_the_floors_of_a_tour_are_one_capture_for_the_tours_media(tmp_path):
+    """`panofloor.tour.max_homes` counts captures: the default 1 gives both floors of a
+    two-floor tour their stereo and videos, and one tour of a folder of tours all its floors."""
+    from hydra import compose, initialize_config_module
+
+    import flows.panofloor as panofloor
+    from flows.panofloor.inputs import list_homes, media_limit
+
+    two = write_zind(str(tmp_path / "tours" / "0000"), second_floor=True)["path"]
+    write_zind(str(tmp_path / "tours" / "0001"))
+    registry().register_configs()
+
+    def stereo_limit(path, *overrides):
+        with initialize_config_module(config_module="conf", version_base="1.3"):
+            cfg = compose("config", overrides=["flow=panofloor", "scene_source=zind",
+                                               f"scene_source.path={path}", *overrides])
+        flow = panofloor.build(cfg)
+        homes = list_homes(flow.steps["homes"].params)
+        return [h.name for h in homes], flow.steps["stereo"].params["max_homes"]
+
+    names, limit = stereo_limit(two)
+    assert names == ["0000_floor_01", "0000_floor_02"] and limit == 2
+    names, limit = stereo_limit(str(tmp_path / "tours"))
+    assert len(names) == 3 and limit == 2  # the first tour's two floors, not the second tour
+    assert stereo_limit(str(tmp_path / "tours"), "panofloor.tour.max_homes=2")[1] == 3
+    assert stereo_limit(two, "panofloor.tour.stereo.max_homes=0")[1] == 0
+    assert stereo_limit(two, "panofloor.tour.max_homes=null")[1] is None
+    # homes of a suite or a seed list are each their own capture
+    seeds = list_homes({"seeds": [1, 2, 3]})
+    assert media_limit(seeds, 1) == 1 and media_limit(seeds, 5) == 3
