@@ -22,10 +22,10 @@ from engine.errors import InputError
 from engine.settings import as_settings
 from engine.stages import (AnchoringPolicy, DepthEstimator, FrameLocalizer, Renderer, SequencePoseEstimator,
                            VideoGenerator)
+from flows.baselines.settings import RUN_KEYS, MethodRun
 from flows.transition.alignment import align_depth
 from flows.transition.anchoring import (AnchoringResult, HeldOutFrame, LocalizedFrame, RegionVideo,
                                         anchor_region)
-from flows.baselines.settings import RUN_KEYS, MethodRun
 from flows.transition.composition import Composite
 from flows.transition.settings import AnchoringSettings
 

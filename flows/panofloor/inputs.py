@@ -22,7 +22,7 @@ from flows.panofloor.artifacts import HomeSpec
 from flows.panofloor.settings import HomesBatch, InputSettings
 
 
-def list_homes(params) -> list[HomeSpec]:
+def list_homes(params: HomesBatch | dict) -> list[HomeSpec]:
     """HomeSpecs from a scene suite split (`suite`, `split`: a split name or "all", `limit`),
     from `seeds` (each becomes {key: seed}) and from explicit `overrides` dicts; `set` is merged
     into every one (e.g. {"panoramas": {"width": 512}}). None of these: the `parts` the source
