@@ -17,6 +17,8 @@ runs. It prints, and writes to `OUT/eval.md`:
 
     | panoramas | Room F1 | Corner F1 | Angle F1 | Door F1 | Window F1 | wall error (m) | runtime (s) |
 
+then how many annotated rooms hold a camera of each run (so the room F1 at most reached by a
+route that outlines the room around each camera: ZInD photographs closets from their doorways),
 and, when the folder holds several homes, each home's room / corner / angle / openings F1 and
 wall error with all panoramas.
 
@@ -29,8 +31,11 @@ the runtime is the run's own wall time (metrics.json `wall_s`).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
+
+import numpy as np
 
 from engine.errors import ConfigError, DoorwayError, InputError
 
@@ -80,7 +85,7 @@ def floorplan_command(args: list[str]) -> int:
         run_dir = os.path.join(out, sub)
         result = run_once([*base, *rest, *extra, f"hydra.run.dir={run_dir}"], run_dir)
         rows.append((label, result))
-    table = render(rows, opts.route, folder, panorama_counts(folder))
+    table = render(rows, opts.route, folder, selections(folder))
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "eval.md"), "w") as f:
         f.write(table + "\n")
@@ -112,36 +117,67 @@ def zind(folder: str, **settings):
     return cls(cls.Config(path=folder, load_images=False, **settings))
 
 
-def panorama_counts(folder: str) -> tuple[int, int]:
-    """(all panoramas, one per room) of the ZInD homes in `folder` (each floor, each tour), as
-    the runs' scene step selects them; a home that cannot be loaded counts none (the runs list
-    it as failed)."""
+@dataclasses.dataclass
+class Selection:
+    """What one run's panoramas can reach: their count, and how many of the annotated rooms
+    hold one of their cameras (a route that outlines the room around each camera finds at most
+    those)."""
+
+    panoramas: int = 0
+    rooms_held: int = 0
+    rooms: int = 0
+
+    def add(self, scene) -> None:
+        from shapely.geometry import Point, Polygon
+
+        cams = [Point(np.asarray(p.pose, float)[:2, 3]) for p in scene.panoramas]
+        polys = [Polygon(np.asarray(r.polygon, float)) for r in scene.floorplan.rooms]
+        self.panoramas += len(cams)
+        self.rooms += len(polys)
+        self.rooms_held += sum(any(poly.contains(c) for c in cams) for poly in polys)
+
+    def room_f1_bound(self) -> float:
+        """Room F1 with every held room found exactly and nothing else predicted."""
+        return 2 * self.rooms_held / (self.rooms + self.rooms_held) if self.rooms else float("nan")
+
+
+def selections(folder: str) -> list[Selection]:
+    """The runs' panorama selections (all panoramas, one per room) over the ZInD homes in
+    `folder` (each floor, each tour), as their scene step makes them; a home that cannot be
+    loaded counts none (the runs list it as failed)."""
     from flows.panofloor.inputs import per_room
 
-    total = one = 0
+    out = [Selection(), Selection()]
     for _, overrides in zind(folder).parts() or [("", {})]:
         settings = {k: v for k, v in overrides.items() if k != "path"}
         try:
             scene = zind(overrides.get("path", folder), **settings).load()
         except InputError:
             continue
-        total, one = total + len(scene.panoramas), one + len(per_room(scene, 1).panoramas)
-    return total, one
+        out[0].add(scene)
+        out[1].add(per_room(scene, 1))
+    return out
 
 
-def render(rows: list[tuple[str, dict]], route: str, folder: str, counts=None) -> str:
+def render(rows: list[tuple[str, dict]], route: str, folder: str,
+           counts: list[Selection] | None = None) -> str:
     head = ["panoramas", *(c for c, _ in COLUMNS), "runtime (s)"]
     lines = [f"ZInD floorplan: {folder} (route: {route or 'none'})", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for k, (label, result) in enumerate(rows):
         m = result.get("metrics", {})
-        cells = [label + (f" ({counts[k]})" if counts else "")]
+        cells = [label + (f" ({counts[k].panoramas})" if counts else "")]
         for _, key in COLUMNS:
             cells.append(f"{m[key]:.3f}" if key in m else "—")
         cells.append(f"{result.get('wall_s', float('nan')):.0f}")
         lines.append("| " + " | ".join(cells) + " |")
         failed = [f"{k}: {v}" for k, v in result.get("unavailable", {}).items() if k.startswith("home/")]
         lines += [f"  failed: {f}" for f in failed]
+    if counts and counts[0].rooms:
+        lines += ["", "Annotated rooms holding a camera (the room F1 a route that outlines the room "
+                  "around each camera reaches at most): " + ", ".join(
+                      f"{label} {c.rooms_held} of {c.rooms} ({c.room_f1_bound():.3f})"
+                      for (label, _), c in zip(rows, counts, strict=True))]
     if rows:
         lines += per_home(rows[0][1].get("metrics", {}))
     return "\n".join(lines)

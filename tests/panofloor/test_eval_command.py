@@ -30,6 +30,7 @@ def test_the_eval_command_scores_all_panoramas_and_one_per_room(tmp_path, capsys
         room, corner, angle, door, window, wall = (float(c) for c in cells[:6])
         assert room == pytest.approx(1.0) and door == pytest.approx(1.0) and window == pytest.approx(1.0)
         assert 0.0 <= wall < 0.1  # exact layouts: the outlines within a few pixels of the truth
+    assert "holding a camera" in text and "all panoramas 2 of 2 (1.000), one per room 2 of 2 (1.000)" in text
     assert os.path.isfile(out / "all" / "metrics.json") and os.path.isfile(out / "one_per_room" / "metrics.json")
     assert open(out / "eval.md").read().strip() == text.strip()
 
@@ -77,3 +78,26 @@ def test_each_floor_and_each_tour_of_a_folder_is_one_home(tmp_path, capsys):
     for home in ("0000_floor_01", "0000_floor_02", "0001"):
         assert metrics[f"home/{home}/room_f1"] == pytest.approx(1.0)
         assert os.path.isfile(out / "all" / "export" / f"{home}_floorplan.json")
+
+
+def test_a_room_photographed_from_its_doorway_bounds_the_room_f1():
+    """A closet whose only camera stands in its doorway, outside its outline, cannot be found by
+    a route that outlines the room around each camera: 1 of 2 rooms, room F1 at most 2/3."""
+    import numpy as np
+
+    from engine.artifacts import Floorplan, Panorama, Room, SceneData
+    from flows.eval import Selection
+
+    def pano(x, y):
+        pose = np.eye(4)
+        pose[:2, 3] = x, y
+        return Panorama(image=np.zeros((4, 8, 3), np.float32), pose=pose)
+
+    rooms = [Room(np.array([[0, 0], [4, 0], [4, 3], [0, 3]], float), room_id=0),
+             Room(np.array([[4, 0], [5, 0], [5, 1], [4, 1]], float), room_id=1)]  # the closet
+    scene = SceneData(name="home", panoramas=[pano(2, 1.5), pano(3.9, 0.5)],  # the doorway: outside it
+                      floorplan=Floorplan(rooms=rooms))
+    sel = Selection()
+    sel.add(scene)
+    assert (sel.panoramas, sel.rooms_held, sel.rooms) == (2, 1, 2)
+    assert sel.room_f1_bound() == pytest.approx(2 / 3)
