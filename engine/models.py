@@ -207,6 +207,14 @@ class LazyModel:
 # -- the project's own small torch networks (net depth, net semantics, ldm denoiser) -------------
 
 
+def torch_installed() -> bool:
+    """Whether torch can be imported (without importing it: a default chosen by this stays cheap
+    to compose)."""
+    import importlib.util
+
+    return importlib.util.find_spec("torch") is not None
+
+
 def import_torch(plugin: str):
     """torch, or one ConfigError line naming `plugin` (e.g. "pano_semantics 'net'") and the
     extra that installs it."""

@@ -72,9 +72,9 @@ def learned_rows(res: BenchResult, panos, density, repeats: int, width: int) -> 
     """The trained defaults on one CPU thread each: `net` depth per panorama (resize, network,
     upsample; target <= 300 ms at 1024x512), also with its wall head, and one `ldm` denoising of the 256x256 map at the
     seed's 100 steps. Without torch (the core install) the rows say so."""
-    import importlib.util
+    from engine.models import torch_installed
 
-    if importlib.util.find_spec("torch") is None:
+    if not torch_installed():
         res.add("net depth per panorama / ldm denoising", float("nan"), "ms", "", None,
                 "torch not installed: pip install 'doorway[torch]'")
         return

@@ -5,7 +5,7 @@ submodules. The panofloor flow places the windows they label on the floorplan's 
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
-from engine.models import ModelLoadConfig
+from engine.models import ModelLoadConfig, torch_installed
 from engine.ranges import plugin_settings, ranged
 from engine.registry import PluginSpec, TrainerSpec
 from plugins.panosemantics.train_settings import SemanticsTrainConfig
@@ -110,22 +110,16 @@ class PhotoOpeningsConfig:
     """Metres: narrowest window labelled."""
 
 
-def has_torch() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("torch") is not None
-
-
 def photos_labeller() -> str:
     """The photographs' default labeller: `net` when torch is installed, else `layout` (decided
     when the config is composed, so the composed config, and with it the cache key, shows it)."""
-    return "net" if has_torch() else "layout"
+    return "net" if torch_installed() else "layout"
 
 
 def generated_labeller() -> str:
     """The generated homes' default labeller: `net` when torch is installed, else `none`
     (openings from the density map alone; decided as photos_labeller is)."""
-    return "net" if has_torch() else "none"
+    return "net" if torch_installed() else "none"
 
 
 @dataclass

@@ -15,7 +15,8 @@ import logging
 from engine.artifacts import Panorama
 from engine.errors import ConfigError
 from engine.stages import PanoramaSemantics
-from plugins.panosemantics import BySourceSemanticsConfig, has_torch
+from engine.models import torch_installed
+from plugins.panosemantics import BySourceSemanticsConfig
 
 log = logging.getLogger(__name__)
 KINDS = {"photos": "photographs without ground-truth range",
@@ -49,7 +50,7 @@ class BySourceSemantics(PanoramaSemantics):
         if key not in self._logged:
             self._logged.add(key)
             log.info("pano_semantics by_source: %s -> %s", KINDS[key], name)
-            if key in ("photos", "generated") and name != "net" and not has_torch():
+            if key in ("photos", "generated") and name != "net" and not torch_installed():
                 log.warning("pano_semantics by_source: torch is not installed, so %s get `%s` "
                             "labels; with torch (pip install 'doorway[torch]') the default is "
                             "`net`, whose windows and doors score higher (docs/panofloor.md)",
