@@ -65,5 +65,7 @@ def test_a_development_run_or_one_with_overrides_never_writes_the_results_page(t
     assert "localizer.max_features=500" in runs[-1]
     assert suite.main(["--pairs", "1", "--variants", "full", "--out", str(tmp_path)]) == 0
     assert written == []
+    assert suite.main(["--pairs", "1", "--out", str(tmp_path)]) == 0  # the reported suite, every variant
+    assert len(written) == 1
     with pytest.raises(SystemExit, match="--variants ful"):
         suite.main(["--variants", "ful"])
